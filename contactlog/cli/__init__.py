@@ -1,0 +1,55 @@
+"""The `contactlog` command line: a thin typer app, one module per command."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from contactlog import __version__
+from contactlog.cli._common import configure_logging
+from contactlog.cli.robots import robots
+
+__all__ = ["app", "main"]
+
+app = typer.Typer(
+    name="contactlog",
+    help="Foot-contact estimation and evaluation for legged-robot logs.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"contactlog {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _global(
+    verbose: Annotated[
+        int, typer.Option("--verbose", "-v", count=True, help="More log output (-vv for debug).")
+    ] = 0,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="Only errors on stderr.")] = False,
+    debug: Annotated[
+        bool, typer.Option("--debug", help="Debug logging and full tracebacks on errors.")
+    ] = False,
+    version: Annotated[
+        bool,
+        typer.Option(
+            "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ] = False,
+) -> None:
+    """Foot-contact estimation and evaluation for legged-robot logs."""
+    configure_logging(verbose, quiet, debug)
+
+
+app.command("robots")(robots)
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()

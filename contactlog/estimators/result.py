@@ -1,0 +1,41 @@
+"""`ContactEstimate`: what every estimator returns, per step and per foot."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ContactEstimate"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ContactEstimate:
+    """One estimator's output on one log. Shapes: T steps, F feet."""
+
+    name: str
+    """Estimator name as the CLI knows it, e.g. "prob", "gm"."""
+    feet: tuple[str, ...]
+    t: FloatArray
+    """(T,) seconds."""
+    probability: FloatArray
+    """(T, F) P(contact); 0 or 1 for deterministic estimators."""
+    contact: NDArray[np.bool_]
+    """(T, F) the binary contact flag."""
+    terms: Mapping[str, FloatArray] = field(default_factory=dict)
+    """Alone-posteriors of measurement terms, (T, F) each: "dynamics", "differential",
+    "kinematics"."""
+    transition_from_contact: FloatArray | None = None
+    """(T, F) T(F | N): probability of leaving contact."""
+    transition_from_air: FloatArray | None = None
+    """(T, F) T(N | F): probability of touching down."""
+    force: FloatArray | None = None
+    """(T, F, 3) estimated ground force on each foot, world frame, N."""
+    notes: tuple[str, ...] = ()
+    """What was unavailable or degraded, e.g. "no torques: dynamics term off"."""
+    parameters: Mapping[str, float | str | bool] = field(default_factory=dict)
+    """The parameter values used, flattened, for the report."""

@@ -1,0 +1,57 @@
+"""`RobotState`: q, v, a for the whole model, with the reconstruction choices recorded."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["ReconstructionInfo", "RobotState"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ReconstructionInfo:
+    """How each part of the state was obtained, for the report."""
+
+    base_pose: str
+    """e.g. "odometry /odom", "imu orientation", "rail joint", "fixed"."""
+    base_velocity: str
+    joint_velocity: str
+    """"measured" or "differentiated (...)"."""
+    joint_acceleration: str
+    """e.g. "causal 2nd-order differentiator, 35 Hz, delay 4.5 ms"."""
+    acceleration_delay_s: float
+    causal: bool
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """The generalized state of the robot model on the recording's clock.
+
+    `q` follows pinocchio's layout (a free flyer is x y z, qx qy qz qw first);
+    `v` and `a` are pinocchio's (free-flyer twist in the base frame, spatial
+    acceleration, not classical).
+    """
+
+    t: FloatArray
+    q: FloatArray
+    """(T, nq)."""
+    v: FloatArray
+    """(T, nv)."""
+    a: FloatArray
+    """(T, nv)."""
+    tau: FloatArray | None
+    """(T, J) joint torques in `RobotModel.joint_names` order; None if the log has none."""
+    valid: NDArray[np.bool_]
+    """(T,) samples usable for evaluation."""
+    info: ReconstructionInfo
+    has_base_velocity: bool = True
+    has_imu: bool = True
+
+    @property
+    def steps(self) -> int:
+        """Number of samples T."""
+        return int(self.t.shape[0])

@@ -1,0 +1,263 @@
+"""The per-step rigid-body pass: everything the estimators need from the robot model."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from contactlog.errors import DataError
+from contactlog.robot.model import RobotModel
+
+__all__ = ["RigidBodyTerms", "compute_terms"]
+
+FloatArray = NDArray[np.float64]
+
+_CHUNK = 4096
+
+
+@dataclass(frozen=True)
+class RigidBodyTerms:
+    """Per step `t` and per foot `k`, in world-aligned axes; shared by every estimator.
+
+    Shapes: T steps, F feet, nv velocity coordinates.
+    """
+
+    M: FloatArray
+    """(T, nv, nv) joint-space inertia matrix, symmetric."""
+    h: FloatArray
+    """(T, nv) nonlinear terms `C(q, v) v + g(q)`."""
+    g: FloatArray
+    """(T, nv) generalized gravity."""
+    CTv: FloatArray
+    """(T, nv) `C(q, v)^T v`, for the generalized-momentum observer."""
+    oMf_translation: FloatArray
+    """(T, F, 3) foot frame origin in the world."""
+    J_f: FloatArray
+    """(T, F, 3, nv) translational foot Jacobian, world-aligned (LOCAL_WORLD_ALIGNED)."""
+    dJv_f: FloatArray
+    """(T, F, 3) drift `dJ_f v`: the foot's classical acceleration when `a = 0`."""
+    v_f: FloatArray
+    """(T, F, 3) foot velocity `J_f v` in the world."""
+    a_f: FloatArray | None
+    """(T, F, 3) foot acceleration `J_f a + dJ_f v`, when `a` was given."""
+    leg_v_idx: tuple[NDArray[np.intp], ...]
+    other_v_idx: tuple[NDArray[np.intp], ...]
+    exact_coriolis: bool
+
+    @property
+    def steps(self) -> int:
+        """Number of steps T."""
+        return int(self.M.shape[0])
+
+    def M_l(self, k: int) -> FloatArray:
+        """(T, nl, nl) leg block of `M` for foot `k`."""
+        leg = self.leg_v_idx[k]
+        return self.M[:, leg[:, None], leg[None, :]]
+
+    def M_lb(self, k: int) -> FloatArray:
+        """(T, nl, nv - nl) leg-base coupling block of `M` for foot `k`."""
+        leg, other = self.leg_v_idx[k], self.other_v_idx[k]
+        return self.M[:, leg[:, None], other[None, :]]
+
+    def h_l(self, k: int) -> FloatArray:
+        """(T, nl) leg rows of `h` for foot `k`."""
+        return self.h[:, self.leg_v_idx[k]]
+
+    def J_fl(self, k: int) -> FloatArray:
+        """(T, 3, nl) leg columns of the foot Jacobian of foot `k`."""
+        return self.J_f[:, k][:, :, self.leg_v_idx[k]]
+
+    def J_fb(self, k: int) -> FloatArray:
+        """(T, 3, nv - nl) base (other) columns of the foot Jacobian of foot `k`."""
+        return self.J_f[:, k][:, :, self.other_v_idx[k]]
+
+
+def compute_terms(
+    robot: RobotModel,
+    q: FloatArray,
+    v: FloatArray,
+    a: FloatArray | None = None,
+    *,
+    t: FloatArray | None = None,
+    exact_coriolis: bool = False,
+) -> RigidBodyTerms:
+    """One pass of pinocchio over all steps of `q (T x nq)`, `v (T x nv)` and optionally `a`.
+
+    Per step it calls `crba`, `nonLinearEffects`, `computeGeneralizedGravity`,
+    `computeJointJacobiansTimeVariation` and `updateFramePlacements`, copying from
+    pinocchio's own buffers; foot Jacobians and drifts follow in bulk from the world
+    joint Jacobians. `C^T v` is exact with `exact_coriolis` (one more
+    `computeCoriolisMatrix` per step); otherwise it is `Mdot v - C v` with `Mdot` the
+    causal backward difference of `M` over the log's time stamps `t` (needed then).
+    """
+    model = robot.model
+    T = _check_shapes(robot, q, v, a)
+    if not exact_coriolis and t is None and T > 1:
+        msg = "compute_terms needs the time stamps t unless exact_coriolis=True"
+        raise DataError(msg)
+    nv = robot.nv
+    F = len(robot.legs)
+    data = model.createData()
+    q0 = np.ascontiguousarray(q[0] if T else robot.neutral(), dtype=np.float64)
+    v0 = np.zeros(nv)
+    pin.computeAllTerms(model, data, q0, v0)
+    pin.computeJointJacobiansTimeVariation(model, data, q0, v0)
+    pin.computeCoriolisMatrix(model, data, q0, v0)
+    pin.updateFramePlacements(model, data)
+    # Views into pinocchio's buffers: read once per step without new Python objects.
+    M_buf, h_buf, g_buf, J_buf, dJ_buf, C_buf = data.M, data.nle, data.g, data.J, data.dJ, data.C
+    foot_buf = [data.oMf[leg.frame_id].translation for leg in robot.legs]
+    supports = _support_masks(robot)
+
+    M = np.empty((T, nv, nv))
+    h = np.empty((T, nv))
+    g = np.empty((T, nv))
+    CTv = np.empty((T, nv))
+    p_f = np.empty((T, F, 3))
+    J_f = np.empty((T, F, 3, nv))
+    dJv_f = np.empty((T, F, 3))
+    v_f = np.empty((T, F, 3))
+    J6 = np.empty((_CHUNK, 6, nv))
+    dJ6 = np.empty((_CHUNK, 6, nv))
+
+    crba, nle, grav = pin.crba, pin.nonLinearEffects, pin.computeGeneralizedGravity
+    jac_dot, frames, coriolis = (
+        pin.computeJointJacobiansTimeVariation,
+        pin.updateFramePlacements,
+        pin.computeCoriolisMatrix,
+    )
+    qc = np.ascontiguousarray(q, dtype=np.float64)
+    vc = np.ascontiguousarray(v, dtype=np.float64)
+    for start in range(0, T, _CHUNK):
+        stop = min(start + _CHUNK, T)
+        rows = zip(
+            qc[start:stop], vc[start:stop], M[start:stop], h[start:stop], g[start:stop],
+            J6, dJ6, p_f[start:stop], CTv[start:stop], strict=False,
+        )
+        for q_t, v_t, M_t, h_t, g_t, J_t, dJ_t, p_t, c_t in rows:
+            crba(model, data, q_t)
+            nle(model, data, q_t, v_t)
+            grav(model, data, q_t)
+            jac_dot(model, data, q_t, v_t)
+            frames(model, data)
+            M_t[...] = M_buf
+            h_t[...] = h_buf
+            g_t[...] = g_buf
+            J_t[...] = J_buf
+            dJ_t[...] = dJ_buf
+            for k in range(F):
+                p_t[k] = foot_buf[k]
+            if exact_coriolis:
+                coriolis(model, data, q_t, v_t)
+                c_t[...] = v_t @ C_buf
+        n = stop - start
+        _feet_from_world_jacobians(
+            J6[:n], dJ6[:n], p_f[start:stop], vc[start:stop], supports,
+            J_f[start:stop], dJv_f[start:stop], v_f[start:stop],
+        )
+    # crba fills the upper triangle only in some pinocchio versions: mirror it.
+    iu = np.triu_indices(nv, 1)
+    M[:, iu[1], iu[0]] = M[:, iu[0], iu[1]]
+    if not exact_coriolis:
+        CTv[...] = _coriolis_transpose_v(M, h, g, vc, t)
+    a_f = None
+    if a is not None:
+        a_f = np.einsum("tkij,tj->tki", J_f, a) + dJv_f
+    return RigidBodyTerms(
+        M=M, h=h, g=g, CTv=CTv, oMf_translation=p_f, J_f=J_f, dJv_f=dJv_f, v_f=v_f, a_f=a_f,
+        leg_v_idx=tuple(leg.v_idx for leg in robot.legs),
+        other_v_idx=tuple(leg.other_v_idx for leg in robot.legs),
+        exact_coriolis=exact_coriolis,
+    )
+
+
+def _check_shapes(
+    robot: RobotModel, q: FloatArray, v: FloatArray, a: FloatArray | None
+) -> int:
+    """Number of steps, after checking that q, v (and a) fit the model."""
+    if q.ndim != 2 or q.shape[1] != robot.nq:
+        msg = f"q has shape {q.shape}; {robot.name} needs (T, {robot.nq})"
+        raise DataError(msg)
+    if v.shape != (q.shape[0], robot.nv):
+        msg = f"v has shape {v.shape}; {robot.name} needs ({q.shape[0]}, {robot.nv})"
+        raise DataError(msg)
+    if a is not None and a.shape != v.shape:
+        msg = f"a has shape {a.shape}; it must match v {v.shape}"
+        raise DataError(msg)
+    return int(q.shape[0])
+
+
+def _support_masks(robot: RobotModel) -> tuple[NDArray[np.intp], ...]:
+    """Per foot, the velocity coordinates that move the foot's parent body (its support)."""
+    model = robot.model
+    supports = []
+    for leg in robot.legs:
+        parent = model.frames[leg.frame_id].parentJoint
+        idx = [
+            i
+            for jid in model.supports[parent]
+            if jid > 0
+            for i in range(model.joints[jid].idx_v, model.joints[jid].idx_v + model.joints[jid].nv)
+        ]
+        supports.append(np.array(sorted(idx), dtype=np.intp))
+    return tuple(supports)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise `a x b` over axis 1, for a (T, 3) or (T, 3, 1) and b (T, 3, ...)."""
+    return np.stack(
+        (a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+         a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+         a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]),
+        axis=1,
+    )
+
+
+def _feet_from_world_jacobians(
+    J6: FloatArray,
+    dJ6: FloatArray,
+    p_f: FloatArray,
+    v: FloatArray,
+    supports: tuple[NDArray[np.intp], ...],
+    J_f: FloatArray,
+    dJv_f: FloatArray,
+    v_f: FloatArray,
+) -> None:
+    """Point Jacobians and drifts of the feet from pinocchio's WORLD joint Jacobians.
+
+    With `J = [J_lin; J_ang]` (velocity of the body point at the world origin, and
+    angular velocity) restricted to the foot's support, the foot point `p` has
+    `J_p = J_lin - [p]x J_ang`, and `dJ_p v = dJ_lin v - p x (dJ_ang v) - v_p x w`.
+    """
+    for k, sup in enumerate(supports):
+        J_sup = J6[:, :, sup]
+        dJ_sup = dJ6[:, :, sup]
+        v_sup = v[:, sup]
+        p = p_f[:, k, :]
+        J_p = J_sup[:, :3] - _cross(p[:, :, None], J_sup[:, 3:])
+        J_f[:, k] = 0.0
+        J_f[:, k][:, :, sup] = J_p
+        v_p = np.einsum("tij,tj->ti", J_p, v_sup)
+        w = np.einsum("tij,tj->ti", J_sup[:, 3:], v_sup)
+        dJv = np.einsum("tij,tj->ti", dJ_sup, v_sup)
+        dJv_f[:, k] = dJv[:, :3] - _cross(p, dJv[:, 3:]) - _cross(v_p, w)
+        v_f[:, k] = v_p
+
+
+def _coriolis_transpose_v(
+    M: FloatArray, h: FloatArray, g: FloatArray, v: FloatArray, t: FloatArray | None
+) -> FloatArray:
+    """`C^T v = Mdot v - C v` with `C v = h - g` and `Mdot` a causal backward difference."""
+    T = M.shape[0]
+    Mdot_v = np.zeros_like(h)
+    if T > 1 and t is not None:
+        dt = np.diff(t)
+        if np.any(dt <= 0):
+            msg = "time stamps must increase strictly for the rigid-body pass"
+            raise DataError(msg)
+        Mdot_v[1:] = np.einsum("tij,tj->ti", np.diff(M, axis=0), v[1:]) / dt[:, None]
+        Mdot_v[0] = Mdot_v[1]
+    return np.asarray(Mdot_v - (h - g), dtype=np.float64)
