@@ -1,0 +1,45 @@
+"""Microseconds per step of the rigid-body pass for anymal_b (issue 2 target: <= 15 us).
+
+Run: .venv/bin/python benchmarks/bench_rigid_body.py [--steps 100000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from contactlog.robot import RobotSpec, compute_terms, load_robot
+
+
+def main() -> None:
+    """Time `compute_terms` on a smooth anymal_b trajectory and print us/step."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--steps", type=int, default=100_000)
+    parser.add_argument("--preset", default="anymal_b")
+    args = parser.parse_args()
+    robot = load_robot(RobotSpec(preset=args.preset))
+    n, dt = args.steps, 1 / 400
+    t = np.arange(n) * dt
+    rng = np.random.default_rng(0)
+    q0 = robot.neutral()
+    amp, freq, phase = rng.normal(size=(3, robot.nv))
+    v = 0.5 * amp * np.cos(2 * np.pi * np.abs(freq) * t[:, None] + phase)
+    q = np.empty((n, robot.nq))
+    q[0] = q0
+    for i in range(1, n):
+        q[i] = pin.integrate(robot.model, q[i - 1], v[i - 1] * dt)
+    print(f"{args.preset}: nq {robot.nq}, nv {robot.nv}, {len(robot.legs)} feet, {n} steps")
+    compute_terms(robot, q[:1000], v[:1000], t=t[:1000])  # warm-up
+    for exact in (False, True):
+        start = time.perf_counter()
+        compute_terms(robot, q, v, t=t, exact_coriolis=exact)
+        wall = time.perf_counter() - start
+        label = "exact C^T v (computeCoriolisMatrix)" if exact else "default (Mdot v by difference)"
+        print(f"  {label:40s} {wall / n * 1e6:6.2f} us/step  ({wall:.2f} s)")
+
+
+if __name__ == "__main__":
+    main()
