@@ -1,0 +1,486 @@
+"""Delays, failures, missed contacts and per-sample scores of an estimate (method.md section 6).
+
+Matching rule (docs/evaluation.md): a labelled touch-down at index a of stance [a, b) is
+matched to the first estimated rising edge in [max(prev_b + 1, t_a - before), b), capped at
+t_a + after when `window_after_s` is set; its delay is t_estimate - t_label. A take-off at b is
+matched the same way to the first falling edge in [max(a + 1, t_b - before), next_a). An
+estimated rising edge inside a labelled air phase that is not matched to a touch-down is a
+failure. A labelled stance phase without any estimated contact sample is a missed contact.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from contactlog.errors import ConfigError, DataError
+from contactlog.estimators.result import ContactEstimate
+from contactlog.groundtruth import ContactLabels, GroundTruthParams, phases
+
+__all__ = [
+    "DelayStats",
+    "Evaluation",
+    "EvaluationParams",
+    "EventScores",
+    "FailureEvent",
+    "FootEvaluation",
+    "MatchedEvent",
+    "MissedPhase",
+    "SampleScores",
+    "delay_stats",
+    "evaluate",
+    "sample_scores",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+
+EventKind = Literal["touchdown", "takeoff"]
+
+
+class EvaluationParams(BaseModel):
+    """The matching window and score options; the config's `ground_truth.evaluation` mapping."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    window_before_s: float = Field(default=0.05, ge=0.0)
+    """How early an estimated edge may come and still match a labelled event."""
+    window_after_s: float | None = Field(default=None, gt=0.0)
+    """How late it may come; None: until the labelled phase ends."""
+    log_loss_eps: float = Field(default=1e-9, gt=0.0, lt=0.5)
+    """Probabilities are clipped to [eps, 1 - eps] for the log-loss."""
+
+    @classmethod
+    def from_config(cls, mapping: Mapping[str, Any] | None) -> EvaluationParams:
+        """Validate the `evaluation` entry of the config's `ground_truth` mapping."""
+        raw = dict(mapping or {}).get("evaluation") or {}
+        if not isinstance(raw, Mapping):
+            raise ConfigError("config ground_truth.evaluation must be a mapping of matching keys")
+        try:
+            return cls.model_validate(dict(raw))
+        except ValidationError as err:
+            first = err.errors()[0]
+            where = ".".join(str(p) for p in first["loc"]) or "evaluation"
+            raise ConfigError(
+                f"config ground_truth.evaluation.{where}: {first['msg']} "
+                "(see docs/evaluation.md for the keys)"
+            ) from None
+
+    @classmethod
+    def from_ground_truth(cls, params: GroundTruthParams) -> EvaluationParams:
+        """The evaluation parameters held in validated ground-truth parameters."""
+        return cls.from_config({"evaluation": params.evaluation})
+
+    def describe(self) -> str:
+        """The matching window in one line."""
+        after = (
+            "until the labelled phase ends"
+            if self.window_after_s is None
+            else f"at most {self.window_after_s * 1e3:g} ms late (and within the phase)"
+        )
+        return f"estimated edge at most {self.window_before_s * 1e3:g} ms early, {after}"
+
+
+@dataclass(frozen=True)
+class DelayStats:
+    """Summary of delays in ms (estimate minus label; negative = early)."""
+
+    count: int
+    mean: float | None
+    std: float | None
+    """Sample standard deviation (ddof 1); 0 for a single delay."""
+    median: float | None
+    p95: float | None
+    max: float | None
+    min: float | None
+
+
+@dataclass(frozen=True)
+class EventScores:
+    """Matching result for one event kind."""
+
+    labelled: int
+    """Labelled events considered (valid samples only)."""
+    delay_ms: DelayStats
+    """Over the matched events; `delay_ms.count` is the number matched."""
+    unmatched: int
+    """Labelled events with no estimated edge in the window."""
+
+    @property
+    def count(self) -> int:
+        """Number of matched events."""
+        return self.delay_ms.count
+
+
+@dataclass(frozen=True)
+class SampleScores:
+    """Per-sample classification scores over valid samples."""
+
+    count: int
+    tp: int
+    fp: int
+    tn: int
+    fn: int
+    accuracy: float | None
+    precision: float | None
+    recall: float | None
+    f1: float | None
+    brier: float | None
+    log_loss: float | None
+    """None for deterministic (0/1) estimates."""
+
+
+@dataclass(frozen=True)
+class MatchedEvent:
+    """One labelled event and its estimated counterpart (None if unmatched)."""
+
+    foot: str
+    kind: EventKind
+    label_index: int
+    label_t: float
+    estimate_index: int | None
+    estimate_t: float | None
+    delay_ms: float | None
+
+
+@dataclass(frozen=True)
+class FailureEvent:
+    """A false contact detection in a labelled air phase."""
+
+    foot: str
+    index: int
+    t: float
+    duration_ms: float
+    """How long the false contact lasted (until the estimate left contact or the phase ended)."""
+
+
+@dataclass(frozen=True)
+class MissedPhase:
+    """A labelled stance phase without any estimated contact."""
+
+    foot: str
+    start_index: int
+    start_t: float
+    duration_ms: float
+
+
+@dataclass(frozen=True)
+class FootEvaluation:
+    """All scores of one foot."""
+
+    foot: str
+    touchdown: EventScores
+    takeoff: EventScores
+    failures: int
+    missed: int
+    stance_phases: int
+    samples: SampleScores
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One estimate against one label set."""
+
+    estimator: str
+    truth_source: str
+    truth_description: str
+    feet: tuple[str, ...]
+    touchdown: EventScores
+    takeoff: EventScores
+    failures: int
+    missed: int
+    stance_phases: int
+    samples: SampleScores
+    per_foot: tuple[FootEvaluation, ...]
+    events: tuple[MatchedEvent, ...]
+    failure_events: tuple[FailureEvent, ...]
+    missed_phases: tuple[MissedPhase, ...]
+    params: EvaluationParams
+    notes: tuple[str, ...] = ()
+
+
+def delay_stats(delays_ms: Sequence[float] | FloatArray) -> DelayStats:
+    """Mean, sample std, median, 95th percentile (linear), max and min of delays in ms."""
+    d = np.asarray(delays_ms, dtype=np.float64)
+    if d.size == 0:
+        return DelayStats(0, None, None, None, None, None, None)
+    std = float(np.std(d, ddof=1)) if d.size > 1 else 0.0
+    return DelayStats(
+        count=int(d.size),
+        mean=float(np.mean(d)),
+        std=std,
+        median=float(np.median(d)),
+        p95=float(np.percentile(d, 95.0)),
+        max=float(np.max(d)),
+        min=float(np.min(d)),
+    )
+
+
+def _ratio(num: float, den: float) -> float | None:
+    return float(num / den) if den > 0 else None
+
+
+def sample_scores(
+    truth: BoolArray, contact: BoolArray, probability: FloatArray | None, eps: float = 1e-9
+) -> SampleScores:
+    """Accuracy, precision, recall, F1, Brier and log-loss over the given (valid) samples."""
+    y = np.asarray(truth, dtype=np.bool_).ravel()
+    c = np.asarray(contact, dtype=np.bool_).ravel()
+    n = int(y.size)
+    tp = int(np.count_nonzero(y & c))
+    fp = int(np.count_nonzero(~y & c))
+    tn = int(np.count_nonzero(~y & ~c))
+    fn = int(np.count_nonzero(y & ~c))
+    precision = _ratio(tp, tp + fp)
+    recall = _ratio(tp, tp + fn)
+    f1 = _ratio(2 * tp, 2 * tp + fp + fn)
+    brier: float | None = None
+    log_loss: float | None = None
+    if probability is not None and n > 0:
+        p = np.asarray(probability, dtype=np.float64).ravel()
+        yf = y.astype(np.float64)
+        brier = float(np.mean((p - yf) ** 2))
+        if bool(np.any((p > 0.0) & (p < 1.0))):
+            pc = np.clip(p, eps, 1.0 - eps)
+            log_loss = float(-np.mean(yf * np.log(pc) + (1.0 - yf) * np.log1p(-pc)))
+    return SampleScores(
+        count=n,
+        tp=tp,
+        fp=fp,
+        tn=tn,
+        fn=fn,
+        accuracy=_ratio(tp + tn, n),
+        precision=precision,
+        recall=recall,
+        f1=f1,
+        brier=brier,
+        log_loss=log_loss,
+    )
+
+
+def _edges(c: BoolArray) -> tuple[IntArray, IntArray]:
+    rise = (np.flatnonzero(c[1:] & ~c[:-1]) + 1).astype(np.int64)
+    fall = (np.flatnonzero(~c[1:] & c[:-1]) + 1).astype(np.int64)
+    return rise, fall
+
+
+def _first_in(edges: IntArray, lo: int, hi: int) -> int | None:
+    k = int(np.searchsorted(edges, lo, side="left"))
+    if k < edges.size and int(edges[k]) < hi:
+        return int(edges[k])
+    return None
+
+
+@dataclass(frozen=True)
+class _FootResult:
+    evaluation: FootEvaluation
+    td_delays: tuple[float, ...]
+    to_delays: tuple[float, ...]
+    events: tuple[MatchedEvent, ...]
+    failures: tuple[FailureEvent, ...]
+    missed: tuple[MissedPhase, ...]
+
+
+def _evaluate_foot(
+    foot: str,
+    *,
+    t: FloatArray,
+    y: BoolArray,
+    c: BoolArray,
+    p: FloatArray | None,
+    valid: BoolArray,
+    params: EvaluationParams,
+) -> _FootResult:
+    n = int(t.size)
+    starts, ends = phases(y)
+    rise, fall = _edges(c)
+    before = params.window_before_s
+    after = params.window_after_s
+    matched_rise: set[int] = set()
+    evts: list[MatchedEvent] = []
+    td: list[float] = []
+    to: list[float] = []
+    td_labelled = to_labelled = 0
+    for j, (a, b) in enumerate(zip(starts.tolist(), ends.tolist(), strict=True)):
+        prev_b = int(ends[j - 1]) if j > 0 else 0
+        next_a = int(starts[j + 1]) if j + 1 < starts.size else n
+        if a > 0 and valid[a]:
+            td_labelled += 1
+            lo = max(prev_b + 1 if j > 0 else 1, int(np.searchsorted(t, t[a] - before - 1e-12)))
+            hi = b if after is None else min(b, int(np.searchsorted(t, t[a] + after + 1e-12)))
+            r = _first_in(rise, lo, hi)
+            if r is not None:
+                matched_rise.add(r)
+                td.append((float(t[r]) - float(t[a])) * 1e3)
+            evts.append(
+                MatchedEvent(
+                    foot,
+                    "touchdown",
+                    a,
+                    float(t[a]),
+                    r,
+                    None if r is None else float(t[r]),
+                    None if r is None else td[-1],
+                )
+            )
+        if b < n and valid[b]:
+            to_labelled += 1
+            lo = max(a + 1, int(np.searchsorted(t, t[b] - before - 1e-12)))
+            hi = (
+                next_a
+                if after is None
+                else min(next_a, int(np.searchsorted(t, t[b] + after + 1e-12)))
+            )
+            d = _first_in(fall, lo, hi)
+            if d is not None:
+                to.append((float(t[d]) - float(t[b])) * 1e3)
+            evts.append(
+                MatchedEvent(
+                    foot,
+                    "takeoff",
+                    b,
+                    float(t[b]),
+                    d,
+                    None if d is None else float(t[d]),
+                    None if d is None else to[-1],
+                )
+            )
+    failures: list[FailureEvent] = []
+    for r in rise.tolist():
+        if y[r] or not valid[r] or r in matched_rise:
+            continue
+        k = _first_in(fall, r + 1, n)
+        stop = n - 1 if k is None else k
+        failures.append(FailureEvent(foot, r, float(t[r]), (float(t[stop]) - float(t[r])) * 1e3))
+    missed: list[MissedPhase] = []
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        seg = valid[a:b]
+        if seg.any() and not (c[a:b] & seg).any():
+            last = min(b, n - 1)
+            missed.append(MissedPhase(foot, a, float(t[a]), (float(t[last]) - float(t[a])) * 1e3))
+    samples = sample_scores(
+        y[valid], c[valid], None if p is None else p[valid], params.log_loss_eps
+    )
+    td_stats = delay_stats(td)
+    to_stats = delay_stats(to)
+    foot_eval = FootEvaluation(
+        foot=foot,
+        touchdown=EventScores(td_labelled, td_stats, td_labelled - td_stats.count),
+        takeoff=EventScores(to_labelled, to_stats, to_labelled - to_stats.count),
+        failures=len(failures),
+        missed=len(missed),
+        stance_phases=int(starts.size),
+        samples=samples,
+    )
+    return _FootResult(foot_eval, tuple(td), tuple(to), tuple(evts), tuple(failures), tuple(missed))
+
+
+def _pool_samples(
+    parts: Sequence[SampleScores], brier_sum: float, ll_sum: float | None
+) -> SampleScores:
+    tp = sum(s.tp for s in parts)
+    fp = sum(s.fp for s in parts)
+    tn = sum(s.tn for s in parts)
+    fn = sum(s.fn for s in parts)
+    n = tp + fp + tn + fn
+    has_brier = any(s.brier is not None for s in parts)
+    return SampleScores(
+        count=n,
+        tp=tp,
+        fp=fp,
+        tn=tn,
+        fn=fn,
+        accuracy=_ratio(tp + tn, n),
+        precision=_ratio(tp, tp + fp),
+        recall=_ratio(tp, tp + fn),
+        f1=_ratio(2 * tp, 2 * tp + fp + fn),
+        brier=(brier_sum / n) if has_brier and n > 0 else None,
+        log_loss=(ll_sum / n) if ll_sum is not None and n > 0 else None,
+    )
+
+
+def evaluate(
+    estimate: ContactEstimate,
+    labels: ContactLabels,
+    valid: BoolArray | None = None,
+    params: EvaluationParams | None = None,
+) -> Evaluation:
+    """Score `estimate` against `labels` on the feet both have; `valid` (T,) masks samples out."""
+    prm = params or EvaluationParams()
+    t = np.asarray(estimate.t, dtype=np.float64)
+    n = int(t.size)
+    if labels.contact.shape[0] != n:
+        raise DataError(
+            f"estimate {estimate.name!r} has {n} samples but the ground truth "
+            f"({labels.source}) has {labels.contact.shape[0]}; evaluate on the same clock"
+        )
+    feet = tuple(f for f in estimate.feet if f in labels.feet)
+    if not feet:
+        raise DataError(
+            f"estimate {estimate.name!r} feet {list(estimate.feet)} share none with the "
+            f"ground truth ({labels.source}) feet {list(labels.feet)}; check the foot names"
+        )
+    notes: list[str] = []
+    skipped = [f for f in estimate.feet if f not in labels.feet]
+    if skipped:
+        notes.append(f"no {labels.source} ground truth for {', '.join(skipped)}: not evaluated")
+    base_valid = np.ones(n, dtype=np.bool_) if valid is None else np.asarray(valid, np.bool_)
+    if base_valid.shape != (n,):
+        raise DataError(f"valid mask has shape {base_valid.shape}, expected ({n},)")
+    results: list[_FootResult] = []
+    brier_sum = 0.0
+    ll_sum: float | None = 0.0
+    for foot in feet:
+        i = estimate.feet.index(foot)
+        k = labels.foot_index(foot)
+        v = base_valid.copy()
+        if labels.valid is not None:
+            v &= labels.valid[:, k]
+        p = np.asarray(estimate.probability[:, i], dtype=np.float64)
+        p = np.where(np.isfinite(p), p, 0.5)
+        res = _evaluate_foot(
+            foot,
+            t=t,
+            y=np.asarray(labels.contact[:, k], dtype=np.bool_),
+            c=np.asarray(estimate.contact[:, i], dtype=np.bool_),
+            p=p,
+            valid=v,
+            params=prm,
+        )
+        results.append(res)
+        s = res.evaluation.samples
+        brier_sum += (s.brier or 0.0) * s.count
+        ll_sum = None if ll_sum is None or s.log_loss is None else ll_sum + s.log_loss * s.count
+    if ll_sum is not None and all(r.evaluation.samples.count == 0 for r in results):
+        ll_sum = None
+    td_all = [d for r in results for d in r.td_delays]
+    to_all = [d for r in results for d in r.to_delays]
+    per_foot = tuple(r.evaluation for r in results)
+    td_lab = sum(f.touchdown.labelled for f in per_foot)
+    to_lab = sum(f.takeoff.labelled for f in per_foot)
+    td_stats = delay_stats(td_all)
+    to_stats = delay_stats(to_all)
+    return Evaluation(
+        estimator=estimate.name,
+        truth_source=labels.source,
+        truth_description=labels.description,
+        feet=feet,
+        touchdown=EventScores(td_lab, td_stats, td_lab - td_stats.count),
+        takeoff=EventScores(to_lab, to_stats, to_lab - to_stats.count),
+        failures=sum(f.failures for f in per_foot),
+        missed=sum(f.missed for f in per_foot),
+        stance_phases=sum(f.stance_phases for f in per_foot),
+        samples=_pool_samples([f.samples for f in per_foot], brier_sum, ll_sum),
+        per_foot=per_foot,
+        events=tuple(e for r in results for e in r.events),
+        failure_events=tuple(e for r in results for e in r.failures),
+        missed_phases=tuple(e for r in results for e in r.missed),
+        params=prm,
+        notes=tuple(notes),
+    )

@@ -1,0 +1,244 @@
+"""Evaluation against cases with known answers: shifted estimates, blips, missed stances."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from contactlog.errors import ConfigError, DataError
+from contactlog.estimators.result import ContactEstimate
+from contactlog.evaluate import (
+    EvaluationParams,
+    delay_stats,
+    evaluate,
+    sample_scores,
+)
+from contactlog.groundtruth import ContactLabels, GroundTruthParams
+
+RATE = 400.0
+DT_MS = 1e3 / RATE  # 2.5 ms
+
+
+def _gait(n: int = 800, stances: tuple[tuple[int, int], ...] = ()) -> np.ndarray:
+    c = np.zeros(n, dtype=bool)
+    for a, b in stances or ((100, 250), (350, 500), (600, 750)):
+        c[a:b] = True
+    return c
+
+
+def _labels(c: np.ndarray, feet: tuple[str, ...] = ("LF",)) -> ContactLabels:
+    contact = np.repeat(c[:, None], len(feet), axis=1)
+    t = np.arange(c.size) / RATE
+    return ContactLabels(feet=feet, t=t, contact=contact, source="forces")
+
+
+def _estimate(c: np.ndarray, p: np.ndarray | None = None, name: str = "x") -> ContactEstimate:
+    prob = c.astype(np.float64) if p is None else p
+    return ContactEstimate(
+        name=name,
+        feet=("LF",),
+        t=np.arange(c.size) / RATE,
+        probability=prob[:, None],
+        contact=c[:, None].copy(),
+    )
+
+
+def _shift(c: np.ndarray, k: int) -> np.ndarray:
+    out = np.zeros_like(c)
+    if k >= 0:
+        out[k:] = c[: c.size - k]
+    else:
+        out[:k] = c[-k:]
+    return out
+
+
+@pytest.mark.parametrize("shift", [0, 3, 7, -2])
+def test_shifted_estimate_gives_that_delay_exactly(shift: int) -> None:
+    truth = _gait()
+    ev = evaluate(_estimate(_shift(truth, shift)), _labels(truth))
+    for scores in (ev.touchdown, ev.takeoff):
+        assert scores.labelled == 3
+        assert scores.count == 3
+        assert scores.unmatched == 0
+        assert scores.delay_ms.mean == pytest.approx(shift * DT_MS)
+        assert scores.delay_ms.max == pytest.approx(shift * DT_MS)
+        assert scores.delay_ms.std == pytest.approx(0.0, abs=1e-9)
+    assert ev.failures == 0
+    assert ev.missed == 0
+    assert ev.stance_phases == 3
+    assert ev.samples.fp + ev.samples.fn == 2 * 3 * abs(shift)
+
+
+def test_per_foot_delays_differ_and_pool_overall() -> None:
+    truth = _gait()
+    n = truth.size
+    est = np.stack([_shift(truth, 2), _shift(truth, 6)], axis=1)
+    estimate = ContactEstimate(
+        name="x",
+        feet=("LF", "RF"),
+        t=np.arange(n) / RATE,
+        probability=est.astype(float),
+        contact=est,
+    )
+    ev = evaluate(estimate, _labels(truth, ("LF", "RF")))
+    lf, rf = ev.per_foot
+    assert lf.touchdown.delay_ms.mean == pytest.approx(5.0)
+    assert rf.touchdown.delay_ms.mean == pytest.approx(15.0)
+    assert ev.touchdown.count == 6
+    assert ev.touchdown.delay_ms.mean == pytest.approx(10.0)
+    assert ev.touchdown.delay_ms.median == pytest.approx(10.0)
+    assert ev.touchdown.delay_ms.std == pytest.approx(math.sqrt(6 * 25.0 / 5))
+
+
+def test_a_blip_in_the_air_is_one_failure() -> None:
+    truth = _gait()
+    est = _shift(truth, 3)
+    est[300:305] = True  # in the air phase 250..350, far from the next touch-down
+    ev = evaluate(_estimate(est), _labels(truth))
+    assert ev.failures == 1
+    (fail,) = ev.failure_events
+    assert fail.index == 300
+    assert fail.duration_ms == pytest.approx(5 * DT_MS)
+    assert ev.touchdown.count == 3
+    assert ev.touchdown.delay_ms.mean == pytest.approx(3 * DT_MS)
+    assert ev.missed == 0
+
+
+def test_a_missing_stance_is_one_missed_contact() -> None:
+    truth = _gait()
+    est = _shift(truth, 2)
+    est[350:520] = False
+    ev = evaluate(_estimate(est), _labels(truth))
+    assert ev.missed == 1
+    assert ev.missed_phases[0].start_index == 350
+    assert ev.touchdown.labelled == 3
+    assert ev.touchdown.count == 2
+    assert ev.touchdown.unmatched == 1
+    assert ev.takeoff.unmatched == 1
+    assert ev.failures == 0
+
+
+def test_early_detection_inside_the_window_matches_outside_fails() -> None:
+    truth = _gait()
+    inside = truth.copy()
+    inside[100 - 10 : 100] = True  # 25 ms early, window 50 ms
+    ev = evaluate(_estimate(inside), _labels(truth))
+    assert ev.failures == 0
+    assert ev.touchdown.delay_ms.min == pytest.approx(-25.0)
+    outside = truth.copy()
+    outside[100 - 30 : 100] = True  # 75 ms early: a false contact in the air
+    ev = evaluate(_estimate(outside), _labels(truth))
+    assert ev.failures == 1
+    assert ev.touchdown.unmatched == 1
+    wide = EvaluationParams(window_before_s=0.1)
+    ev = evaluate(_estimate(outside), _labels(truth), params=wide)
+    assert ev.failures == 0
+    assert ev.touchdown.delay_ms.min == pytest.approx(-75.0)
+
+
+def test_window_after_caps_late_matches() -> None:
+    truth = _gait()
+    est = _shift(truth, 20)  # 50 ms late
+    late = EvaluationParams(window_after_s=0.04)
+    ev = evaluate(_estimate(est), _labels(truth), params=late)
+    assert ev.touchdown.count == 0
+    assert ev.touchdown.unmatched == 3
+    assert ev.missed == 0
+
+
+def test_estimate_stuck_in_contact_misses_take_offs_without_failures() -> None:
+    truth = _gait()
+    est = np.zeros_like(truth)
+    est[100:] = True
+    ev = evaluate(_estimate(est), _labels(truth))
+    assert ev.touchdown.count == 1
+    assert ev.takeoff.count == 0
+    assert ev.takeoff.unmatched == 3
+    assert ev.failures == 0
+    assert ev.missed == 0
+
+
+def test_invalid_samples_are_excluded() -> None:
+    truth = _gait()
+    est = _shift(truth, 3)
+    est[300:305] = True
+    valid = np.ones(truth.size, dtype=bool)
+    valid[290:310] = False
+    ev = evaluate(_estimate(est), _labels(truth), valid=valid)
+    assert ev.failures == 0
+    assert ev.samples.count == truth.size - 20
+
+
+def test_sample_scores_known_confusion() -> None:
+    y = np.array([1, 1, 1, 0, 0, 0, 0, 1], dtype=bool)
+    c = np.array([1, 1, 0, 0, 0, 1, 0, 1], dtype=bool)
+    p = np.array([0.9, 0.8, 0.4, 0.1, 0.2, 0.6, 0.0, 1.0])
+    s = sample_scores(y, c, p)
+    assert (s.tp, s.fp, s.tn, s.fn) == (3, 1, 3, 1)
+    assert s.accuracy == pytest.approx(0.75)
+    assert s.precision == pytest.approx(0.75)
+    assert s.recall == pytest.approx(0.75)
+    assert s.f1 == pytest.approx(0.75)
+    want_brier = np.mean((p - y) ** 2)
+    assert s.brier == pytest.approx(want_brier)
+    pc = np.clip(p, 1e-9, 1 - 1e-9)
+    want_ll = -np.mean(y * np.log(pc) + (~y) * np.log(1 - pc))
+    assert s.log_loss == pytest.approx(want_ll)
+
+
+def test_deterministic_estimate_has_brier_but_no_log_loss() -> None:
+    y = np.array([1, 0, 1, 0], dtype=bool)
+    c = np.array([1, 1, 1, 0], dtype=bool)
+    s = sample_scores(y, c, c.astype(float))
+    assert s.brier == pytest.approx(0.25)
+    assert s.log_loss is None
+    none = sample_scores(np.zeros(3, bool), np.zeros(3, bool), None)
+    assert none.precision is None
+    assert none.recall is None
+    assert none.accuracy == 1.0
+
+
+def test_delay_stats_known_values() -> None:
+    s = delay_stats([1.0, 2.0, 3.0, 4.0])
+    assert (s.count, s.mean, s.median, s.max, s.min) == (4, 2.5, 2.5, 4.0, 1.0)
+    assert s.std == pytest.approx(math.sqrt(5.0 / 3.0))
+    assert s.p95 == pytest.approx(3.85)
+    assert delay_stats([]).mean is None
+    assert delay_stats([7.0]).std == 0.0
+
+
+def test_overall_brier_pools_feet() -> None:
+    truth = _gait(stances=((10, 20),), n=40)
+    p = np.where(truth, 0.75, 0.25)
+    ev = evaluate(_estimate(truth, p), _labels(truth))
+    assert ev.samples.brier == pytest.approx(0.0625)
+    assert ev.samples.log_loss == pytest.approx(-math.log(0.75))
+
+
+def test_mismatched_inputs_raise_data_errors() -> None:
+    truth = _gait()
+    with pytest.raises(DataError, match="samples"):
+        evaluate(_estimate(truth[:-1]), _labels(truth))
+    with pytest.raises(DataError, match="share none"):
+        evaluate(_estimate(truth), _labels(truth, ("RH",)))
+
+
+def test_feet_without_labels_are_noted() -> None:
+    truth = _gait()
+    both = np.stack([truth, truth], axis=1)
+    estimate = ContactEstimate(
+        "x", ("LF", "RF"), np.arange(truth.size) / RATE, both.astype(float), both
+    )
+    ev = evaluate(estimate, _labels(truth, ("LF",)))
+    assert ev.feet == ("LF",)
+    assert "RF" in ev.notes[0]
+
+
+def test_evaluation_params_from_config() -> None:
+    gt = GroundTruthParams.from_config({"evaluation": {"window_before_s": 0.02}})
+    assert EvaluationParams.from_ground_truth(gt).window_before_s == 0.02
+    assert EvaluationParams.from_config({}) == EvaluationParams()
+    with pytest.raises(ConfigError, match=r"evaluation\.window"):
+        EvaluationParams.from_config({"evaluation": {"window": 1}})
