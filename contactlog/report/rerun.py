@@ -1,0 +1,663 @@
+"""Rerun recording (.rrd) of an analysis: per-foot series, events, the robot in 3D, a blueprint.
+
+Every series is sent column-wise (`send_columns`), one call per entity, on the timeline
+`TIMELINE`, which is the log's own clock (`RobotState.t`). The entity layout is documented
+in docs/rerun.md; the helpers `series_path` and `event_path` build the same paths.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import rerun as rr
+import rerun.blueprint as rrb
+from numpy.typing import NDArray
+
+from contactlog.errors import ContactlogError, DataError, UsageError
+from contactlog.estimators.result import ContactEstimate
+from contactlog.groundtruth import ContactLabels, events
+from contactlog.io.recording import FootForces
+from contactlog.reconstruct.state import RobotState
+from contactlog.robot.model import RobotModel
+from contactlog.robot.presets import example_robot_data_dir
+
+__all__ = [
+    "EPOCH_THRESHOLD_S",
+    "TIMELINE",
+    "RrdSummary",
+    "event_path",
+    "foot_positions",
+    "joint_transform",
+    "probability_colors",
+    "series_path",
+    "time_column",
+    "write_rrd",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+TIMELINE = "time"
+"""Name of the timeline that carries the log's clock."""
+EPOCH_THRESHOLD_S = 1.0e8
+"""Clocks starting later than this many seconds are Unix time (a timestamp timeline);
+earlier ones are durations from the log's zero (e.g. simulation time)."""
+
+_ROBOT = "robot"
+_TRAIL_S = 2.0
+_AIR_RGB = np.array([70.0, 130.0, 255.0])
+_CONTACT_RGB = np.array([255.0, 80.0, 20.0])
+_NAN_RGB = np.array([128, 128, 128], dtype=np.uint8)
+_XYZ = ("x", "y", "z")
+_TERM_COLORS = {
+    "dynamics": (230, 60, 60),
+    "differential": (60, 200, 90),
+    "kinematics": (80, 140, 255),
+}
+_ESTIMATE_COLORS = ((255, 160, 0), (200, 90, 255), (0, 200, 200), (255, 90, 160))
+
+log = logging.getLogger("contactlog")
+
+
+@dataclass(frozen=True)
+class RrdSummary:
+    """What `write_rrd` wrote."""
+
+    path: Path
+    steps: int
+    """Samples on the timeline (T of the robot state)."""
+    entities: tuple[str, ...]
+    """Every entity path that received temporal data, sorted."""
+    size_bytes: int
+    robot_3d: bool
+    """False if the URDF could not be shown (the series are still written)."""
+
+
+def series_path(foot: str, source: str, signal: str) -> str:
+    """Entity path of a per-foot series, e.g. ("LF_FOOT", "prob", "probability")."""
+    return f"/feet/{foot}/{source}/{signal}"
+
+
+def event_path(foot: str, source: str, kind: str) -> str:
+    """Entity path of a per-foot event marker series; kind is "touch_down" or "take_off"."""
+    return f"/feet/{foot}/events/{source}/{kind}"
+
+
+def time_column(t: FloatArray) -> rr.TimeColumn:
+    """The log clock as a Rerun time column, rounded to integer nanoseconds."""
+    seconds = np.asarray(t, dtype=np.float64)
+    ns = np.round(seconds * 1e9).astype(np.int64)
+    if seconds.size and float(seconds[0]) > EPOCH_THRESHOLD_S:
+        return rr.TimeColumn(TIMELINE, timestamp=ns.astype("datetime64[ns]"))
+    return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]"))
+
+
+def probability_colors(p: FloatArray) -> NDArray[np.uint8]:
+    """(N,) P(contact) -> (N, 3) RGB: blue in the air, orange on the ground, grey if NaN."""
+    prob = np.asarray(p, dtype=np.float64)
+    w = np.clip(np.nan_to_num(prob, nan=0.0), 0.0, 1.0)[:, None]
+    rgb: NDArray[np.uint8] = np.round((1.0 - w) * _AIR_RGB + w * _CONTACT_RGB).astype(np.uint8)
+    rgb[~np.isfinite(prob)] = _NAN_RGB
+    return rgb
+
+
+def write_rrd(
+    path: str | Path,
+    *,
+    robot: RobotModel,
+    state: RobotState,
+    estimates: Sequence[ContactEstimate] = (),
+    labels: ContactLabels | None = None,
+    foot_forces: FootForces | None = None,
+    application_id: str = "contactlog",
+    recording_name: str | None = None,
+) -> RrdSummary:
+    """Write the Rerun recording of one analysis to `path` (a new `.rrd`, renamed into place).
+
+    The foot trajectories are coloured by the first estimate's P(contact). `foot_forces` are
+    on the state's clock (the `Recording`'s), `labels` and each estimate on their own `t`.
+    """
+    target = Path(path)
+    if target.suffix != ".rrd":
+        raise UsageError(f"{target}: a Rerun recording must end in .rrd; e.g. --rerun out.rrd")
+    if not target.parent.is_dir():
+        raise UsageError(f"{target}: folder {target.parent} does not exist; create it first")
+    _check_inputs(robot, state, estimates, labels, foot_forces)
+
+    tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
+    rec = rr.RecordingStream(application_id)
+    rec.set_log_time_enabled(False)
+    rec.set_log_tick_enabled(False)
+    writer = _Writer(rec, state)
+    try:
+        feet = _all_feet(robot, estimates, labels, foot_forces)
+        tree = _load_tree(robot)
+        blueprint = _blueprint(
+            feet, estimates, labels, foot_forces, None if tree is None else tree.name
+        )
+        rec.save(tmp, default_blueprint=blueprint)
+        rec.send_recording_name(recording_name or target.stem)
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _write_robot(writer, robot, tree)
+        _write_trails(writer, robot, estimates, labels)
+        for i, est in enumerate(estimates):
+            _write_estimate(writer, est, _ESTIMATE_COLORS[i % len(_ESTIMATE_COLORS)])
+        if labels is not None:
+            _write_labels(writer, labels)
+        if foot_forces is not None:
+            _write_forces(writer, foot_forces)
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, target)
+    except ContactlogError:
+        _discard(rec, tmp)
+        raise
+    except OSError as err:
+        _discard(rec, tmp)
+        raise DataError(f"{target}: cannot write the recording ({err}); check the path") from err
+    except BaseException:
+        _discard(rec, tmp)
+        raise
+    return RrdSummary(
+        path=target,
+        steps=state.steps,
+        entities=tuple(sorted(writer.entities)),
+        size_bytes=target.stat().st_size,
+        robot_3d=tree is not None,
+    )
+
+
+def _discard(rec: rr.RecordingStream, tmp: Path) -> None:
+    with contextlib.suppress(Exception):
+        rec.disconnect()
+    tmp.unlink(missing_ok=True)
+
+
+class _Writer:
+    """Sends columns on the log clock and remembers which entities got data."""
+
+    def __init__(self, rec: rr.RecordingStream, state: RobotState) -> None:
+        self.rec = rec
+        self.state = state
+        self.t = np.asarray(state.t, dtype=np.float64)
+        self.entities: set[str] = set()
+
+    def send(
+        self, entity: str, columns: rr.ComponentColumnList, t: FloatArray | None = None
+    ) -> None:
+        """Send one entity's columns; `t` defaults to the state's clock."""
+        index = time_column(self.t if t is None else t)
+        self.rec.send_columns(entity, indexes=[index], columns=columns)
+        self.entities.add(entity)
+
+    def scalars(self, entity: str, values: FloatArray, t: FloatArray | None = None) -> None:
+        """(N,) or (N, k) values as one scalar series per column."""
+        v = np.asarray(values, dtype=np.float64)
+        if v.ndim == 1:
+            self.send(entity, rr.Scalars.columns(scalars=v), t)
+        else:
+            lengths = np.full(v.shape[0], v.shape[1], dtype=np.int64)
+            self.send(entity, rr.Scalars.columns(scalars=v.reshape(-1)).partition(lengths), t)
+
+    def style(
+        self,
+        entity: str,
+        names: Sequence[str],
+        colors: Sequence[tuple[int, int, int]],
+        width: float = 1.5,
+    ) -> None:
+        """Static line style (legend names and colours) of a scalar entity."""
+        self.rec.log(
+            entity,
+            rr.SeriesLines(names=list(names), colors=list(colors), widths=[width] * len(names)),
+            static=True,
+        )
+
+
+def _check_rows(what: str, n: int, expected: int, fix: str) -> None:
+    if n != expected:
+        raise DataError(f"{what} has {n} samples but its clock has {expected}; {fix}")
+
+
+def _check_inputs(
+    robot: RobotModel,
+    state: RobotState,
+    estimates: Sequence[ContactEstimate],
+    labels: ContactLabels | None,
+    foot_forces: FootForces | None,
+) -> None:
+    T = state.steps
+    if T == 0:
+        raise DataError("the robot state is empty; nothing to record (check the log's time range)")
+    if state.q.shape != (T, robot.nq):
+        raise DataError(
+            f"robot state q has shape {state.q.shape}, expected ({T}, {robot.nq}) for robot "
+            f"{robot.name}; reconstruct the state with this robot model"
+        )
+    for est in estimates:
+        n = int(est.t.shape[0])
+        F = len(est.feet)
+        fix = f"estimator {est.name!r} must return arrays on its own t"
+        if est.probability.shape != (n, F):
+            raise DataError(
+                f"estimate {est.name!r}: probability has shape "
+                f"{est.probability.shape}, expected ({n}, {F}); {fix}"
+            )
+        _check_rows(f"estimate {est.name!r} contact", int(est.contact.shape[0]), n, fix)
+        for key, arr in est.terms.items():
+            _check_rows(f"estimate {est.name!r} term {key!r}", int(arr.shape[0]), n, fix)
+        for opt_name, opt in (
+            ("transition_from_contact", est.transition_from_contact),
+            ("transition_from_air", est.transition_from_air),
+            ("force", est.force),
+        ):
+            if opt is not None:
+                _check_rows(f"estimate {est.name!r} {opt_name}", int(opt.shape[0]), n, fix)
+    if labels is not None:
+        _check_rows(
+            "ground-truth contact labels",
+            int(labels.contact.shape[0]),
+            int(labels.t.shape[0]),
+            "labels must be on their own t",
+        )
+    if foot_forces is not None:
+        _check_rows(
+            "measured foot forces",
+            int(foot_forces.force.shape[0]),
+            T,
+            "foot forces must be on the recording's clock, like the state",
+        )
+
+
+def _all_feet(
+    robot: RobotModel,
+    estimates: Sequence[ContactEstimate],
+    labels: ContactLabels | None,
+    foot_forces: FootForces | None,
+) -> tuple[str, ...]:
+    feet = list(robot.feet)
+    extra = [f for e in estimates for f in e.feet]
+    extra += list(labels.feet) if labels is not None else []
+    extra += list(foot_forces.feet) if foot_forces is not None else []
+    for foot in extra:
+        if foot not in feet:
+            feet.append(foot)
+    return tuple(feet)
+
+
+# ---------------------------------------------------------------- the robot in 3D
+
+
+@contextlib.contextmanager
+def _package_paths(robot: RobotModel) -> Iterator[None]:
+    """Let Rerun's URDF importer resolve `package://` meshes, for the duration of the block."""
+    ros = [str(p) for p in robot.package_dirs]
+    ament: list[str] = []
+    with contextlib.suppress(ContactlogError):
+        share = example_robot_data_dir().parent.parent
+        ros.append(str(share))
+        ament.append(str(share.parent))
+    saved = {key: os.environ.get(key) for key in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")}
+    for key, extra in (("ROS_PACKAGE_PATH", ros), ("AMENT_PREFIX_PATH", ament)):
+        prev = saved[key]
+        parts = [*extra, *([prev] if prev else [])]
+        if parts:
+            os.environ[key] = os.pathsep.join(parts)
+    try:
+        yield
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+def _load_tree(robot: RobotModel) -> rr.urdf.UrdfTree | None:
+    try:
+        with _package_paths(robot):
+            return rr.urdf.UrdfTree.from_file_path(robot.urdf_path, _ROBOT)
+    except Exception as err:  # rerun raises plain exceptions for URDFs it cannot parse
+        log.warning(
+            "%s: Rerun cannot read this URDF (%s); the recording has no 3D robot",
+            robot.urdf_path,
+            str(err).strip().splitlines()[0] if str(err) else err,
+        )
+        return None
+
+
+def _quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Hamilton product of x, y, z, w quaternions, broadcast over leading axes."""
+    av, aw = a[..., :3], a[..., 3:]
+    bv, bw = b[..., :3], b[..., 3:]
+    w = aw * bw - np.sum(av * bv, axis=-1, keepdims=True)
+    v = aw * bv + bw * av + np.cross(av, bv)
+    return np.concatenate([v, w], axis=-1)
+
+
+def joint_transform(
+    origin_xyz: Sequence[float],
+    origin_rpy: Sequence[float],
+    axis: Sequence[float],
+    joint_type: str,
+    values: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Parent-from-child translation (N, 3) and quaternion x y z w (N, 4) of a URDF joint."""
+    vals = np.asarray(values, dtype=np.float64)
+    n = vals.shape[0]
+    R_o = np.asarray(pin.rpy.rpyToMatrix(np.asarray(origin_rpy, dtype=np.float64)))
+    q_o = np.asarray(pin.Quaternion(R_o).coeffs(), dtype=np.float64)  # x y z w
+    xyz = np.asarray(origin_xyz, dtype=np.float64)
+    ax = np.asarray(axis, dtype=np.float64)
+    ax = ax / np.linalg.norm(ax)
+    if joint_type == "prismatic":
+        translation = xyz[None, :] + vals[:, None] * (R_o @ ax)[None, :]
+        quaternion = np.tile(q_o, (n, 1))
+    else:
+        half = 0.5 * vals[:, None]
+        q_j = np.concatenate([np.sin(half) * ax[None, :], np.cos(half)], axis=1)
+        quaternion = _quat_mul(np.broadcast_to(q_o, (n, 4)), q_j)
+        translation = np.tile(xyz, (n, 1))
+    return translation, quaternion
+
+
+def _joint_values(robot: RobotModel, name: str, q: FloatArray) -> FloatArray | None:
+    model = robot.model
+    if not model.existJointName(name):
+        return None
+    joint = model.joints[model.getJointId(name)]
+    if joint.nq == 1:
+        return np.asarray(q[:, joint.idx_q], dtype=np.float64)
+    if joint.nq == 2:  # unbounded revolute: cos, sin
+        return np.asarray(np.arctan2(q[:, joint.idx_q + 1], q[:, joint.idx_q]), dtype=np.float64)
+    return None
+
+
+def _write_robot(w: _Writer, robot: RobotModel, tree: rr.urdf.UrdfTree | None) -> None:
+    """URDF geometry (static), joint transforms and the world-from-base pose over time."""
+    if tree is None:
+        return
+    with _package_paths(robot):
+        tree.log_urdf_to_recording(w.rec)
+    q = np.asarray(w.state.q, dtype=np.float64)
+    ok = np.isfinite(q).all(axis=1)
+    t = w.t[ok]
+    n = int(t.shape[0])
+    root = tree.root_link().name
+    if robot.base_kind == "floating":
+        # pinocchio's free flyer: x y z, then the base orientation as x y z w (Rerun's order)
+        w.send(
+            f"/{_ROBOT}/base_pose",
+            rr.Transform3D.columns(
+                translation=q[ok, :3].astype(np.float32),
+                quaternion=q[ok, 3:7].astype(np.float32),
+                parent_frame=["tf#/"] * n,
+                child_frame=[root] * n,
+            ),
+            t,
+        )
+    else:
+        w.rec.log(
+            f"/{_ROBOT}/base_pose",
+            rr.Transform3D(parent_frame="tf#/", child_frame=root),
+            static=True,
+        )
+    for joint in tree.joints():
+        if joint.joint_type not in ("revolute", "continuous", "prismatic"):
+            continue
+        values = _joint_values(robot, joint.name, q[ok])
+        if values is None:
+            continue
+        translation, quaternion = joint_transform(
+            joint.origin_xyz, joint.origin_rpy, joint.axis, joint.joint_type, values
+        )
+        w.send(
+            f"/{_ROBOT}/joints/{joint.name}",
+            rr.Transform3D.columns(
+                translation=translation.astype(np.float32),
+                quaternion=quaternion.astype(np.float32),
+                parent_frame=[joint.parent_link] * n,
+                child_frame=[joint.child_link] * n,
+            ),
+            t,
+        )
+
+
+def foot_positions(robot: RobotModel, q: FloatArray) -> FloatArray:
+    """(T, F, 3) world positions of the robot's contact frames (pinocchio forward kinematics)."""
+    model = robot.model
+    data = model.createData()
+    qs = np.asarray(q, dtype=np.float64)
+    out = np.full((qs.shape[0], len(robot.legs), 3), np.nan)
+    frame_ids = [leg.frame_id for leg in robot.legs]
+    for k in np.flatnonzero(np.isfinite(qs).all(axis=1)):
+        pin.forwardKinematics(model, data, qs[k])
+        for i, fid in enumerate(frame_ids):
+            out[k, i] = pin.updateFramePlacement(model, data, fid).translation
+    return out
+
+
+def _trail_probability(
+    foot: str, estimates: Sequence[ContactEstimate], labels: ContactLabels | None, t: FloatArray
+) -> FloatArray:
+    """P(contact) of `foot` on the state clock: first estimate, else labels, else NaN."""
+    for est in estimates[:1]:
+        if foot in est.feet:
+            p = est.probability[:, est.feet.index(foot)]
+            return _on_clock(np.asarray(est.t, dtype=np.float64), p, t)
+    if labels is not None and foot in labels.feet:
+        c = labels.contact[:, labels.feet.index(foot)].astype(np.float64)
+        return _on_clock(np.asarray(labels.t, dtype=np.float64), c, t)
+    return np.full(t.shape[0], np.nan)
+
+
+def _on_clock(src_t: FloatArray, values: FloatArray, t: FloatArray) -> FloatArray:
+    """`values` sampled at `src_t`, taken at `t` (the latest sample at or before; NaN before)."""
+    if src_t.shape == t.shape and np.array_equal(src_t, t):
+        return np.asarray(values, dtype=np.float64)
+    idx = np.searchsorted(src_t, t, side="right") - 1
+    out = np.asarray(values, dtype=np.float64)[np.clip(idx, 0, None)]
+    out[idx < 0] = np.nan
+    return out
+
+
+def _write_trails(
+    w: _Writer,
+    robot: RobotModel,
+    estimates: Sequence[ContactEstimate],
+    labels: ContactLabels | None,
+) -> None:
+    """Foot trajectories in the world, one point per step, coloured by P(contact)."""
+    pos = foot_positions(robot, w.state.q)
+    for i, foot in enumerate(robot.feet):
+        ok = np.isfinite(pos[:, i]).all(axis=1)
+        if not ok.any():
+            continue
+        p = _trail_probability(foot, estimates, labels, w.t)
+        entity = f"/world/feet/{foot}"
+        w.rec.log(entity, rr.Points3D.from_fields(radii=[0.006]), static=True)
+        w.send(
+            entity,
+            rr.Points3D.columns(
+                positions=pos[ok, i].astype(np.float32), colors=probability_colors(p[ok])
+            ),
+            w.t[ok],
+        )
+
+
+# ---------------------------------------------------------------- per-foot series
+
+
+def _write_estimate(w: _Writer, est: ContactEstimate, color: tuple[int, int, int]) -> None:
+    t = np.asarray(est.t, dtype=np.float64)
+    for i, foot in enumerate(est.feet):
+        path = series_path(foot, est.name, "probability")
+        w.style(path, [f"P(contact) {est.name}"], [color], width=2.0)
+        w.scalars(path, est.probability[:, i], t)
+        path = series_path(foot, est.name, "contact")
+        w.style(path, [f"contact {est.name}"], [color], width=1.0)
+        w.scalars(path, est.contact[:, i].astype(np.float64), t)
+        for term, arr in sorted(est.terms.items()):
+            path = series_path(foot, est.name, f"terms/{term}")
+            w.style(path, [f"{term} ({est.name})"], [_TERM_COLORS.get(term, (180, 180, 180))])
+            w.scalars(path, arr[:, i], t)
+        for key, trans, label in (
+            ("from_contact", est.transition_from_contact, "T(F|N)"),
+            ("from_air", est.transition_from_air, "T(N|F)"),
+        ):
+            if trans is not None:
+                path = series_path(foot, est.name, f"transition/{key}")
+                w.style(path, [f"{label} {est.name}"], [(150, 150, 150)], width=1.0)
+                w.scalars(path, trans[:, i], t)
+        if est.force is not None:
+            path = series_path(foot, est.name, "force")
+            w.style(path, [f"{est.name} F{a}" for a in _XYZ], _axis_colors(bright=False))
+            w.scalars(path, est.force[:, i, :], t)
+    _write_events(w, source=est.name, contact=est.contact, t=t, feet=est.feet, color=color)
+
+
+def _write_labels(w: _Writer, labels: ContactLabels) -> None:
+    t = np.asarray(labels.t, dtype=np.float64)
+    for i, foot in enumerate(labels.feet):
+        path = series_path(foot, "truth", "contact")
+        w.style(path, [f"truth ({labels.source})"], [(235, 235, 235)], width=2.5)
+        w.scalars(path, labels.contact[:, i].astype(np.float64), t)
+    _write_events(
+        w, source="truth", contact=labels.contact, t=t, feet=labels.feet, color=(235, 235, 235)
+    )
+
+
+def _write_forces(w: _Writer, forces: FootForces) -> None:
+    for i, foot in enumerate(forces.feet):
+        path = series_path(foot, "measured", "force")
+        w.style(path, [f"measured F{a}" for a in _XYZ], _axis_colors(bright=True), width=2.0)
+        w.scalars(path, forces.force[:, i, :], w.t)
+
+
+def _axis_colors(*, bright: bool) -> list[tuple[int, int, int]]:
+    if bright:
+        return [(255, 90, 90), (90, 230, 90), (110, 160, 255)]
+    return [(170, 60, 60), (60, 150, 60), (70, 100, 170)]
+
+
+def _write_events(
+    w: _Writer,
+    *,
+    source: str,
+    contact: BoolArray,
+    t: FloatArray,
+    feet: tuple[str, ...],
+    color: tuple[int, int, int],
+) -> None:
+    """Touch-down (1) and take-off (0) markers per foot, and the same as text log entries."""
+    for ev in events(np.asarray(contact, dtype=np.bool_), t, feet):
+        for kind, times, value, marker in (
+            ("touch_down", ev.touchdown_t, 1.0, rr.components.MarkerShape.Up),
+            ("take_off", ev.takeoff_t, 0.0, rr.components.MarkerShape.Down),
+        ):
+            if times.size == 0:
+                continue
+            path = event_path(ev.foot, source, kind)
+            w.rec.log(
+                path,
+                rr.SeriesPoints(
+                    names=[f"{kind.replace('_', '-')} {source}"],
+                    colors=[color],
+                    markers=[marker],
+                    marker_sizes=[6.0],
+                ),
+                static=True,
+            )
+            w.scalars(path, np.full(times.shape[0], value), times)
+        texts = [f"{ev.foot} touch-down ({source})"] * ev.touchdown_t.size
+        texts += [f"{ev.foot} take-off ({source})"] * ev.takeoff_t.size
+        if texts:
+            when = np.concatenate([ev.touchdown_t, ev.takeoff_t])
+            order = np.argsort(when, kind="stable")
+            w.send(
+                f"/events/{source}/{ev.foot}",
+                rr.TextLog.columns(text=[texts[k] for k in order], level=["INFO"] * len(texts)),
+                when[order],
+            )
+
+
+# ---------------------------------------------------------------- blueprint
+
+
+def _blueprint(
+    feet: tuple[str, ...],
+    estimates: Sequence[ContactEstimate],
+    labels: ContactLabels | None,
+    foot_forces: FootForces | None,
+    robot_name: str | None,
+) -> rrb.Blueprint:
+    """The 3D view with the event log beside it, and one time-series panel per foot."""
+    trail = rrb.VisibleTimeRanges(
+        timeline=TIMELINE,
+        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-_TRAIL_S),
+        end=rrb.TimeRangeBoundary.cursor_relative(seconds=0.0),
+    )
+    hidden = rrb.EntityBehavior(visible=False)
+    collision = [] if robot_name is None else [f"/{_ROBOT}/{robot_name}/collision_geometries"]
+    window = rrb.VisibleTimeRange(
+        TIMELINE,
+        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-5.0),
+        end=rrb.TimeRangeBoundary.cursor_relative(seconds=5.0),
+    )
+    scene = rrb.Spatial3DView(
+        name="robot",
+        origin="/",
+        contents=["+ /**", "- /feet/**", "- /events/**"],
+        overrides={
+            **{f"/world/feet/{foot}": trail for foot in feet},
+            **{path: hidden for path in collision},
+        },
+    )
+    panels: list[rrb.Container | rrb.View] = []
+    for foot in feet:
+        forces = [
+            series_path(foot, e.name, "force")
+            for e in estimates
+            if e.force is not None and foot in e.feet
+        ]
+        if foot_forces is not None and foot in foot_forces.feet:
+            forces.insert(0, series_path(foot, "measured", "force"))
+        probability = rrb.TimeSeriesView(
+            name=f"{foot}: P(contact), terms, truth, events",
+            origin=f"/feet/{foot}",
+            contents=["+ $origin/**", *(f"- {p}" for p in forces)],
+            time_ranges=window,
+        )
+        if forces:
+            panels.append(
+                rrb.Vertical(
+                    probability,
+                    rrb.TimeSeriesView(
+                        name=f"{foot}: force [N]",
+                        origin=f"/feet/{foot}",
+                        contents=[f"+ {p}" for p in forces],
+                        time_ranges=window,
+                    ),
+                    row_shares=[3.0, 2.0],
+                    name=foot,
+                )
+            )
+        else:
+            panels.append(probability)
+    has_events = bool(estimates) or labels is not None
+    left: rrb.Container | rrb.View = scene
+    if has_events:
+        left = rrb.Vertical(
+            scene, rrb.TextLogView(name="events", origin="/events"), row_shares=[3.0, 1.0]
+        )
+    return rrb.Blueprint(
+        rrb.Horizontal(left, rrb.Grid(*panels, grid_columns=2), column_shares=[2.0, 3.0]),
+        collapse_panels=True,
+    )
