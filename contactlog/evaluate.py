@@ -20,9 +20,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from contactlog.errors import ConfigError, DataError
 from contactlog.estimators.result import ContactEstimate
-from contactlog.groundtruth import ContactLabels, GroundTruthParams, phases
+from contactlog.groundtruth import ContactLabels, GroundTruth, GroundTruthParams, phases
 
 __all__ = [
+    "MATCHING_RULE",
     "DelayStats",
     "Evaluation",
     "EvaluationParams",
@@ -34,6 +35,7 @@ __all__ = [
     "SampleScores",
     "delay_stats",
     "evaluate",
+    "evaluate_all",
     "sample_scores",
 ]
 
@@ -42,6 +44,15 @@ BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 
 EventKind = Literal["touchdown", "takeoff"]
+
+MATCHING_RULE = (
+    "a labelled touch-down (take-off) is matched to the first estimated rising (falling) edge "
+    "in the window from window_before_s before the event (but after the start of the labelled "
+    "phase the event ends) to the end of the labelled phase it begins (or window_after_s after "
+    "the event, if set); delay = t_estimate - t_label. An estimated rising edge in a labelled "
+    "air phase that matches no touch-down is a failure; a labelled stance phase without any "
+    "estimated contact is a missed contact."
+)
 
 
 class EvaluationParams(BaseModel):
@@ -484,3 +495,19 @@ def evaluate(
         params=prm,
         notes=tuple(notes),
     )
+
+
+def evaluate_all(
+    estimates: Sequence[ContactEstimate],
+    truth: GroundTruth,
+    valid: BoolArray | None = None,
+    params: EvaluationParams | None = None,
+) -> dict[str, tuple[Evaluation, ...]]:
+    """Every estimate against every label set, the default ground truth first; {} without any."""
+    if truth.primary is None:
+        return {}
+    order = [truth.primary, *(k for k in truth.labels if k != truth.primary)]
+    return {
+        est.name: tuple(evaluate(est, truth.labels[k], valid, params) for k in order)
+        for est in estimates
+    }

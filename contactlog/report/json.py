@@ -1,0 +1,302 @@
+"""Build, write and load report.json (format: contactlog/report/model.py)."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import ValidationError
+
+from contactlog import __version__
+from contactlog.errors import DataError
+from contactlog.estimators.result import ContactEstimate
+from contactlog.evaluate import (
+    MATCHING_RULE,
+    DelayStats,
+    Evaluation,
+    EvaluationParams,
+    EventScores,
+    FootEvaluation,
+    SampleScores,
+)
+from contactlog.groundtruth import GroundTruth, GroundTruthParams
+from contactlog.report.atomic import atomic_write_bytes
+from contactlog.report.model import (
+    REPORT_FORMAT,
+    REPORT_FORMAT_VERSION,
+    DelayBlock,
+    EstimatorBlock,
+    EvaluationBlock,
+    EventBlock,
+    FootBlock,
+    GroundTruthBlock,
+    LogBlock,
+    Report,
+    SamplesBlock,
+    ScoresBlock,
+    TimingBlock,
+)
+
+__all__ = [
+    "NO_EVALUATION_MESSAGE",
+    "build_report",
+    "load_report",
+    "report_bytes",
+    "write_report",
+]
+
+NO_EVALUATION_MESSAGE = (
+    "no evaluation was possible: the log has no ground truth (no foot forces and no "
+    "simulator contact flags); estimates and figures are written without scores"
+)
+
+
+def _num(x: float | None) -> float | None:
+    """A finite float rounded to 10 significant digits (stable bytes), or None."""
+    if x is None or not math.isfinite(float(x)):
+        return None
+    return float(f"{float(x):.10g}")
+
+
+def _delay(d: DelayStats) -> DelayBlock:
+    return DelayBlock(
+        mean=_num(d.mean),
+        std=_num(d.std),
+        median=_num(d.median),
+        p95=_num(d.p95),
+        max=_num(d.max),
+        min=_num(d.min),
+    )
+
+
+def _event(e: EventScores) -> EventBlock:
+    return EventBlock(
+        count=e.count, labelled=e.labelled, unmatched=e.unmatched, delay_ms=_delay(e.delay_ms)
+    )
+
+
+def _samples(s: SampleScores) -> SamplesBlock:
+    return SamplesBlock(
+        count=s.count,
+        tp=s.tp,
+        fp=s.fp,
+        tn=s.tn,
+        fn=s.fn,
+        accuracy=_num(s.accuracy),
+        precision=_num(s.precision),
+        recall=_num(s.recall),
+        f1=_num(s.f1),
+        brier=_num(s.brier),
+        log_loss=_num(s.log_loss),
+    )
+
+
+def _foot(f: FootEvaluation) -> FootBlock:
+    return FootBlock(
+        touchdown=_event(f.touchdown),
+        takeoff=_event(f.takeoff),
+        failures=f.failures,
+        missed=f.missed,
+        stance_phases=f.stance_phases,
+        samples=_samples(f.samples),
+    )
+
+
+def _scores(ev: Evaluation) -> ScoresBlock:
+    return ScoresBlock(
+        truth=ev.truth_source,
+        truth_description=ev.truth_description,
+        touchdown=_event(ev.touchdown),
+        takeoff=_event(ev.takeoff),
+        failures=ev.failures,
+        missed=ev.missed,
+        stance_phases=ev.stance_phases,
+        samples=_samples(ev.samples),
+        per_foot={f.foot: _foot(f) for f in ev.per_foot},
+    )
+
+
+def _param(v: object) -> float | int | str | bool:
+    if isinstance(v, bool | np.bool_):
+        return bool(v)
+    if isinstance(v, int | np.integer):
+        return int(v)
+    if isinstance(v, float | np.floating):
+        num = _num(float(v))
+        return str(v) if num is None else num
+    return str(v)
+
+
+def _plain(value: Any) -> Any:
+    """Config values as JSON-ready plain data (tuples to lists, paths to str, NaN to None)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, float | np.floating):
+        return _num(float(value))
+    if isinstance(value, bool | int | str | np.bool_ | np.integer) or value is None:
+        return _param(value) if value is not None else None
+    return str(value)
+
+
+def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBlock:
+    notes = list(est.notes)
+    params = {str(k): _param(v) for k, v in est.parameters.items()}
+    if not evals:
+        return EstimatorBlock(
+            evaluated=False,
+            truth=None,
+            feet=list(est.feet),
+            touchdown=None,
+            takeoff=None,
+            failures=None,
+            missed=None,
+            samples=None,
+            per_foot={},
+            against={},
+            parameters=params,
+            notes=notes,
+        )
+    main, *others = evals
+    for ev in evals:
+        notes.extend(n for n in ev.notes if n not in notes)
+    return EstimatorBlock(
+        evaluated=True,
+        truth=main.truth_source,
+        feet=list(est.feet),
+        touchdown=_event(main.touchdown),
+        takeoff=_event(main.takeoff),
+        failures=main.failures,
+        missed=main.missed,
+        samples=_samples(main.samples),
+        per_foot={f.foot: _foot(f) for f in main.per_foot},
+        against={ev.truth_source: _scores(ev) for ev in others},
+        parameters=params,
+        notes=notes,
+    )
+
+
+def build_report(
+    *,
+    log_path: str | Path,
+    duration_s: float,
+    rate_hz: float,
+    steps: int,
+    wall_s: float,
+    estimates: Sequence[ContactEstimate],
+    evaluations: Mapping[str, Sequence[Evaluation]],
+    truth: GroundTruth | None,
+    truth_params: GroundTruthParams | None = None,
+    eval_params: EvaluationParams | None = None,
+    config: Mapping[str, Any] | None = None,
+    notes: Sequence[str] = (),
+    label: str | None = None,
+) -> Report:
+    """Assemble the report; `evaluations[name]` lists that estimate's scores, default truth first.
+
+    Same inputs give the same report except `timing`, which alone uses `wall_s`.
+    """
+    ep = eval_params or EvaluationParams()
+    gp = truth_params or GroundTruthParams()
+    names = [e.name for e in estimates]
+    if len(set(names)) != len(names):
+        raise DataError(f"estimator names repeat in {names}; give each run a distinct name")
+    possible = truth is not None and truth.primary is not None and bool(evaluations)
+    all_notes = list(notes)
+    if truth is not None:
+        all_notes.extend(n for n in truth.notes if n not in all_notes)
+    if not possible and NO_EVALUATION_MESSAGE not in all_notes:
+        all_notes.append(NO_EVALUATION_MESSAGE)
+    gt_sources = {} if truth is None else {k: v.description for k, v in truth.labels.items()}
+    message = (
+        f"evaluated against {truth.primary} ground truth"
+        if possible and truth is not None
+        else NO_EVALUATION_MESSAGE
+    )
+    return Report(
+        format=REPORT_FORMAT,
+        format_version=REPORT_FORMAT_VERSION,
+        contactlog_version=__version__,
+        label=label,
+        log=LogBlock(
+            path=str(log_path),
+            duration_s=_num(duration_s) or 0.0,
+            rate_hz=_num(rate_hz) or 0.0,
+            steps=int(steps),
+        ),
+        timing=TimingBlock(
+            wall_s=_num(wall_s) or 0.0,
+            realtime_factor=_num(duration_s / wall_s) if wall_s > 0 else None,
+        ),
+        ground_truth=GroundTruthBlock(
+            available=truth is not None and truth.primary is not None,
+            default=None if truth is None else truth.primary,
+            sources=gt_sources,
+            parameters=_plain(gp.model_dump(mode="json")),
+            notes=[] if truth is None else list(truth.notes),
+        ),
+        evaluation=EvaluationBlock(
+            possible=possible,
+            message=message,
+            matching_rule=MATCHING_RULE,
+            window_before_s=ep.window_before_s,
+            window_after_s=ep.window_after_s,
+        ),
+        estimators={e.name: _estimator(e, evaluations.get(e.name, ())) for e in estimates},
+        notes=all_notes,
+        config=_plain(dict(config or {})),
+    )
+
+
+def report_bytes(report: Report) -> bytes:
+    """The report as deterministic JSON bytes (2-space indent, trailing newline)."""
+    data = report.model_dump(mode="json")
+    text = json.dumps(data, indent=2, ensure_ascii=False, allow_nan=False)
+    return (text + "\n").encode("utf-8")
+
+
+def write_report(path: str | Path, report: Report) -> Path:
+    """Write report.json atomically; returns the path."""
+    return atomic_write_bytes(path, report_bytes(report))
+
+
+def load_report(path: str | Path) -> Report:
+    """Read a report.json; DataError (one line, naming the file) if corrupt or foreign."""
+    p = Path(path)
+    hint = "give a report.json written by `contactlog analyze`"
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise DataError(f"{p}: no such report file; {hint}") from None
+    except OSError as err:
+        raise DataError(f"{p}: cannot read ({err.strerror}); {hint}") from None
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise DataError(f"{p}: not a text file, so not a contactlog report; {hint}") from None
+    except json.JSONDecodeError as err:
+        raise DataError(
+            f"{p}: corrupt JSON at line {err.lineno} column {err.colno} ({err.msg}); {hint}"
+        ) from None
+    if not isinstance(data, dict) or data.get("format") != REPORT_FORMAT:
+        raise DataError(f'{p}: not a contactlog report (no "format": "{REPORT_FORMAT}"); {hint}')
+    version = data.get("format_version")
+    if version != REPORT_FORMAT_VERSION:
+        raise DataError(
+            f"{p}: report format version {version!r}, this contactlog "
+            f"({__version__}) reads version {REPORT_FORMAT_VERSION}; re-run `contactlog analyze`"
+        )
+    try:
+        return Report.model_validate(data)
+    except ValidationError as err:
+        first = err.errors()[0]
+        where = ".".join(str(x) for x in first["loc"])
+        raise DataError(
+            f"{p}: invalid contactlog report at {where}: {first['msg']} "
+            f"({err.error_count()} problem(s)); {hint}"
+        ) from None

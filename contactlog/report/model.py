@@ -1,0 +1,165 @@
+"""The report.json format as pydantic models; schemas/report.schema.json is generated from it."""
+
+from __future__ import annotations
+
+from typing import Any, Final, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+__all__ = [
+    "REPORT_FORMAT",
+    "REPORT_FORMAT_VERSION",
+    "DelayBlock",
+    "EstimatorBlock",
+    "EvaluationBlock",
+    "EventBlock",
+    "FootBlock",
+    "GroundTruthBlock",
+    "LogBlock",
+    "Report",
+    "SamplesBlock",
+    "ScoresBlock",
+    "TimingBlock",
+]
+
+REPORT_FORMAT: Final = "contactlog-report"
+REPORT_FORMAT_VERSION: Final = 1
+
+Number = float | None
+ParamValue = float | int | str | bool
+
+
+class _Block(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class DelayBlock(_Block):
+    """Delays in ms, estimate minus label (negative = early); null when nothing matched."""
+
+    mean: Number
+    std: Number = Field(description="sample standard deviation (ddof 1), 0 for one delay")
+    median: Number
+    p95: Number = Field(description="95th percentile, linear interpolation")
+    max: Number
+    min: Number
+
+
+class EventBlock(_Block):
+    """Touch-down or take-off matching."""
+
+    count: int = Field(ge=0, description="labelled events matched by an estimated edge")
+    labelled: int = Field(ge=0, description="labelled events considered")
+    unmatched: int = Field(ge=0, description="labelled events without an edge in the window")
+    delay_ms: DelayBlock
+
+
+class SamplesBlock(_Block):
+    """Per-sample scores over valid samples."""
+
+    count: int = Field(ge=0)
+    tp: int = Field(ge=0)
+    fp: int = Field(ge=0)
+    tn: int = Field(ge=0)
+    fn: int = Field(ge=0)
+    accuracy: Number
+    precision: Number
+    recall: Number
+    f1: Number
+    brier: Number
+    log_loss: Number = Field(description="null for deterministic (0/1) estimates")
+
+
+class FootBlock(_Block):
+    """Scores of one foot."""
+
+    touchdown: EventBlock
+    takeoff: EventBlock
+    failures: int = Field(ge=0, description="false contact detections in labelled air phases")
+    missed: int = Field(ge=0, description="labelled stance phases without estimated contact")
+    stance_phases: int = Field(ge=0)
+    samples: SamplesBlock
+
+
+class ScoresBlock(_Block):
+    """An estimate against one ground-truth source."""
+
+    truth: str
+    truth_description: str
+    touchdown: EventBlock
+    takeoff: EventBlock
+    failures: int = Field(ge=0)
+    missed: int = Field(ge=0)
+    stance_phases: int = Field(ge=0)
+    samples: SamplesBlock
+    per_foot: dict[str, FootBlock]
+
+
+class EstimatorBlock(_Block):
+    """One estimator: scores against the default ground truth (null without one), and more."""
+
+    evaluated: bool
+    truth: str | None = Field(description="ground-truth source of the scores here")
+    feet: list[str]
+    touchdown: EventBlock | None
+    takeoff: EventBlock | None
+    failures: int | None
+    missed: int | None
+    samples: SamplesBlock | None
+    per_foot: dict[str, FootBlock]
+    against: dict[str, ScoresBlock] = Field(
+        description="the same scores against the other ground-truth sources"
+    )
+    parameters: dict[str, ParamValue]
+    notes: list[str]
+
+
+class LogBlock(_Block):
+    """The analysed log."""
+
+    path: str
+    duration_s: float = Field(ge=0.0)
+    rate_hz: float = Field(ge=0.0)
+    steps: int = Field(ge=0)
+
+
+class TimingBlock(_Block):
+    """The only part of the report that depends on the wall clock."""
+
+    wall_s: float = Field(ge=0.0)
+    realtime_factor: Number = Field(description="log duration / wall time; > 1 is faster")
+
+
+class GroundTruthBlock(_Block):
+    """Where the labels came from."""
+
+    available: bool
+    default: str | None = Field(description="source of the default ground truth")
+    sources: dict[str, str] = Field(description="source -> how its labels were made")
+    parameters: dict[str, Any]
+    notes: list[str]
+
+
+class EvaluationBlock(_Block):
+    """Whether an evaluation was possible, and the matching rule used."""
+
+    possible: bool
+    message: str
+    matching_rule: str
+    window_before_s: float
+    window_after_s: float | None
+
+
+class Report(_Block):
+    """A contactlog analysis report (report.json)."""
+
+    format: Literal["contactlog-report"]
+    format_version: Literal[1]
+    contactlog_version: str
+    label: str | None = Field(description="a run label for comparison tables")
+    log: LogBlock
+    timing: TimingBlock
+    ground_truth: GroundTruthBlock
+    evaluation: EvaluationBlock
+    estimators: dict[str, EstimatorBlock]
+    notes: list[str]
+    config: dict[str, Any] = Field(description="the configuration the run used")
