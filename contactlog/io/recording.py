@@ -86,6 +86,8 @@ class Recording:
     sources: Mapping[str, str] = field(default_factory=dict)
     """Signal name -> where it came from, e.g. `"joint_position": "/joint_states (JointState)"`."""
     warnings: tuple[str, ...] = ()
+    start_time_ns: int = 0
+    """Absolute time (ns, on the chosen clock) of `t == 0`: the first joint-state sample."""
 
     @property
     def steps(self) -> int:

@@ -1,0 +1,284 @@
+"""Log sources: MCAP through rerun's Rust reader, everything else through rosbags' AnyReader."""
+
+from __future__ import annotations
+
+import logging
+from abc import ABC, abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+from numpy.typing import NDArray
+
+from contactlog.errors import DataError
+from contactlog.io.adapters import Adapter
+from contactlog.io.columns import (
+    Column,
+    ObjectExtractor,
+    Strings,
+    concat_columns,
+    extract_arrow,
+)
+from contactlog.io.discover import LogFormat, detect_format
+
+__all__ = ["LogSource", "McapSource", "RosbagsSource", "TopicInfo", "open_log"]
+
+log = logging.getLogger("contactlog")
+
+_RE2_SPECIAL = set("\\.+*?()|[]{}^$")
+
+
+def _anchored(topic: str) -> str:
+    """An RE2 pattern that matches exactly `topic`."""
+    return "^" + "".join("\\" + c if c in _RE2_SPECIAL else c for c in topic) + "$"
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic of a log: its message type and message count (-1 when unknown)."""
+
+    topic: str
+    msgtype: str
+    count: int
+
+
+class LogSource(ABC):
+    """A readable log: its topics, bulk field extraction, per-topic log times."""
+
+    path: Path
+    format: LogFormat
+    warnings: list[str]
+
+    @abstractmethod
+    def topics(self) -> dict[str, TopicInfo]:
+        """Topic name -> info."""
+
+    @abstractmethod
+    def extract(self, requests: Mapping[str, Adapter]) -> dict[str, dict[str, Column]]:
+        """For each requested topic, the adapter's fields plus `log_time` (ns), message order."""
+
+    @abstractmethod
+    def log_times(self) -> dict[str, NDArray[np.int64]]:
+        """Topic -> receive times (ns) of its messages, without decoding them."""
+
+
+def _sort_rows(cols: dict[str, Column]) -> dict[str, Column]:
+    """Rows in log-time order (stable)."""
+    log_time = np.asarray(cols["log_time"], dtype=np.int64)
+    if log_time.size < 2 or np.all(log_time[1:] >= log_time[:-1]):
+        return cols
+    order = np.argsort(log_time, kind="stable")
+    out: dict[str, Column] = {}
+    for key, col in cols.items():
+        out[key] = col.take(order) if isinstance(col, Strings) else col[order]
+    return out
+
+
+class McapSource(LogSource):
+    """MCAP files read with `rerun.chunk.McapReader` (ros2_reflection decoder, Arrow columns)."""
+
+    def __init__(self, path: Path, files: list[Path] | None = None) -> None:
+        self.path = path
+        self.format = "mcap" if files is None else "ros2"
+        self.files = files if files is not None else [path]
+        self.warnings = []
+        self.recover: dict[Path, bool] = {}
+        self._topics: dict[str, TopicInfo] = {}
+        for file in self.files:
+            self._open_info(file)
+
+    def _reader(self, file: Path, decoders: list[str], topics: list[str] | None = None) -> Any:
+        import rerun.chunk as rrc
+
+        include = [_anchored(t) for t in topics] if topics is not None else None
+        return rrc.McapReader(
+            file,
+            decoders=decoders,
+            include_topic_regex=include,
+            recover=self.recover.get(file, False),
+        )
+
+    def _open_info(self, file: Path) -> None:
+        import rerun.chunk as rrc
+
+        try:
+            info = rrc.McapReader(file).info()
+            self.recover[file] = False
+        except Exception:  # rerun raises plain ValueError/OSError variants
+            try:
+                info = rrc.McapReader(file, recover=True).info()
+            except Exception as err:
+                first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+                raise DataError(
+                    f"{file}: cannot read this MCAP file ({first}); it is corrupt"
+                ) from None
+            self.recover[file] = True
+            msg = (
+                f"{file}: MCAP summary missing or invalid (crashed recorder?); read "
+                f"{info.message_count or 0} messages up to the truncation"
+            )
+            self.warnings.append(msg)
+            log.warning(msg)
+        for ch in info.channels:
+            msgtype = ch.schema.name if ch.schema is not None else "?"
+            count = int(ch.message_count) if ch.message_count is not None else -1
+            old = self._topics.get(ch.topic)
+            if old is not None and old.count >= 0 and count >= 0:
+                count += old.count
+            self._topics[ch.topic] = TopicInfo(ch.topic, msgtype, count)
+
+    def topics(self) -> dict[str, TopicInfo]:
+        """Topic name -> info."""
+        return dict(self._topics)
+
+    def extract(self, requests: Mapping[str, Adapter]) -> dict[str, dict[str, Column]]:
+        """One streaming pass per file; every chunk is converted to numpy at once."""
+        blocks: dict[str, list[dict[str, Column]]] = {t: [] for t in requests}
+        for file in self.files:
+            reader = self._reader(file, ["ros2_reflection"], list(requests))
+            try:
+                for chunk in reader.stream():
+                    topic = chunk.entity_path
+                    if topic not in requests:
+                        continue
+                    block = self._chunk_columns(chunk.to_record_batch(), requests[topic], topic)
+                    if block is not None:
+                        blocks[topic].append(block)
+            except DataError:
+                raise
+            except Exception as err:
+                first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+                raise DataError(
+                    f"{file}: reading failed ({first}); the file may be corrupt"
+                ) from None
+        return {t: _sort_rows(concat_columns(b)) for t, b in blocks.items() if b}
+
+    def _chunk_columns(
+        self, batch: pa.RecordBatch, adapter: Adapter, topic: str
+    ) -> dict[str, Column] | None:
+        names = [n for n in batch.schema.names if n.endswith(":message")]
+        if not names or "message_log_time" not in batch.schema.names:
+            return None
+        column = batch.column(names[0])
+        log_time = np.asarray(
+            batch.column("message_log_time").cast(pa.int64()).to_numpy(zero_copy_only=False),
+            dtype=np.int64,
+        )
+        lengths = np.asarray(pc.list_value_length(column).fill_null(0).to_numpy(), dtype=np.int64)
+        messages = column.flatten()
+        log_time = np.repeat(log_time, lengths)
+        if adapter.explode is not None:
+            items = messages.field(adapter.explode)
+            counts = np.asarray(pc.list_value_length(items).fill_null(0).to_numpy(), dtype=np.int64)
+            messages = items.flatten()
+            log_time = np.repeat(log_time, counts)
+        try:
+            block = extract_arrow(messages, adapter.fields)
+        except KeyError as err:
+            raise DataError(
+                f"{self.path}: topic {topic}: message has no field {err.args[0]!r}; "
+                "the message definition does not match its type name"
+            ) from None
+        block["log_time"] = log_time
+        return block
+
+    def log_times(self) -> dict[str, NDArray[np.int64]]:
+        """Receive times per topic (raw decoder: nothing is deserialized)."""
+        parts: dict[str, list[NDArray[np.int64]]] = {}
+        for file in self.files:
+            for chunk in self._reader(file, ["raw"]).stream():
+                batch = chunk.to_record_batch()
+                if "message_log_time" not in batch.schema.names:
+                    continue
+                times = (
+                    batch.column("message_log_time").cast(pa.int64()).to_numpy(zero_copy_only=False)
+                )
+                parts.setdefault(chunk.entity_path, []).append(np.asarray(times, dtype=np.int64))
+        return {t: np.sort(np.concatenate(p)) for t, p in parts.items()}
+
+
+class RosbagsSource(LogSource):
+    """ROS 1 bags and ROS 2 bag folders through rosbags' AnyReader (per-message deserialize)."""
+
+    def __init__(self, path: Path, fmt: LogFormat) -> None:
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+
+        self.path = path
+        self.format = fmt
+        self.warnings = []
+        store = Stores.ROS1_NOETIC if fmt == "ros1" else Stores.ROS2_HUMBLE
+        try:
+            self.reader = AnyReader([path], default_typestore=get_typestore(store))
+            self.reader.open()
+        except Exception as err:
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            raise DataError(
+                f"{path}: cannot open this bag ({first}); it is corrupt or truncated"
+            ) from None
+
+    def topics(self) -> dict[str, TopicInfo]:
+        """Topic name -> info."""
+        return {
+            name: TopicInfo(name, info.msgtype or "?", int(info.msgcount))
+            for name, info in self.reader.topics.items()
+        }
+
+    def extract(self, requests: Mapping[str, Adapter]) -> dict[str, dict[str, Column]]:
+        """One pass over the bag; messages are deserialized and dropped one at a time."""
+        extractors = {t: ObjectExtractor(a.fields) for t, a in requests.items()}
+        times: dict[str, list[int]] = {t: [] for t in requests}
+        conns = [c for c in self.reader.connections if c.topic in requests]
+        try:
+            for conn, stamp, raw in self.reader.messages(connections=conns):
+                msg = self.reader.deserialize(raw, conn.msgtype)
+                adapter = requests[conn.topic]
+                items = getattr(msg, adapter.explode) if adapter.explode else (msg,)
+                for item in items:
+                    extractors[conn.topic].add(item)
+                    times[conn.topic].append(stamp)
+        except KeyError as err:
+            raise DataError(
+                f"{self.path}: a message has no field {err.args[0]!r}; the message definition "
+                "does not match its type name"
+            ) from None
+        except Exception as err:
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            raise DataError(
+                f"{self.path}: reading failed ({first}); the bag may be corrupt"
+            ) from None
+        out: dict[str, dict[str, Column]] = {}
+        for topic, ex in extractors.items():
+            if ex.count == 0:
+                continue
+            cols = ex.result()
+            cols["log_time"] = np.asarray(times[topic], dtype=np.int64)
+            out[topic] = _sort_rows(cols)
+        return out
+
+    def log_times(self) -> dict[str, NDArray[np.int64]]:
+        """Receive times per topic (no deserialization)."""
+        parts: dict[str, list[int]] = {}
+        for conn, stamp, _raw in self.reader.messages():
+            parts.setdefault(conn.topic, []).append(stamp)
+        return {t: np.sort(np.asarray(p, dtype=np.int64)) for t, p in parts.items()}
+
+
+def open_log(path: Path | str) -> LogSource:
+    """Open a log of any supported kind (not CSV) for reading."""
+    path = Path(path)
+    fmt = detect_format(path)
+    if fmt == "mcap":
+        return McapSource(path)
+    if fmt == "ros2":
+        mcaps = sorted(path.glob("*.mcap"))
+        if mcaps:
+            return McapSource(path, mcaps)
+        return RosbagsSource(path, fmt)
+    if fmt == "ros1":
+        return RosbagsSource(path, fmt)
+    raise DataError(f"{path}: CSV tables are read with read_recording, not open_log")

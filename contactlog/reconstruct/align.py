@@ -1,0 +1,176 @@
+"""Clock alignment: stamp cleaning, resampling (linear, slerp, hold), gaps and NaN runs."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from contactlog.errors import DataError
+from contactlog.reconstruct.quat import slerp
+
+__all__ = [
+    "AlignedSignal",
+    "CleanStamps",
+    "align_signal",
+    "bad_rows",
+    "clean_stamps",
+    "gap_invalid",
+    "hold",
+    "interp_linear",
+    "reference_invalid",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass(frozen=True)
+class CleanStamps:
+    """Indices that put one topic's messages in strictly increasing stamp order."""
+
+    order: NDArray[np.intp]
+    t: FloatArray
+    """(N,) seconds relative to the recording start, strictly increasing."""
+    out_of_order: int
+    duplicates: int
+
+
+def clean_stamps(
+    stamp_ns: NDArray[np.int64], t0_ns: int, label: str, max_backwards_s: float
+) -> CleanStamps:
+    """Sort stamps, drop duplicates (first kept), refuse large backward jumps."""
+    if stamp_ns.size == 0:
+        raise DataError(f"{label}: no messages; check the topic or the time range")
+    step = np.diff(stamp_ns)
+    back = np.flatnonzero(step < -max_backwards_s * 1e9)
+    if back.size:
+        i = int(back[0])
+        raise DataError(
+            f"{label}: time goes backwards by {-step[i] / 1e9:.3f} s at message {i + 1} "
+            "(clock reset?); cut the log with time.start/time.end, use `clock: log`, or raise "
+            "alignment.max_backwards_s"
+        )
+    out_of_order = int(np.count_nonzero(step < 0))
+    order = np.argsort(stamp_ns, kind="stable")
+    sorted_ns = stamp_ns[order]
+    keep = np.concatenate([[True], np.diff(sorted_ns) > 0])
+    duplicates = int(np.count_nonzero(~keep))
+    order = order[keep]
+    t = (stamp_ns[order] - t0_ns).astype(np.float64) / 1e9
+    return CleanStamps(order.astype(np.intp), t, out_of_order, duplicates)
+
+
+def interp_linear(t_src: FloatArray, x: FloatArray, t_ref: FloatArray) -> FloatArray:
+    """Linear interpolation of rows `x` (N, ...) at `t_ref`; ends are held."""
+    n = t_src.shape[0]
+    if n == 1:
+        return np.repeat(x, t_ref.shape[0], axis=0)
+    idx = np.clip(np.searchsorted(t_src, t_ref, side="right") - 1, 0, n - 2)
+    t0, t1 = t_src[idx], t_src[idx + 1]
+    s = np.clip((t_ref - t0) / (t1 - t0), 0.0, 1.0)
+    s = s.reshape((-1,) + (1,) * (x.ndim - 1))
+    return np.asarray(x[idx] * (1.0 - s) + x[idx + 1] * s, dtype=np.float64)
+
+
+def hold(t_src: FloatArray, x: FloatArray, t_ref: FloatArray) -> FloatArray:
+    """Zero-order hold: the last sample at or before each `t_ref` (the first before the start)."""
+    idx = np.clip(np.searchsorted(t_src, t_ref, side="right") - 1, 0, t_src.shape[0] - 1)
+    return np.asarray(x[idx], dtype=np.float64)
+
+
+def bad_rows(values: Mapping[str, FloatArray]) -> BoolArray:
+    """Rows where any value is NaN or infinite."""
+    bad: BoolArray | None = None
+    for arr in values.values():
+        flat = arr.reshape(arr.shape[0], -1)
+        rows: BoolArray = np.asarray(~np.isfinite(flat).all(axis=1))
+        bad = rows if bad is None else bad | rows
+    return bad if bad is not None else np.zeros(0, dtype=bool)
+
+
+def gap_invalid(t_src: FloatArray, t_ref: FloatArray, gap_factor: float) -> BoolArray:
+    """Reference samples outside the source's time span or inside one of its gaps."""
+    invalid = (t_ref < t_src[0]) | (t_ref > t_src[-1])
+    if t_src.size < 3:
+        return np.asarray(invalid)
+    step = np.diff(t_src)
+    limit = gap_factor * float(np.median(step))
+    for i in np.flatnonzero(step > limit):
+        invalid |= (t_ref > t_src[i]) & (t_ref < t_src[i + 1])
+    return np.asarray(invalid)
+
+
+def reference_invalid(t: FloatArray, gap_factor: float, settle: int = 3) -> tuple[BoolArray, int]:
+    """On the reference clock: the `settle` samples after each gap (differentiators restart)."""
+    invalid = np.zeros(t.shape[0], dtype=bool)
+    if t.size < 3:
+        return invalid, 0
+    step = np.diff(t)
+    gaps = np.flatnonzero(step > gap_factor * float(np.median(step)))
+    for i in gaps:
+        invalid[i + 1 : i + 1 + settle] = True
+    return invalid, int(gaps.size)
+
+
+@dataclass(frozen=True)
+class AlignedSignal:
+    """One signal on the reference clock, with the samples it makes invalid."""
+
+    values: dict[str, FloatArray]
+    invalid: BoolArray
+    warnings: tuple[str, ...]
+
+
+def align_signal(
+    label: str,
+    stamp_ns: NDArray[np.int64],
+    values: Mapping[str, FloatArray],
+    t_ref: FloatArray,
+    t0_ns: int,
+    *,
+    quaternions: tuple[str, ...] = (),
+    held: tuple[str, ...] = (),
+    gap_factor: float = 3.0,
+    max_bad_fraction: float = 0.05,
+    max_backwards_s: float = 0.5,
+) -> AlignedSignal:
+    """Clean one signal's stamps, drop NaN/inf rows, resample it on `t_ref`, flag gaps."""
+    warnings: list[str] = []
+    clean = clean_stamps(stamp_ns, t0_ns, label, max_backwards_s)
+    if clean.out_of_order:
+        warnings.append(f"{label}: {clean.out_of_order} out-of-order stamps were re-sorted")
+    if clean.duplicates:
+        warnings.append(f"{label}: {clean.duplicates} duplicated stamps were dropped")
+    vals = {k: np.asarray(v, dtype=np.float64)[clean.order] for k, v in values.items()}
+    bad = bad_rows(vals)
+    n_bad = int(bad.sum())
+    if n_bad:
+        frac = n_bad / bad.size
+        runs = int(np.count_nonzero(np.diff(np.concatenate([[0], bad.astype(np.int8)])) == 1))
+        if frac > max_bad_fraction or n_bad == bad.size:
+            raise DataError(
+                f"{label}: {frac:.1%} of the samples are NaN or inf ({n_bad} in {runs} runs), "
+                f"more than alignment.max_bad_fraction={max_bad_fraction}; clean the log or "
+                "raise the limit"
+            )
+        warnings.append(f"{label}: {n_bad} NaN/inf samples in {runs} runs excluded")
+    good = ~bad
+    t_good = clean.t[good]
+    out: dict[str, FloatArray] = {}
+    for key, raw in vals.items():
+        arr = raw[good]
+        if key in quaternions:
+            out[key] = slerp(t_good, arr, t_ref)
+        elif key in held:
+            out[key] = hold(t_good, arr, t_ref)
+        else:
+            out[key] = interp_linear(t_good, arr, t_ref)
+    invalid = gap_invalid(t_good, t_ref, gap_factor)
+    if n_bad:
+        idx = np.clip(np.searchsorted(clean.t, t_ref), 0, clean.t.size - 1)
+        prev = np.clip(idx - 1, 0, clean.t.size - 1)
+        invalid |= bad[idx] | bad[prev]
+    return AlignedSignal(out, np.asarray(invalid), tuple(warnings))

@@ -1,0 +1,73 @@
+"""Numerical differentiation: causal (backward difference + Butterworth) or zero-phase."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import signal
+
+__all__ = ["Differentiator", "differentiate", "lowpass"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Differentiator:
+    """A differentiator: causal or zero-phase, with a 2nd-order Butterworth low-pass."""
+
+    causal: bool = True
+    cutoff_hz: float = 40.0
+
+    def delay_s(self, dt: float) -> float:
+        """Low-frequency delay: sqrt(2)/(2 pi f_c) for the filter plus dt/2 for the difference."""
+        if not self.causal:
+            return 0.0
+        return float(np.sqrt(2.0) / (2.0 * np.pi * self.effective_cutoff(dt)) + dt / 2.0)
+
+    def effective_cutoff(self, dt: float) -> float:
+        """The cut-off, clipped below Nyquist."""
+        return float(min(self.cutoff_hz, 0.45 / dt))
+
+    def describe(self, dt: float) -> str:
+        """One line for the report."""
+        fc = self.effective_cutoff(dt)
+        if self.causal:
+            return (
+                f"causal backward difference + 2nd-order Butterworth {fc:.0f} Hz, "
+                f"delay {self.delay_s(dt) * 1e3:.1f} ms"
+            )
+        return f"zero-phase central difference + forward-backward Butterworth {fc:.0f} Hz"
+
+
+def lowpass(x: FloatArray, dt: float, cutoff_hz: float, causal: bool) -> FloatArray:
+    """2nd-order Butterworth along axis 0, started at rest on the first sample."""
+    if x.shape[0] < 2:
+        return np.array(x, dtype=np.float64)
+    fc = min(cutoff_hz, 0.45 / dt)
+    b, a = signal.butter(2, fc * 2.0 * dt)
+    if not causal:
+        if x.shape[0] <= 9:
+            return np.array(x, dtype=np.float64)
+        return np.asarray(signal.filtfilt(b, a, x, axis=0), dtype=np.float64)
+    zi = signal.lfilter_zi(b, a)
+    shape = (zi.shape[0],) + (1,) * (x.ndim - 1)
+    y, _ = signal.lfilter(b, a, x, axis=0, zi=zi.reshape(shape) * x[:1])
+    return np.asarray(y, dtype=np.float64)
+
+
+def differentiate(t: FloatArray, x: FloatArray, diff: Differentiator) -> FloatArray:
+    """d x / d t along axis 0 on (possibly uneven) stamps `t`."""
+    n = x.shape[0]
+    if n < 2:
+        return np.zeros_like(x, dtype=np.float64)
+    dt = float(np.median(np.diff(t)))
+    shape = (-1,) + (1,) * (x.ndim - 1)
+    if diff.causal:
+        d = np.empty_like(x, dtype=np.float64)
+        d[1:] = np.diff(x, axis=0) / np.diff(t).reshape(shape)
+        d[0] = d[1]
+    else:
+        d = np.asarray(np.gradient(x, t, axis=0), dtype=np.float64)
+    return lowpass(d, dt, diff.cutoff_hz, diff.causal)
