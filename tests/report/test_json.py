@@ -79,7 +79,11 @@ def test_report_is_valid_against_the_schema(case: Any) -> None:
     assert set(td) >= {"count", "delay_ms"}
     assert set(td["delay_ms"]) >= {"mean", "std", "median", "p95", "max"}
     assert set(data["estimators"]["prob"]["samples"]) >= {
-        "accuracy", "precision", "recall", "f1", "brier",
+        "accuracy",
+        "precision",
+        "recall",
+        "f1",
+        "brier",
     }
     broken = dict(data, log={"path": "x"})
     with pytest.raises(jsonschema.ValidationError):
