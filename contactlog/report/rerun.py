@@ -32,6 +32,7 @@ __all__ = [
     "EPOCH_THRESHOLD_S",
     "TIMELINE",
     "RrdSummary",
+    "clock_ns",
     "event_path",
     "foot_positions",
     "joint_transform",
@@ -90,10 +91,21 @@ def event_path(foot: str, source: str, kind: str) -> str:
     return f"/feet/{foot}/events/{source}/{kind}"
 
 
-def time_column(t: FloatArray) -> rr.TimeColumn:
-    """The log clock as a Rerun time column, rounded to integer nanoseconds."""
+def clock_ns(t: FloatArray) -> NDArray[np.int64]:
+    """Seconds -> integer nanoseconds, whole and fractional seconds converted apart (exact to
+    the float's own resolution, also for Unix times)."""
     seconds = np.asarray(t, dtype=np.float64)
-    ns = np.round(seconds * 1e9).astype(np.int64)
+    whole = np.floor(seconds)
+    ns: NDArray[np.int64] = whole.astype(np.int64) * 1_000_000_000 + np.round(
+        (seconds - whole) * 1e9
+    ).astype(np.int64)
+    return ns
+
+
+def time_column(t: FloatArray) -> rr.TimeColumn:
+    """The log clock as a Rerun time column in integer nanoseconds (`clock_ns`)."""
+    seconds = np.asarray(t, dtype=np.float64)
+    ns = clock_ns(seconds)
     if seconds.size and float(seconds[0]) > EPOCH_THRESHOLD_S:
         return rr.TimeColumn(TIMELINE, timestamp=ns.astype("datetime64[ns]"))
     return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]"))
