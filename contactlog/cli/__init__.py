@@ -9,6 +9,7 @@ import typer
 from contactlog import __version__
 from contactlog.cli._common import configure_logging
 from contactlog.cli.robots import robots
+from contactlog.cli.simulate import simulate
 from contactlog.cli.view import view
 
 __all__ = ["app", "main"]
@@ -49,6 +50,7 @@ def _global(
 
 
 app.command("robots")(robots)
+app.command("simulate")(simulate)
 app.command("view")(view)
 
 

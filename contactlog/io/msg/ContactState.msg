@@ -1,0 +1,4 @@
+std_msgs/Header header
+string[] feet
+bool[] contact
+float64[] normal_force
