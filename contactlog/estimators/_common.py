@@ -1,0 +1,128 @@
+"""Helpers every estimator shares: small batched linear algebra, noise vectors, hysteresis."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from contactlog.errors import DataError
+from contactlog.robot.model import RobotModel
+
+__all__ = [
+    "LOG_2PI",
+    "coordinate_sigmas",
+    "gaussian_logpdf",
+    "generalized_torque",
+    "schmitt_trigger",
+    "spd_inverse",
+    "step_durations",
+    "unit_axis",
+]
+
+FloatArray = NDArray[np.float64]
+LOG_2PI = math.log(2.0 * math.pi)
+
+
+def spd_inverse(A: FloatArray) -> FloatArray:
+    """Inverse of a stack `(..., n, n)` of symmetric positive definite matrices (Cholesky)."""
+    L = np.linalg.cholesky(A)
+    n = A.shape[-1]
+    X = np.zeros_like(A)
+    for i in range(n):
+        X[..., i, i] = 1.0 / L[..., i, i]
+        for j in range(i):
+            acc = L[..., i, j] * X[..., j, j]
+            for k in range(j + 1, i):
+                acc = acc + L[..., i, k] * X[..., k, j]
+            X[..., i, j] = -acc * X[..., i, i]
+    return np.asarray(np.swapaxes(X, -1, -2) @ X, dtype=np.float64)
+
+
+def gaussian_logpdf(r: FloatArray, S: FloatArray) -> FloatArray:
+    """`log Normal(r; 0, S)` for stacks `r (..., n)` and SPD `S (..., n, n)`, via Cholesky."""
+    L = np.linalg.cholesky(S)
+    n = r.shape[-1]
+    quad = np.zeros(r.shape[:-1])
+    logdet = np.zeros(r.shape[:-1])
+    y: list[FloatArray] = []
+    for i in range(n):
+        acc = r[..., i]
+        for k in range(i):
+            acc = acc - L[..., i, k] * y[k]
+        yi = acc / L[..., i, i]
+        y.append(yi)
+        quad = quad + yi * yi
+        logdet = logdet + np.log(L[..., i, i])
+    return np.asarray(-0.5 * quad - logdet - 0.5 * n * LOG_2PI, dtype=np.float64)
+
+
+def coordinate_sigmas(
+    robot: RobotModel, joint: float, base_linear: float, base_angular: float
+) -> FloatArray:
+    """Per velocity coordinate: `joint` for actuated joints, base values for base coordinates.
+
+    A free flyer's first three coordinates are linear, the next three angular; a rail
+    base's prismatic joints are linear and its revolute joints angular.
+    """
+    sig = np.full(robot.nv, float(joint))
+    model = robot.model
+    for jid in range(1, model.njoints):
+        jm = model.joints[jid]
+        idx = list(range(jm.idx_v, jm.idx_v + jm.nv))
+        if not idx or idx[0] not in set(robot.base_v_idx.tolist()):
+            continue
+        kind = jm.shortname()
+        if "FreeFlyer" in kind:
+            sig[idx[:3]] = base_linear
+            sig[idx[3:]] = base_angular
+        elif "Prismatic" in kind or kind.endswith(("PX", "PY", "PZ")):
+            sig[idx] = base_linear
+        else:
+            sig[idx] = base_angular
+    return sig
+
+
+def generalized_torque(robot: RobotModel, tau: FloatArray) -> FloatArray:
+    """`S^T tau`: joint torques (T, J) in `joint_names` order as generalized forces (T, nv)."""
+    if tau.ndim != 2 or tau.shape[1] != len(robot.joint_names):
+        msg = (f"torques have shape {tau.shape}; {robot.name} needs (T, "
+               f"{len(robot.joint_names)}) in joint order {', '.join(robot.joint_names)}")
+        raise DataError(msg)
+    out = np.zeros((tau.shape[0], robot.nv))
+    out[:, robot.joint_v_idx] = tau
+    return out
+
+
+def step_durations(t: FloatArray) -> FloatArray:
+    """`dt_t = t_t - t_{t-1}` per step; step 0 takes step 1's duration."""
+    if t.size < 2:
+        return np.full(t.shape, 0.0025)
+    dt = np.empty_like(t)
+    dt[1:] = np.diff(t)
+    dt[0] = dt[1]
+    if np.any(dt <= 0.0):
+        msg = "state time stamps must increase strictly; check the recording's clock"
+        raise DataError(msg)
+    return dt
+
+
+def unit_axis(axis: tuple[float, float, float]) -> FloatArray:
+    """The impact axis `e` as a unit vector."""
+    e = np.asarray(axis, dtype=np.float64)
+    return np.asarray(e / np.linalg.norm(e), dtype=np.float64)
+
+
+def schmitt_trigger(
+    x: FloatArray, on: float, off: float, initial: bool = False
+) -> NDArray[np.bool_]:
+    """Hysteresis along axis 0: True once `x > on`, False again once `x < off`."""
+    T = x.shape[0]
+    events = np.zeros(x.shape, dtype=np.int8)
+    events[x > on] = 1
+    events[x < off] = -1
+    idx = np.where(events != 0, np.arange(T).reshape((T,) + (1,) * (x.ndim - 1)), -1)
+    last = np.maximum.accumulate(idx, axis=0)
+    state = np.take_along_axis(events, np.maximum(last, 0), axis=0) > 0
+    return np.asarray(np.where(last >= 0, state, initial), dtype=np.bool_)

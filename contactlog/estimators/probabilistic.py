@@ -1,0 +1,563 @@
+"""The probabilistic contact estimator of method.md sections 1-3 (Hwangbo et al. 2016)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import expit, log_ndtr
+
+from contactlog.estimators._common import (
+    LOG_2PI,
+    coordinate_sigmas,
+    gaussian_logpdf,
+    generalized_torque,
+    schmitt_trigger,
+    spd_inverse,
+    step_durations,
+    unit_axis,
+)
+from contactlog.estimators.impact import impact_probability, impact_probability_mc
+from contactlog.estimators.params import ConstantTransitionParams, ProbParams, flatten_params
+from contactlog.estimators.result import ContactEstimate
+from contactlog.estimators.terrain import Terrain, make_terrain
+from contactlog.reconstruct.state import RobotState
+from contactlog.robot.model import RobotModel
+from contactlog.robot.terms import RigidBodyTerms
+
+__all__ = [
+    "DynamicsTerm",
+    "clamp_log_ratio",
+    "contact_acceleration",
+    "contact_force",
+    "differential_log_ratio",
+    "dynamics_term",
+    "estimate_prob",
+    "forward_filter",
+    "forward_filter_reference",
+    "free_acceleration",
+    "gap_function",
+    "kinematics_log_ratio",
+    "transition_from_air",
+    "transition_from_contact",
+]
+
+FloatArray = NDArray[np.float64]
+
+_LLR_LIMIT = 700.0
+
+
+@dataclass(frozen=True)
+class DynamicsTerm:
+    """The dynamics term of one foot: log L(N) - log L(F) and the contact force lambda_hat."""
+
+    log_ratio: FloatArray
+    """(T,)."""
+    force: FloatArray
+    """(T, 3) lambda_hat, the ground's force on the foot, world axes, N."""
+
+
+def _mv(A: FloatArray, x: FloatArray) -> FloatArray:
+    """Batched matrix-vector product `A (..., m, n) @ x (..., n)`."""
+    return np.asarray((A @ x[..., None])[..., 0], dtype=np.float64)
+
+
+def free_acceleration(
+    M_l_inv: FloatArray, tau_l: FloatArray, M_lb: FloatArray, a_b: FloatArray, h_l: FloatArray
+) -> FloatArray:
+    """`a_free = M_l^-1 (tau_l - M_lb a_b - h_l)`: method.md 2.1, paper eq. 5 with F_f = 0."""
+    return _mv(M_l_inv, tau_l - _mv(M_lb, a_b) - h_l)
+
+
+def contact_force(  # noqa: PLR0917
+    M_l_inv: FloatArray,
+    J_fl: FloatArray,
+    J_fb: FloatArray,
+    a_b: FloatArray,
+    a_free: FloatArray,
+    dJv: FloatArray,
+) -> FloatArray:
+    """`lambda_hat = -Lambda (J_fb a_b + J_fl a_free + Jdot_f v)`: method.md 2.1, paper eq. 6.
+
+    `Lambda = (J_fl M_l^-1 J_fl^T + mu I)^-1` with a tiny damping `mu = 1e-9 tr / 3`, so
+    that a planar leg (rank-2 `J_fl`) or a stretched leg gives a finite force.
+    """
+    A = J_fl @ M_l_inv @ np.swapaxes(J_fl, -1, -2)
+    mu = 1e-9 * np.trace(A, axis1=-2, axis2=-1)[..., None, None] / 3.0 + 1e-12
+    A = A + mu * np.eye(3)
+    rhs = _mv(J_fb, a_b) + _mv(J_fl, a_free) + dJv
+    return -_mv(spd_inverse(A), rhs)
+
+
+def contact_acceleration(
+    a_free: FloatArray, M_l_inv: FloatArray, J_fl: FloatArray, force: FloatArray
+) -> FloatArray:
+    """`a_contact = a_free + M_l^-1 J_fl^T lambda_hat`: method.md 2.1, paper eq. 5."""
+    return a_free + _mv(M_l_inv @ np.swapaxes(J_fl, -1, -2), force)
+
+
+def dynamics_term(  # noqa: PLR0917
+    M_l: FloatArray,
+    M_lb: FloatArray,
+    h_l: FloatArray,
+    J_fl: FloatArray,
+    J_fb: FloatArray,
+    dJv: FloatArray,
+    a_l: FloatArray,
+    a_b: FloatArray,
+    tau_l: FloatArray,
+    params: ProbParams,
+    extra_torque_cov: FloatArray | None = None,
+) -> DynamicsTerm:
+    """The dynamics measurement model of one leg, method.md 2.1, paper eq. 4-7.
+
+    `L_dyn(F) = N(a_hat_l; a_free, M^-1 S_d M^-T + S_a)`,
+    `L_dyn(N) = N(a_hat_l; a_contact, M^-1 (S_d + J_fl^T S_lambda J_fl) M^-T + S_a)`,
+    with `S_lambda = diag((k lambda_hat)^2) + floor^2`; `extra_torque_cov` is added to `S_d`.
+    """
+    n = M_l.shape[-1]
+    M_inv = spd_inverse(M_l)
+    a_free = free_acceleration(M_inv, tau_l, M_lb, a_b, h_l)
+    J_use = J_fl
+    if params.force_rows == "z":
+        J_use = J_fl.copy()
+        J_use[..., :2, :] = 0.0
+    force = contact_force(M_inv, J_use, J_fb if params.force_rows == "xyz" else _zero_xy(J_fb),
+                          a_b, a_free, dJv if params.force_rows == "xyz" else _zero_xy_vec(dJv))
+    a_contact = contact_acceleration(a_free, M_inv, J_use, force)
+    S_d = np.eye(n) * params.sigma_d**2
+    if extra_torque_cov is not None:
+        S_d = S_d + extra_torque_cov
+    S_a = np.eye(n) * params.sigma_qdd**2
+    S_lam = (params.force_noise_scale * force) ** 2 + params.force_noise_floor**2
+    JtSJ = np.swapaxes(J_use, -1, -2) @ (S_lam[..., :, None] * J_use)
+    M_inv_T = np.swapaxes(M_inv, -1, -2)
+    cov_F = M_inv @ S_d @ M_inv_T + S_a
+    cov_N = M_inv @ (S_d + JtSJ) @ M_inv_T + S_a
+    log_ratio = gaussian_logpdf(a_l - a_contact, cov_N) - gaussian_logpdf(a_l - a_free, cov_F)
+    return DynamicsTerm(log_ratio=log_ratio, force=force)
+
+
+def _zero_xy(J: FloatArray) -> FloatArray:
+    out = J.copy()
+    out[..., :2, :] = 0.0
+    return out
+
+
+def _zero_xy_vec(x: FloatArray) -> FloatArray:
+    out = x.copy()
+    out[..., :2] = 0.0
+    return out
+
+
+def differential_log_ratio(  # noqa: PLR0917
+    v_f: FloatArray,
+    J_f: FloatArray,
+    J_fl: FloatArray,
+    sigma_v: FloatArray,
+    sigma_jacobian: float,
+    joint_speed_limit: float,
+) -> FloatArray:
+    """Differential kinematics, method.md 2.2, paper eq. 8-9: log L_diff(N) - log L_diff(F).
+
+    `L(N) = N(v_f; 0, S_vN)`, `S_vN = J_f S_v J_f^T + s_J^2 I`;
+    `L(F) = N(v_f; 0, S_vN + J_fl diag(vmax^2) J_fl^T)`.
+    """
+    S_vN = (J_f * sigma_v**2) @ np.swapaxes(J_f, -1, -2) + sigma_jacobian**2 * np.eye(3)
+    S_prior = joint_speed_limit**2 * (J_fl @ np.swapaxes(J_fl, -1, -2))
+    return gaussian_logpdf(v_f, S_vN) - gaussian_logpdf(v_f, S_vN + S_prior)
+
+
+def gap_function(  # noqa: PLR0917
+    p_contact: FloatArray,
+    p_ground: FloatArray,
+    e: FloatArray,
+    J_f: FloatArray,
+    sigma_q: FloatArray,
+    sigma_ground: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """`phi = e . (p_f - p_i)` and `sigma_phi`, method.md 2.3, paper eq. 10.
+
+    `sigma_phi^2 = e^T J_f S_q J_f^T e + sigma_pi^2`; `p_ground (T, 3)` is the terrain point.
+    """
+    phi = (p_contact - p_ground) @ e
+    Je = np.einsum("i,tij->tj", e, J_f)
+    var = (Je**2) @ (sigma_q**2) + sigma_ground**2
+    return np.asarray(phi, dtype=np.float64), np.sqrt(var)
+
+
+def kinematics_log_ratio(phi: FloatArray, sigma_phi: FloatArray) -> FloatArray:
+    """Kinematics, method.md 2.3: `L(N) = Phi(-phi / sigma)`, `L(F) = 1 - L(N)`; log ratio."""
+    z = phi / sigma_phi
+    return np.asarray(log_ndtr(-z) - log_ndtr(z), dtype=np.float64)
+
+
+def clamp_log_ratio(log_ratio: FloatArray, clamp: float) -> FloatArray:
+    """Clamp a term's alone-posterior to `[1 - c, c]` (method.md 2) on its log-odds."""
+    if clamp >= 1.0:
+        return np.clip(log_ratio, -_LLR_LIMIT, _LLR_LIMIT)
+    limit = math.log(clamp / (1.0 - clamp))
+    return np.clip(log_ratio, -limit, limit)
+
+
+def _log_diff_ndtr(x1: FloatArray, x2: FloatArray) -> FloatArray:
+    """`log(Phi(x1) - Phi(x2))` for `x1 > x2`, stable in both tails."""
+    upper = x2 > 0.0
+    a = np.where(upper, -x2, x1)
+    b = np.where(upper, -x1, x2)
+    la, lb = log_ndtr(a), log_ndtr(b)
+    return np.asarray(la + np.log1p(-np.exp(np.minimum(lb - la, -1e-300))), dtype=np.float64)
+
+
+def transition_from_contact(
+    v: FloatArray, sigma_v: FloatArray, dt: FloatArray, params: ProbParams
+) -> FloatArray:
+    """T(F | N), method.md 3.1, paper eq. 11-15.
+
+    `l_stay = N(v; 0, sigma_v^2)`, `l_leave = [Phi(v / s) - Phi((v - a_F dt) / s)] / (a_F dt)`,
+    `pi = dt / T_s`, `T(F | N) = l_leave pi / (l_leave pi + l_stay (1 - pi))`.
+    """
+    aFdt = params.takeoff_acceleration * dt
+    log_stay = -0.5 * (v / sigma_v) ** 2 - np.log(sigma_v) - 0.5 * LOG_2PI
+    log_leave = _log_diff_ndtr(v / sigma_v, (v - aFdt) / sigma_v) - np.log(aFdt)
+    prior = np.clip(dt / params.stance_duration, 1e-12, 1.0 - 1e-12)
+    logit = log_leave + np.log(prior) - log_stay - np.log1p(-prior)
+    return np.asarray(expit(logit), dtype=np.float64)
+
+
+def transition_from_air(  # noqa: PLR0917
+    mu_pf: FloatArray,
+    sigma_pf: FloatArray,
+    p_i: FloatArray,
+    sigma_pi: FloatArray,
+    mu_vf: FloatArray,
+    sigma_vf: FloatArray,
+    dt: FloatArray,
+    params: ProbParams,
+) -> FloatArray:
+    """T(N | F), method.md 3.2, paper eq. 16-17: the impact probability (deterministic or MC)."""
+    imp = params.impact
+    if imp.method == "montecarlo":
+        return impact_probability_mc(
+            mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt, imp.samples, imp.seed
+        )
+    return impact_probability(
+        mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt, imp.nodes_position, imp.nodes_velocity
+    )
+
+
+def forward_filter(
+    log_ratio: FloatArray, t_leave: FloatArray, t_land: FloatArray, p0: float = 0.5
+) -> FloatArray:
+    """The forward algorithm of method.md 1, paper eq. 1-2, for all steps at once.
+
+    `alpha_t = diag(L_t) T_t alpha_{t-1}` is linear, so `alpha_t = A_t ... A_0 alpha_{-1}`:
+    a prefix product of 2 x 2 matrices, done by doubling (log2 T vectorized passes). The
+    likelihoods enter as `exp(log L - max log L)` (the log-sum-exp shift: the larger is 1),
+    and every partial product is renormalised, so nothing under- or overflows.
+    Inputs (T, ...) : log L(N) - log L(F), T(F | N), T(N | F). Returns p_t = P(X_t = N).
+    """
+    llr = np.clip(log_ratio, -_LLR_LIMIT, _LLR_LIMIT)
+    LN = np.exp(np.minimum(llr, 0.0))
+    LF = np.exp(np.minimum(-llr, 0.0))
+    # A = [[a, b], [c, d]] maps (alpha(N), alpha(F)) of t-1 to t.
+    a = LN * (1.0 - t_leave)
+    b = LN * t_land
+    c = LF * t_leave
+    d = LF * (1.0 - t_land)
+    T = llr.shape[0]
+    shift = 1
+    while shift < T:
+        a2, b2, c2, d2 = a[:-shift], b[:-shift], c[:-shift], d[:-shift]
+        a1, b1, c1, d1 = a[shift:], b[shift:], c[shift:], d[shift:]
+        na = a1 * a2 + b1 * c2
+        nb = a1 * b2 + b1 * d2
+        nc = c1 * a2 + d1 * c2
+        nd = c1 * b2 + d1 * d2
+        scale = np.maximum(np.maximum(na, nb), np.maximum(nc, nd))
+        scale = np.where(scale > 0.0, scale, 1.0)
+        a = np.concatenate((a[:shift], na / scale))
+        b = np.concatenate((b[:shift], nb / scale))
+        c = np.concatenate((c[:shift], nc / scale))
+        d = np.concatenate((d[:shift], nd / scale))
+        shift *= 2
+    alpha_n = a * p0 + b * (1.0 - p0)
+    alpha_f = c * p0 + d * (1.0 - p0)
+    return np.asarray(alpha_n / (alpha_n + alpha_f), dtype=np.float64)
+
+
+def forward_filter_reference(
+    log_ratio: FloatArray, t_leave: FloatArray, t_land: FloatArray, p0: float = 0.5
+) -> FloatArray:
+    """The same recursion step by step, entirely in log space (the reference for tests)."""
+    llr = np.clip(log_ratio, -_LLR_LIMIT, _LLR_LIMIT)
+    out = np.empty_like(llr)
+    log_n = np.full(llr.shape[1:], math.log(p0))
+    log_f = np.full(llr.shape[1:], math.log1p(-p0))
+    for k in range(llr.shape[0]):
+        pn = np.logaddexp(np.log1p(-t_leave[k]) + log_n, np.log(t_land[k]) + log_f)
+        pf = np.logaddexp(np.log(t_leave[k]) + log_n, np.log1p(-t_land[k]) + log_f)
+        an, af = pn + 0.5 * llr[k], pf - 0.5 * llr[k]
+        norm = np.logaddexp(an, af)
+        log_n, log_f = an - norm, af - norm
+        out[k] = np.exp(log_n)
+    return out
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """Per-foot inputs of the terms, computed once: arrays (T, F) or (T, F, 3)."""
+
+    llr: dict[str, FloatArray]
+    force: FloatArray | None
+    contact_point: FloatArray
+    sigma_pf: FloatArray
+    v_e: FloatArray
+    sigma_v: FloatArray
+    J_f: FloatArray
+    notes: tuple[str, ...]
+
+
+def _prepare(
+    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: ProbParams
+) -> _Prepared:
+    """Dynamics and differential terms, foot positions and velocities along e, per foot."""
+    T, F = terms.steps, len(robot.legs)
+    e = unit_axis(params.impact_axis)
+    floating = robot.base_kind == "floating"
+    notes: list[str] = []
+    sig_v = coordinate_sigmas(
+        robot, params.sigma_qd_joint, params.sigma_qd_base_linear, params.sigma_qd_base_angular
+    )
+    sig_q = coordinate_sigmas(
+        robot, params.sigma_q_joint, params.sigma_q_base_linear, params.sigma_q_base_angular
+    )
+    use_dyn = params.use_dynamics and state.tau is not None
+    if params.use_dynamics and state.tau is None:
+        notes.append("no joint torques: dynamics term off, no contact force estimate")
+    use_diff = params.use_differential and (state.has_base_velocity or not floating)
+    if params.use_differential and not use_diff:
+        notes.append(
+            "no base velocity: differential term off; transitions use foot velocities with "
+            f"a base velocity spread of {params.base_velocity_sigma} m/s"
+        )
+    extra_v = 0.0 if (state.has_base_velocity or not floating) else params.base_velocity_sigma
+    no_imu = floating and not state.has_imu
+    if no_imu and use_dyn:
+        notes.append(
+            "no IMU: base acceleration unknown, dynamics noise widened by "
+            f"{params.base_acceleration_sigma} (m/s^2, rad/s^2) on the base coordinates"
+        )
+    tau_gen = generalized_torque(robot, state.tau) if use_dyn and state.tau is not None else None
+    llr_dyn = np.zeros((T, F))
+    llr_diff = np.zeros((T, F))
+    force = np.zeros((T, F, 3)) if use_dyn else None
+    base_set = set(robot.base_v_idx.tolist())
+    for k, leg in enumerate(robot.legs):
+        J_fl = terms.J_fl(k)
+        if use_dyn and tau_gen is not None and force is not None:
+            extra = None
+            M_lb = terms.M_lb(k)
+            if no_imu:
+                cols = [i for i, j in enumerate(leg.other_v_idx.tolist()) if j in base_set]
+                Mb = M_lb[:, :, cols]
+                extra = params.base_acceleration_sigma**2 * (Mb @ np.swapaxes(Mb, -1, -2))
+            dyn = dynamics_term(
+                terms.M_l(k), M_lb, terms.h_l(k), J_fl, terms.J_fb(k), terms.dJv_f[:, k],
+                state.a[:, leg.v_idx], state.a[:, leg.other_v_idx], tau_gen[:, leg.v_idx],
+                params, extra,
+            )
+            llr_dyn[:, k] = dyn.log_ratio
+            force[:, k] = dyn.force
+        if use_diff:
+            llr_diff[:, k] = differential_log_ratio(
+                terms.v_f[:, k], terms.J_f[:, k], J_fl, sig_v, params.sigma_jacobian,
+                params.joint_speed_limit,
+            )
+    Je = np.einsum("i,tkij->tkj", e, terms.J_f)
+    sigma_pf = np.sqrt((Je**2) @ sig_q**2)
+    sigma_v = np.sqrt((Je**2) @ sig_v**2 + params.sigma_jacobian**2 + extra_v**2)
+    llr: dict[str, FloatArray] = {}
+    if use_dyn:
+        llr["dynamics"] = clamp_log_ratio(llr_dyn, params.clamp_dynamics)
+    if use_diff:
+        llr["differential"] = clamp_log_ratio(llr_diff, params.clamp_differential)
+    return _Prepared(
+        llr=llr,
+        force=force,
+        contact_point=terms.oMf_translation - robot.foot_radius * e,
+        sigma_pf=sigma_pf,
+        v_e=terms.v_f @ e,
+        sigma_v=sigma_v,
+        J_f=terms.J_f,
+        notes=tuple(notes),
+    )
+
+
+def _previous(x: FloatArray) -> FloatArray:
+    """The value at step t-1 for every step t (step 0 uses its own)."""
+    return np.concatenate((x[:1], x[:-1]), axis=0)
+
+
+def _static_kinematics(
+    prep: _Prepared, terrain: Terrain, e: FloatArray, sig_q: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Ground height along e under each foot, its spread, and the kinematics log ratio."""
+    pts = prep.contact_point
+    ground, spread = terrain.query(pts[..., :2])
+    ground_pt = pts.copy()
+    ground_pt[..., 2] = ground
+    phi = (pts - ground_pt) @ e
+    Je = np.einsum("i,tkij->tkj", e, prep.J_f)
+    sigma_phi = np.sqrt((Je**2) @ sig_q**2 + spread**2)
+    return ground_pt @ e, spread, kinematics_log_ratio(phi, sigma_phi)
+
+
+def estimate_prob(
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    name: str = "prob",
+) -> ContactEstimate:
+    """Run the probabilistic estimator (method.md 1-3) on one log: p, terms, transitions, force."""
+    T, F = terms.steps, len(robot.legs)
+    e = unit_axis(params.impact_axis)
+    prep = _prepare(robot, terms, state, params)
+    notes = list(prep.notes)
+    sig_q = coordinate_sigmas(
+        robot, params.sigma_q_joint, params.sigma_q_base_linear, params.sigma_q_base_angular
+    )
+    dt = step_durations(state.t)[:, None] * np.ones((1, F))
+    floor = params.transition_floor
+    switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
+    constant = switch is not None
+    llr_static = sum(prep.llr.values(), np.zeros((T, F)))
+    terms_out: dict[str, FloatArray] = {k: expit(v) for k, v in prep.llr.items()}
+    if switch is not None:
+        t_leave = np.full((T, F), switch)
+    else:
+        t_leave = transition_from_contact(
+            _previous(prep.v_e), _previous(prep.sigma_v), dt, params
+        )
+        if not (state.has_base_velocity or robot.base_kind != "floating"):
+            t_leave = np.clip(dt / params.stance_duration, 0.0, 1.0)
+    if params.use_kinematics and params.terrain.model == "footholds":
+        p, llr_kin, t_land = _footholds_filter(prep, params, e, sig_q, dt, llr_static, constant)
+        terms_out["kinematics"] = expit(llr_kin)
+        t_leave = np.clip(t_leave, floor, 1.0 - floor)
+    else:
+        terrain = make_terrain(params.terrain)
+        ground_e, spread, llr_kin = _static_kinematics(prep, terrain, e, sig_q)
+        llr_total = llr_static
+        if params.use_kinematics:
+            llr_kin = clamp_log_ratio(llr_kin, params.clamp_kinematics)
+            terms_out["kinematics"] = expit(llr_kin)
+            llr_total = llr_static + llr_kin
+        if switch is not None:
+            t_land = np.full((T, F), switch)
+        else:
+            t_land = transition_from_air(
+                _previous(prep.contact_point @ e), _previous(prep.sigma_pf), _previous(ground_e),
+                _previous(spread), _previous(prep.v_e), _previous(prep.sigma_v), dt, params,
+            )
+        t_leave = np.clip(t_leave, floor, 1.0 - floor)
+        t_land = np.clip(t_land, floor, 1.0 - floor)
+        bad = ~np.isfinite(llr_total)
+        if np.any(bad):
+            notes.append(f"{int(bad.sum())} foot-steps with non-finite inputs treated as no data")
+            llr_total = np.where(bad, 0.0, llr_total)
+        p = forward_filter(llr_total, t_leave, t_land, params.initial_probability)
+    contact = schmitt_trigger(p, params.threshold_on, params.threshold_off)
+    return ContactEstimate(
+        name=name,
+        feet=robot.feet,
+        t=state.t,
+        probability=p,
+        contact=contact,
+        terms=terms_out,
+        transition_from_contact=t_leave,
+        transition_from_air=t_land,
+        force=prep.force,
+        notes=tuple(notes),
+        parameters=flatten_params(params),
+    )
+
+
+def _footholds_filter(  # noqa: PLR0917
+    prep: _Prepared,
+    params: ProbParams,
+    e: FloatArray,
+    sig_q: FloatArray,
+    dt: FloatArray,
+    llr_static: FloatArray,
+    constant: bool,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The recursion with the `footholds` terrain: the ground is where feet last touched down.
+
+    Until a foot's first estimated touch-down its ground is the flat plane
+    (`terrain.height`, `terrain.sigma`); afterwards the height of the last touch-down
+    (of this foot, or of the nearest foot in xy) with spread `terrain.roughness`.
+    Sequential over steps, vectorized over feet, in log space.
+    """
+    T, F = llr_static.shape
+    tp = params.terrain
+    pts = prep.contact_point
+    height = pts @ e
+    Je = np.einsum("i,tkij->tkj", e, prep.J_f)
+    var_q = (Je**2) @ sig_q**2
+    hold_h = np.full(F, tp.height)
+    hold_xy = np.full((F, 2), np.nan)
+    hold_s = np.full(F, tp.sigma)
+    p_out = np.empty((T, F))
+    llr_kin = np.empty((T, F))
+    t_land = np.empty((T, F))
+    floor = params.transition_floor
+    switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
+    t_leave_all = (
+        np.full((T, F), switch)
+        if switch is not None
+        else transition_from_contact(_previous(prep.v_e), _previous(prep.sigma_v), dt, params)
+    )
+    log_n = np.full(F, math.log(params.initial_probability))
+    log_f = np.full(F, math.log1p(-params.initial_probability))
+    in_contact = np.zeros(F, dtype=bool)
+    for k in range(T):
+        if tp.source == "nearest" and np.any(np.isfinite(hold_xy[:, 0])):
+            d = np.linalg.norm(pts[k, :, None, :2] - hold_xy[None, :, :], axis=-1)
+            d = np.where(np.isfinite(d), d, np.inf)
+            near = np.argmin(d, axis=1)
+            g_h, g_s = hold_h[near], hold_s[near]
+        else:
+            g_h, g_s = hold_h, hold_s
+        z = (height[k] - g_h) / np.sqrt(var_q[k] + g_s**2)
+        lk = clamp_log_ratio(log_ndtr(-z) - log_ndtr(z), params.clamp_kinematics)
+        llr_kin[k] = lk
+        j = max(k - 1, 0)
+        if switch is not None:
+            land = np.full(F, switch)
+        else:
+            land = transition_from_air(
+                height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k], params
+            )
+        land = np.clip(land, floor, 1.0 - floor)
+        leave = np.clip(t_leave_all[k], floor, 1.0 - floor)
+        t_land[k] = land
+        pn = np.logaddexp(np.log1p(-leave) + log_n, np.log(land) + log_f)
+        pf = np.logaddexp(np.log(leave) + log_n, np.log1p(-land) + log_f)
+        llr = np.nan_to_num(llr_static[k] + lk, nan=0.0)
+        an, af = pn + 0.5 * llr, pf - 0.5 * llr
+        norm = np.logaddexp(an, af)
+        log_n, log_f = an - norm, af - norm
+        p = np.exp(log_n)
+        p_out[k] = p
+        rising = (p > params.threshold_on) & ~in_contact
+        in_contact = np.where(p > params.threshold_on, True,
+                              np.where(p < params.threshold_off, False, in_contact))
+        if np.any(rising):
+            hold_h = np.where(rising, height[k], hold_h)
+            hold_s = np.where(rising, tp.roughness, hold_s)
+            hold_xy[rising] = pts[k, rising, :2]
+    return p_out, llr_kin, t_land
