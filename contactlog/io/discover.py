@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Literal
 
@@ -10,6 +11,8 @@ from contactlog.errors import DataError
 __all__ = ["LogFormat", "detect_format", "embedded_config_text", "mcap_metadata", "sidecar_path"]
 
 LogFormat = Literal["mcap", "ros2", "ros1", "csv"]
+
+log = logging.getLogger("contactlog")
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -74,8 +77,8 @@ def mcap_metadata(path: Path) -> dict[str, dict[str, str]]:
             for rec in StreamReader(fh, emit_chunks=True).records:
                 if isinstance(rec, Metadata):
                     found[rec.name] = dict(rec.metadata)
-    except (McapError, OSError, ValueError, EOFError, KeyError, AssertionError, IndexError):
-        pass
+    except Exception:  # a truncated tail ends the scan: keep what was read before it
+        log.debug("%s: metadata scan stopped at a truncated or corrupt record", path)
     return found
 
 

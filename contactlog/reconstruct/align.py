@@ -92,12 +92,13 @@ def bad_rows(values: Mapping[str, FloatArray]) -> BoolArray:
 
 
 def gap_invalid(t_src: FloatArray, t_ref: FloatArray, gap_factor: float) -> BoolArray:
-    """Reference samples outside the source's time span or inside one of its gaps."""
-    invalid = (t_ref < t_src[0]) | (t_ref > t_src[-1])
+    """Reference samples more than one step outside the source's span, or inside its gaps."""
     if t_src.size < 3:
-        return np.asarray(invalid)
+        return np.asarray((t_ref < t_src[0]) | (t_ref > t_src[-1]))
     step = np.diff(t_src)
-    limit = gap_factor * float(np.median(step))
+    dt = float(np.median(step))
+    invalid = (t_ref < t_src[0] - dt) | (t_ref > t_src[-1] + dt)
+    limit = gap_factor * dt
     for i in np.flatnonzero(step > limit):
         invalid |= (t_ref > t_src[i]) & (t_ref < t_src[i + 1])
     return np.asarray(invalid)

@@ -1,0 +1,144 @@
+"""reconstruct(): layout, base state and conventions against the analytic truth and pinocchio."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from contactlog.config import parse_config
+from contactlog.io import read_recording
+from contactlog.io.fixtures import (
+    make_typestore,
+    synthetic_config,
+    synthetic_messages,
+    synthetic_signals,
+    write_log,
+)
+from contactlog.io.recording import Recording
+from contactlog.reconstruct import ReconstructOptions, reconstruct
+from contactlog.reconstruct.base import LegKinematics, kinematic_inertial_velocity
+from contactlog.reconstruct.quat import rotate_inverse
+from contactlog.robot import RobotSpec, load_robot
+
+SIG = synthetic_signals(1.0, 400.0)
+ROBOT = load_robot(RobotSpec(preset="anymal_b"))
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Recording:
+    ts = make_typestore()
+    path = tmp_path_factory.mktemp("rec") / "log.mcap"
+    write_log(path, "mcap", synthetic_messages(SIG, ts), ts, config=synthetic_config())
+    return read_recording(path)
+
+
+def _cols() -> list[int]:
+    return [SIG.joint_names.index(n) for n in ROBOT.joint_names]
+
+
+def test_layout_and_base_from_odometry(recording: Recording) -> None:
+    st = reconstruct(recording, ROBOT)
+    assert st.q.shape == (SIG.t.size, ROBOT.nq) and st.v.shape == (SIG.t.size, ROBOT.nv)
+    np.testing.assert_allclose(st.q[:, :3], SIG.base_position, atol=1e-12)
+    np.testing.assert_allclose(st.q[:, 3:7], SIG.base_orientation, atol=1e-12)
+    np.testing.assert_allclose(st.q[:, ROBOT.joint_q_idx], SIG.q[:, _cols()], atol=1e-12)
+    np.testing.assert_allclose(st.v[:, :3], SIG.base_linear_velocity, atol=1e-12)
+    np.testing.assert_allclose(st.v[:, 3:6], SIG.base_angular_velocity, atol=1e-12)
+    np.testing.assert_allclose(st.v[:, ROBOT.joint_v_idx], SIG.dq[:, _cols()], atol=1e-12)
+    assert st.tau is not None
+    np.testing.assert_allclose(st.tau, SIG.tau[:, _cols()], atol=1e-12)
+    assert st.info.causal and st.info.joint_velocity == "measured"
+    assert "odometry /odom" in st.info.base_pose
+    warm = int(np.ceil(4 * st.info.acceleration_delay_s * 400))
+    assert not st.valid[:warm].any() and st.valid[warm:].all()
+
+
+def test_base_acceleration_is_pinocchio_spatial(recording: Recording) -> None:
+    """Feeding (q, v, a) to pinocchio gives back the true classical base acceleration."""
+    st = reconstruct(recording, ROBOT)
+    model, data = ROBOT.model, ROBOT.model.createData()
+    base_frame = model.getFrameId(model.names[1])
+    for k in (50, 200, 350):
+        pin.forwardKinematics(model, data, st.q[k], st.v[k], st.a[k])
+        acc = pin.getFrameClassicalAcceleration(model, data, base_frame, pin.LOCAL).linear
+        want = rotate_inverse(SIG.base_orientation[k], SIG.base_linear_acceleration[k])
+        np.testing.assert_allclose(acc, want, atol=1e-9)
+
+
+def test_joint_velocity_differentiated_when_missing(recording: Recording) -> None:
+    rec = dataclasses.replace(recording, joint_velocity=None)
+    st = reconstruct(rec, ROBOT)
+    assert st.info.joint_velocity.startswith("differentiated")
+    lag = round(st.info.acceleration_delay_s * 400)
+    got = st.v[100:, ROBOT.joint_v_idx]
+    want = SIG.dq[100 - lag : SIG.t.size - lag, _cols()]
+    assert np.sqrt(np.mean((got - want) ** 2)) < 0.02 * np.abs(want).max()
+
+
+def test_zero_phase_on_request(recording: Recording) -> None:
+    st = reconstruct(recording, ROBOT, ReconstructOptions(causal=False))
+    assert not st.info.causal and st.info.acceleration_delay_s == 0.0
+    inner = slice(40, -40)
+    got = st.a[inner][:, ROBOT.joint_v_idx]
+    want = SIG.ddq[inner][:, _cols()]
+    assert np.sqrt(np.mean((got - want) ** 2)) < 0.01 * np.abs(want).max()
+
+
+def test_kinematic_inertial_filter_known_answer() -> None:
+    t = np.arange(800) / 400.0
+    n = t.size
+    quat = np.tile([0.0, 0.0, np.sin(0.2), np.cos(0.2)], (n, 1))
+    omega = np.zeros((n, 3))
+    v_b_true = np.stack([0.3 + 0.4 * t, 0.1 * np.ones(n), np.zeros(n)], axis=1)
+    acc_b = np.tile([0.4, 0.0, 0.0], (n, 1))
+    feet = np.array([[0.3, 0.2, -0.5], [0.3, -0.2, -0.5], [-0.3, 0.2, -0.5], [-0.3, -0.2, -0.3]])
+    pos = np.broadcast_to(feet, (n, 4, 3)).copy()
+    vel = np.broadcast_to(-v_b_true[:, None, :], (n, 4, 3)).copy()
+    vel[:, 3] = 5.0  # the swing foot (0.2 m higher) must be ignored
+    v, stance = kinematic_inertial_velocity(t, quat, omega, acc_b, LegKinematics(pos, vel))
+    assert stance[:, :3].all() and not stance[:, 3].any()
+    np.testing.assert_allclose(v, v_b_true, atol=1e-9)
+    # A biased leg odometry is pulled toward the IMU-integrated truth at high frequency only.
+    vel_b = vel.copy()
+    vel_b[:, :3] += np.where(np.arange(n) % 2, 0.05, -0.05)[:, None, None]
+    v2, _ = kinematic_inertial_velocity(t, quat, omega, acc_b, LegKinematics(pos, vel_b))
+    assert np.abs(v2 - v_b_true)[100:].max() < 0.01
+
+
+def test_imu_only_base(recording: Recording) -> None:
+    rec = dataclasses.replace(recording, base=None)
+    st = reconstruct(rec, ROBOT)
+    assert "kinematic-inertial" in st.info.base_velocity and st.has_base_velocity
+    np.testing.assert_allclose(st.q[:, 3:7], SIG.base_orientation, atol=1e-12)
+    np.testing.assert_allclose(st.v[:, 3:6], SIG.base_angular_velocity, atol=1e-12)
+    # Height: the lowest foot touches z = foot radius.
+    data = ROBOT.model.createData()
+    pin.forwardKinematics(ROBOT.model, data, st.q[300])
+    heights = [
+        pin.updateFramePlacement(ROBOT.model, data, leg.frame_id).translation[2]
+        for leg in ROBOT.legs
+    ]
+    assert min(heights) == pytest.approx(ROBOT.foot_radius, abs=1e-9)
+
+
+def test_rail_leg(tmp_path: Path) -> None:
+    path = tmp_path / "rail.csv"
+    t = np.arange(200) / 400.0
+    h = 0.5 + 0.1 * np.sin(2 * np.pi * t)
+    rows = "\n".join(f"{a},{b},{0.3},{-0.6}" for a, b in zip(t, h, strict=True))
+    path.write_text("time,joint/rail/position,joint/hip/position,joint/knee/position\n" + rows)
+    cfg = parse_config({"robot": {"preset": "rail_leg"}}, "test")
+    rec = read_recording(path, cfg)
+    robot = load_robot(RobotSpec(preset="rail_leg"))
+    st = reconstruct(rec, robot, ReconstructOptions(causal=False))
+    np.testing.assert_allclose(st.q[:, 0], h)
+    np.testing.assert_allclose(st.q[:, 1:], np.tile([0.3, -0.6], (200, 1)))
+    inner = slice(20, -20)
+    np.testing.assert_allclose(
+        st.v[inner, 0], (0.2 * np.pi * np.cos(2 * np.pi * t))[inner], atol=2e-3
+    )
+    assert st.info.base_pose == "rail joint" and "differentiated" in st.info.base_velocity
