@@ -45,37 +45,63 @@ def main() -> None:
             idx = robot.model.joints[robot.model.getJointId(name)].idx_q
             q[:, idx] = (0.0, 0.6, -1.0)[j] + 0.25 * np.sin(2 * np.pi * 1.5 * t + phase[i])
     F = len(robot.feet)
-    p = np.clip(0.5 + 0.6 * np.sin(2 * np.pi * 1.5 * t[:, None] + phase[None, :F])
-                + 0.05 * rng.normal(size=(n, F)), 0.0, 1.0)
+    p = np.clip(
+        0.5
+        + 0.6 * np.sin(2 * np.pi * 1.5 * t[:, None] + phase[None, :F])
+        + 0.05 * rng.normal(size=(n, F)),
+        0.0,
+        1.0,
+    )
     force = np.stack([5 * p, 5 * p, 300 * p], axis=-1) + rng.normal(size=(n, F, 3))
     prob = ContactEstimate(
-        name="prob", feet=robot.feet, t=t, probability=p, contact=p > 0.5,
+        name="prob",
+        feet=robot.feet,
+        t=t,
+        probability=p,
+        contact=p > 0.5,
         terms={"dynamics": p**2, "differential": 1 - p, "kinematics": np.sqrt(p)},
-        transition_from_contact=0.1 * p, transition_from_air=0.1 * (1 - p), force=force,
+        transition_from_contact=0.1 * p,
+        transition_from_air=0.1 * (1 - p),
+        force=force,
     )
-    gm = ContactEstimate(name="gm", feet=robot.feet, t=t, probability=(p > 0.4) * 1.0,
-                         contact=p > 0.4, force=force * 0.9)
+    gm = ContactEstimate(
+        name="gm",
+        feet=robot.feet,
+        t=t,
+        probability=(p > 0.4) * 1.0,
+        contact=p > 0.4,
+        force=force * 0.9,
+    )
     labels = ContactLabels(feet=robot.feet, t=t, contact=p > 0.55, source="forces")
     measured = FootForces(feet=robot.feet, force=force + rng.normal(size=force.shape))
     state = RobotState(
-        t=t, q=q, v=np.zeros((n, robot.nv)), a=np.zeros((n, robot.nv)), tau=None,
+        t=t,
+        q=q,
+        v=np.zeros((n, robot.nv)),
+        a=np.zeros((n, robot.nv)),
+        tau=None,
         valid=np.ones(n, dtype=np.bool_),
         info=ReconstructionInfo("bench", "bench", "measured", "none", 0.0, True),
     )
-    print(f"anymal_b: {n} steps ({args.minutes:g} min at {args.rate:g} Hz), {F} feet, "
-          "estimates prob + gm, labels, measured forces")
+    print(
+        f"anymal_b: {n} steps ({args.minutes:g} min at {args.rate:g} Hz), {F} feet, "
+        "estimates prob + gm, labels, measured forces"
+    )
     start = time.perf_counter()
     foot_positions(robot, q)
     fk = time.perf_counter() - start
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp) / "bench.rrd"
         start = time.perf_counter()
-        summary = write_rrd(out, robot=robot, state=state, estimates=[prob, gm], labels=labels,
-                            foot_forces=measured)
+        summary = write_rrd(
+            out, robot=robot, state=state, estimates=[prob, gm], labels=labels, foot_forces=measured
+        )
         wall = time.perf_counter() - start
         size = summary.size_bytes / 1e6
-    print(f"  write_rrd            {wall:6.2f} s   ({len(summary.entities)} temporal entities, "
-          f"{size:.0f} MB)")
+    print(
+        f"  write_rrd            {wall:6.2f} s   ({len(summary.entities)} temporal entities, "
+        f"{size:.0f} MB)"
+    )
     print(f"  of which foot FK     {fk:6.2f} s   (pinocchio, {fk / n * 1e6:.1f} us/step)")
 
 

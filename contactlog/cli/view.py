@@ -21,6 +21,8 @@ __all__ = ["ViewerLaunch", "find_viewer", "has_display", "instructions", "launch
 _RRD_MAGIC = b"RRF"
 _STARTUP_S = 2.0
 """How long `view` watches a freshly spawned viewer for an immediate failure."""
+_SETTLE_S = 6.0
+"""Seconds a headless viewer gets to load and draw before the screenshot."""
 
 
 @dataclass(frozen=True)
@@ -71,14 +73,16 @@ def has_display() -> bool:
 
 def instructions(path: Path, reason: str) -> str:
     """How to open `path` by hand, with the reason the viewer was not started here."""
-    return "\n".join([
-        f"not opening a viewer: {reason}",
-        "open the recording with one of:",
-        f"  rerun {path}",
-        "      native viewer (the `rerun` executable comes with pip install rerun-sdk==0.41.*)",
-        f"  rerun --web-viewer {path}",
-        "      serves the web viewer at http://localhost:9090 (forward that port over ssh)",
-    ])
+    return "\n".join(
+        [
+            f"not opening a viewer: {reason}",
+            "open the recording with one of:",
+            f"  rerun {path}",
+            "      native viewer (the `rerun` executable comes with pip install rerun-sdk==0.41.*)",
+            f"  rerun --web-viewer {path}",
+            "      serves the web viewer at http://localhost:9090 (forward that port over ssh)",
+        ]
+    )
 
 
 def launch(path: Path, *, viewer: Path | None, startup_s: float = _STARTUP_S) -> ViewerLaunch:
@@ -121,13 +125,16 @@ def screenshot(path: Path, out: Path, *, viewer: Path, at_s: float | None) -> No
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp.png")
     client = None
     try:
-        client = ViewerClient.spawn(headless=True, port=_free_port(), hide_welcome_screen=True,
-                                    executable_path=str(viewer))
+        client = ViewerClient.spawn(
+            headless=True, port=_free_port(), hide_welcome_screen=True, executable_path=str(viewer)
+        )
         client.open(str(path.resolve()))
         time.sleep(3.0)
         if at_s is not None:
-            client.set_time(TIMELINE, duration=at_s)
-            time.sleep(1.0)
+            client.set_time(TIMELINE, duration=at_s, play_state="paused")
+        else:
+            client.set_time(play_state="paused")
+        time.sleep(_SETTLE_S)  # meshes load and the start-up notifications fade
         client.save_screenshot(str(tmp))
         os.replace(tmp, out)
     except (ConnectionError, RuntimeError, OSError, TimeoutError) as err:
@@ -158,8 +165,11 @@ def view(
     ] = False,
     screenshot_png: Annotated[
         Path | None,
-        typer.Option("--screenshot", help="Render headless and save a PNG instead of opening "
-                                          "a window (needs a GPU or Mesa lavapipe)."),
+        typer.Option(
+            "--screenshot",
+            help="Render headless and save a PNG instead of opening "
+            "a window (needs a GPU or Mesa lavapipe).",
+        ),
     ] = None,
     at: Annotated[
         float | None,

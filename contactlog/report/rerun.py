@@ -224,11 +224,18 @@ class _Writer:
         names: Sequence[str],
         colors: Sequence[tuple[int, int, int]],
         width: float = 1.5,
+        *,
+        visible: bool = True,
     ) -> None:
-        """Static line style (legend names and colours) of a scalar entity."""
+        """Static line style: legend names, colours, drawn or only listed in the legend."""
         self.rec.log(
             entity,
-            rr.SeriesLines(names=list(names), colors=list(colors), widths=[width] * len(names)),
+            rr.SeriesLines(
+                names=list(names),
+                colors=list(colors),
+                widths=[width] * len(names),
+                visible_series=[visible] * len(names),
+            ),
             static=True,
         )
 
@@ -514,7 +521,7 @@ def _write_estimate(w: _Writer, est: ContactEstimate, color: tuple[int, int, int
         w.style(path, [f"P(contact) {est.name}"], [color], width=2.0)
         w.scalars(path, est.probability[:, i], t)
         path = series_path(foot, est.name, "contact")
-        w.style(path, [f"contact {est.name}"], [color], width=1.0)
+        w.style(path, [f"contact {est.name}"], [color], width=1.0, visible=False)
         w.scalars(path, est.contact[:, i].astype(np.float64), t)
         for term, arr in sorted(est.terms.items()):
             path = series_path(foot, est.name, f"terms/{term}")
@@ -526,7 +533,7 @@ def _write_estimate(w: _Writer, est: ContactEstimate, color: tuple[int, int, int
         ):
             if trans is not None:
                 path = series_path(foot, est.name, f"transition/{key}")
-                w.style(path, [f"{label} {est.name}"], [(150, 150, 150)], width=1.0)
+                w.style(path, [f"{label} {est.name}"], [(150, 150, 150)], width=1.0, visible=False)
                 w.scalars(path, trans[:, i], t)
         if est.force is not None:
             path = series_path(foot, est.name, "force")

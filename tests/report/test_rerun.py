@@ -68,18 +68,34 @@ def _anymal_case(steps: int = STEPS, t0: float = 0.0) -> Case:
         for j, name in enumerate(leg.joints):
             idx = robot.model.joints[robot.model.getJointId(name)].idx_q
             q[:, idx] = (0.1, 0.6, -1.0)[j] + 0.3 * np.sin(2 * np.pi * s + i + j)
-    state = RobotState(t=t, q=q, v=np.zeros((steps, robot.nv)), a=np.zeros((steps, robot.nv)),
-                       tau=None, valid=np.ones(steps, dtype=np.bool_), info=INFO)
+    state = RobotState(
+        t=t,
+        q=q,
+        v=np.zeros((steps, robot.nv)),
+        a=np.zeros((steps, robot.nv)),
+        tau=None,
+        valid=np.ones(steps, dtype=np.bool_),
+        info=INFO,
+    )
     feet = robot.feet
     p = 0.5 + 0.5 * np.sin(2 * np.pi * 2.0 * s[:, None] + np.arange(len(feet))[None, :])
     prob = ContactEstimate(
-        name="prob", feet=feet, t=t, probability=p, contact=p > 0.5,
+        name="prob",
+        feet=feet,
+        t=t,
+        probability=p,
+        contact=p > 0.5,
         terms={"dynamics": p**2, "differential": 1.0 - p, "kinematics": np.sqrt(p)},
-        transition_from_contact=0.1 * p, transition_from_air=0.2 * (1.0 - p),
+        transition_from_contact=0.1 * p,
+        transition_from_air=0.2 * (1.0 - p),
         force=np.stack([10.0 * p, 20.0 * p, 300.0 * p], axis=-1),
     )
     gm = ContactEstimate(
-        name="gm", feet=feet, t=t, probability=(p > 0.3).astype(np.float64), contact=p > 0.3,
+        name="gm",
+        feet=feet,
+        t=t,
+        probability=(p > 0.3).astype(np.float64),
+        contact=p > 0.3,
         force=np.stack([p, -p, 250.0 * p], axis=-1),
     )
     labels = ContactLabels(feet=feet, t=t, contact=p > 0.6, source="forces")
@@ -123,9 +139,7 @@ def read_rrd(path: Path) -> dict[str, Entity]:
     out: dict[str, Entity] = {}
     for entity in set(temporal) | set(static):
         parts = temporal.get(entity, [])
-        times = np.array(
-            [_ns(v) for part in parts for v in part[TIMELINE]], dtype=np.int64
-        )
+        times = np.array([_ns(v) for part in parts for v in part[TIMELINE]], dtype=np.int64)
         order = np.argsort(times, kind="stable")
         keys = {k for part in parts for k in part if k not in (TIMELINE, "rerun.controls.RowId")}
         merged = {k: [v for part in parts for v in part[k]] for k in keys}
@@ -149,8 +163,15 @@ def _ns(value: Any) -> int:
 
 def _write(tmp_path: Path, case: Case, name: str = "out.rrd", **kwargs: Any) -> Path:
     path = tmp_path / name
-    write_rrd(path, robot=case.robot, state=case.state, estimates=case.estimates,
-              labels=case.labels, foot_forces=case.forces, **kwargs)
+    write_rrd(
+        path,
+        robot=case.robot,
+        state=case.state,
+        estimates=case.estimates,
+        labels=case.labels,
+        foot_forces=case.forces,
+        **kwargs,
+    )
     return path
 
 
@@ -166,13 +187,23 @@ def test_entity_paths_and_sample_counts(case: Case, written: dict[str, Entity]) 
     for foot in case.robot.feet:
         full_rate = [
             series_path(foot, "prob", s)
-            for s in ("probability", "contact", "terms/dynamics", "terms/differential",
-                      "terms/kinematics", "transition/from_contact", "transition/from_air",
-                      "force")
+            for s in (
+                "probability",
+                "contact",
+                "terms/dynamics",
+                "terms/differential",
+                "terms/kinematics",
+                "transition/from_contact",
+                "transition/from_air",
+                "force",
+            )
         ] + [
-            series_path(foot, "gm", "probability"), series_path(foot, "gm", "contact"),
-            series_path(foot, "gm", "force"), series_path(foot, "truth", "contact"),
-            series_path(foot, "measured", "force"), f"/world/feet/{foot}",
+            series_path(foot, "gm", "probability"),
+            series_path(foot, "gm", "contact"),
+            series_path(foot, "gm", "force"),
+            series_path(foot, "truth", "contact"),
+            series_path(foot, "measured", "force"),
+            f"/world/feet/{foot}",
         ]
         for entity in full_rate:
             assert written[entity].rows == STEPS, entity
@@ -186,8 +217,9 @@ def test_entity_paths_and_sample_counts(case: Case, written: dict[str, Entity]) 
 def test_time_is_the_log_clock(case: Case, written: dict[str, Entity]) -> None:
     expected = clock_ns(case.state.t)
     np.testing.assert_array_equal(expected[:3], [0, 2_500_000, 5_000_000])
-    np.testing.assert_array_equal(written[series_path("LF_FOOT", "prob", "probability")].times,
-                                  expected)
+    np.testing.assert_array_equal(
+        written[series_path("LF_FOOT", "prob", "probability")].times, expected
+    )
     np.testing.assert_array_equal(written["/robot/base_pose"].times, expected)
 
 
@@ -198,36 +230,44 @@ def test_series_values_match_the_estimates(case: Case, written: dict[str, Entity
         np.testing.assert_array_equal(got, prob.probability[:, i])
         for term, arr in prob.terms.items():
             np.testing.assert_array_equal(
-                written[series_path(foot, "prob", f"terms/{term}")].scalars(), arr[:, i])
+                written[series_path(foot, "prob", f"terms/{term}")].scalars(), arr[:, i]
+            )
         assert prob.transition_from_contact is not None
         assert prob.transition_from_air is not None
         np.testing.assert_array_equal(
             written[series_path(foot, "prob", "transition/from_contact")].scalars(),
-            prob.transition_from_contact[:, i])
+            prob.transition_from_contact[:, i],
+        )
         np.testing.assert_array_equal(
             written[series_path(foot, "prob", "transition/from_air")].scalars(),
-            prob.transition_from_air[:, i])
+            prob.transition_from_air[:, i],
+        )
         assert prob.force is not None and gm.force is not None
         np.testing.assert_array_equal(
-            written[series_path(foot, "prob", "force")].scalars(), prob.force[:, i, :])
+            written[series_path(foot, "prob", "force")].scalars(), prob.force[:, i, :]
+        )
         np.testing.assert_array_equal(
-            written[series_path(foot, "gm", "force")].scalars(), gm.force[:, i, :])
+            written[series_path(foot, "gm", "force")].scalars(), gm.force[:, i, :]
+        )
         np.testing.assert_array_equal(
             written[series_path(foot, "gm", "contact")].scalars(),
-            gm.contact[:, i].astype(np.float64))
+            gm.contact[:, i].astype(np.float64),
+        )
         np.testing.assert_array_equal(
             written[series_path(foot, "truth", "contact")].scalars(),
-            case.labels.contact[:, i].astype(np.float64))
+            case.labels.contact[:, i].astype(np.float64),
+        )
         np.testing.assert_array_equal(
-            written[series_path(foot, "measured", "force")].scalars(),
-            case.forces.force[:, i, :])
+            written[series_path(foot, "measured", "force")].scalars(), case.forces.force[:, i, :]
+        )
 
 
 def test_series_have_legend_names(written: dict[str, Entity]) -> None:
     style = written[series_path("LF_FOOT", "measured", "force")].static
     assert style["SeriesLines:names"] == [["measured Fx", "measured Fy", "measured Fz"]]
-    assert written[series_path("RH_FOOT", "prob", "probability")].static[
-        "SeriesLines:names"] == [["P(contact) prob"]]
+    assert written[series_path("RH_FOOT", "prob", "probability")].static["SeriesLines:names"] == [
+        ["P(contact) prob"]
+    ]
 
 
 def test_events_are_the_edges_of_truth_and_estimates(
@@ -237,8 +277,10 @@ def test_events_are_the_edges_of_truth_and_estimates(
     n_events = 0
     for source, contact in sources:
         for ev in events(contact, case.state.t, case.robot.feet):
-            for kind, times, value in (("touch_down", ev.touchdown_t, 1.0),
-                                       ("take_off", ev.takeoff_t, 0.0)):
+            for kind, times, value in (
+                ("touch_down", ev.touchdown_t, 1.0),
+                ("take_off", ev.takeoff_t, 0.0),
+            ):
                 entity = written[event_path(ev.foot, source, kind)]
                 np.testing.assert_array_equal(entity.times, clock_ns(times))
                 np.testing.assert_array_equal(entity.scalars(), np.full(times.size, value))
@@ -289,8 +331,9 @@ def _transforms(written: Mapping[str, Entity]) -> tuple[dict[str, Any], dict[str
     return static, temporal
 
 
-def _check_feet_match_pinocchio(robot: RobotModel, state: RobotState,
-                                written: Mapping[str, Entity], steps: list[int]) -> None:
+def _check_feet_match_pinocchio(
+    robot: RobotModel, state: RobotState, written: Mapping[str, Entity], steps: list[int]
+) -> None:
     static, temporal = _transforms(written)
     data = robot.model.createData()
     for k in steps:
@@ -328,11 +371,21 @@ def test_rail_leg_rail_joint_is_animated_and_base_is_static(tmp_path: Path) -> N
     t = np.arange(steps) / RATE
     q = np.zeros((steps, robot.nq))
     names = list(robot.model.names)
-    for name, value in (("rail", 0.4 + 0.05 * np.sin(20 * t)), ("hip", 0.5 * np.sin(10 * t)),
-                        ("knee", -1.0 + 0.2 * t)):
+    for name, value in (
+        ("rail", 0.4 + 0.05 * np.sin(20 * t)),
+        ("hip", 0.5 * np.sin(10 * t)),
+        ("knee", -1.0 + 0.2 * t),
+    ):
         q[:, robot.model.joints[names.index(name)].idx_q] = value
-    state = RobotState(t=t, q=q, v=np.zeros((steps, robot.nv)), a=np.zeros((steps, robot.nv)),
-                       tau=None, valid=np.ones(steps, dtype=np.bool_), info=INFO)
+    state = RobotState(
+        t=t,
+        q=q,
+        v=np.zeros((steps, robot.nv)),
+        a=np.zeros((steps, robot.nv)),
+        tau=None,
+        valid=np.ones(steps, dtype=np.bool_),
+        info=INFO,
+    )
     path = tmp_path / "rail.rrd"
     summary = write_rrd(path, robot=robot, state=state)
     written = read_rrd(path)
@@ -352,8 +405,9 @@ def test_joint_transform_matches_rerun_urdf_joint_model() -> None:
     for joint in tree.joints():
         if joint.joint_type not in ("revolute", "prismatic", "continuous"):
             continue
-        tr, qu = joint_transform(joint.origin_xyz, joint.origin_rpy, joint.axis,
-                                 joint.joint_type, values)
+        tr, qu = joint_transform(
+            joint.origin_xyz, joint.origin_rpy, joint.axis, joint.joint_type, values
+        )
         for k, value in enumerate(values):
             ref = joint.compute_transform(float(value), clamp=False)
             ref_tr = np.array(ref.translation.as_arrow_array().to_pylist()[0])
@@ -368,8 +422,15 @@ def test_joint_transform_matches_rerun_urdf_joint_model() -> None:
 def test_nan_rows_of_q_are_left_out_of_the_3d_scene(case: Case, tmp_path: Path) -> None:
     q = case.state.q.copy()
     q[10:20, 7] = np.nan
-    state = RobotState(t=case.state.t, q=q, v=case.state.v, a=case.state.a, tau=None,
-                       valid=case.state.valid, info=INFO)
+    state = RobotState(
+        t=case.state.t,
+        q=q,
+        v=case.state.v,
+        a=case.state.a,
+        tau=None,
+        valid=case.state.valid,
+        info=INFO,
+    )
     path = tmp_path / "nan.rrd"
     write_rrd(path, robot=case.robot, state=state, estimates=case.estimates[:1])
     written = read_rrd(path)
@@ -393,8 +454,11 @@ def test_probability_colors_known_values() -> None:
 def test_time_column_duration_or_timestamp() -> None:
     sim = time_column(np.array([0.0, 0.0025, 1.5]))
     assert str(sim.as_arrow_array().type) == "duration[ns]"
-    assert sim.as_arrow_array().to_numpy().astype(np.int64).tolist() == [0, 2_500_000,
-                                                                          1_500_000_000]
+    assert sim.as_arrow_array().to_numpy().astype(np.int64).tolist() == [
+        0,
+        2_500_000,
+        1_500_000_000,
+    ]
     wall = time_column(np.array([1.7e9, 1.7e9 + 0.0025]))
     assert str(wall.as_arrow_array().type) == "timestamp[ns]"
     ns = wall.as_arrow_array().to_numpy().astype(np.int64)
@@ -428,8 +492,13 @@ def test_rejects_a_missing_folder(case: Case, tmp_path: Path) -> None:
 
 def test_rejects_estimates_of_the_wrong_length(case: Case, tmp_path: Path) -> None:
     prob = case.estimates[0]
-    bad = ContactEstimate(name="prob", feet=prob.feet, t=prob.t, probability=prob.probability,
-                          contact=prob.contact[:-1])
+    bad = ContactEstimate(
+        name="prob",
+        feet=prob.feet,
+        t=prob.t,
+        probability=prob.probability,
+        contact=prob.contact[:-1],
+    )
     with pytest.raises(DataError, match="'prob' contact has 399 samples"):
         write_rrd(tmp_path / "bad.rrd", robot=case.robot, state=case.state, estimates=[bad])
     assert list(tmp_path.iterdir()) == []

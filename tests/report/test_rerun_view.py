@@ -29,8 +29,11 @@ def rrd_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     robot = load_robot(RobotSpec(preset="rail_leg"))
     steps = 20
     state = RobotState(
-        t=np.arange(steps) / 400.0, q=np.zeros((steps, robot.nq)),
-        v=np.zeros((steps, robot.nv)), a=np.zeros((steps, robot.nv)), tau=None,
+        t=np.arange(steps) / 400.0,
+        q=np.zeros((steps, robot.nq)),
+        v=np.zeros((steps, robot.nv)),
+        a=np.zeros((steps, robot.nv)),
+        tau=None,
         valid=np.ones(steps, dtype=np.bool_),
         info=ReconstructionInfo("rail", "rail", "measured", "none", 0.0, True),
     )
@@ -69,8 +72,9 @@ def test_missing_file_is_a_usage_error(tmp_path: Path) -> None:
     result = runner.invoke(app, ["view", str(tmp_path / "nope.rrd")])
     assert result.exit_code == 2
     lines = result.output.strip().splitlines()
-    assert lines == [f"error: {tmp_path / 'nope.rrd'}: no such file; give the .rrd written by "
-                     "`analyze --rerun`"]
+    assert lines == [
+        f"error: {tmp_path / 'nope.rrd'}: no such file; give the .rrd written by `analyze --rerun`"
+    ]
 
 
 def test_not_an_rrd_is_a_data_error(tmp_path: Path) -> None:
