@@ -58,6 +58,11 @@ def _quat_to_rot(quat: FloatArray) -> FloatArray:
     return np.asarray(pin.Quaternion(float(quat[3]), *map(float, quat[:3])).toRotationMatrix())
 
 
+def _ramp(x: float) -> float:
+    """Cosine ramp from 0 (x <= 0) to 1 (x >= 1)."""
+    return float(0.5 - 0.5 * np.cos(np.pi * np.clip(x, 0.0, 1.0)))
+
+
 def _skew(r: FloatArray) -> FloatArray:
     return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
 
@@ -76,6 +81,7 @@ def _hips(robot: RobotModel) -> FloatArray:
     model = robot.model
     data = model.createData()
     pin.forwardKinematics(model, data, robot.neutral())
+    pin.updateFramePlacements(model, data)
     hips = []
     for leg in robot.legs:
         if leg.n < 2:
@@ -142,6 +148,7 @@ class QuadrupedController:
         self.data = robot.model.createData()
         self.mass = robot.total_mass
         self.hips = _hips(robot)
+        self.sway = 0.4 * float(np.mean(np.abs(self.hips[:, 1])))
         self.limit = np.asarray(robot.model.effortLimit)[robot.joint_v_idx]
         self.tau_idx = [np.searchsorted(robot.joint_v_idx, leg.v_idx) for leg in robot.legs]
         self.lift = [np.zeros(3) for _ in robot.legs]
@@ -156,25 +163,26 @@ class QuadrupedController:
         return self.gait.speed * float(np.clip((t - self.start) / self.ramp, 0.0, 1.0))
 
     def _com_shift(self, tg: float) -> FloatArray:
-        """Crawl only: move the base towards the support triangle of the coming swing leg."""
+        """Crawl only: sway the base sideways, away from the side whose legs swing.
+
+        The crawl swings LH, LF (phases 0-0.3), then RH, RF (0.5-0.8); the sway moves in
+        the four-foot phases between, with a cosine ramp, and before the first step.
+        """
         if self.gait.name != "walk":
             return np.zeros(2)
-        shift = np.zeros(2)
-        centre = self.hips[:, :2].mean(axis=0)
-        for k in range(4):
-            phase = (tg / self.gait.period - self.gait.offsets[k]) % 1.0
-            swing = 1.0 - self.gait.duty
-            lead = 0.12
-            if phase < swing:
-                w = 1.0
-            elif phase > 1.0 - lead:
-                w = 0.5 - 0.5 * np.cos(np.pi * (phase - 1.0 + lead) / lead)
-            elif phase < swing + lead:
-                w = 0.5 + 0.5 * np.cos(np.pi * (phase - swing) / lead)
-            else:
-                w = 0.0
-            shift -= w * 0.22 * (self.hips[k, :2] - centre)
-        return shift
+        sway = self.sway
+        if tg < 0.0:
+            return np.array([0.0, -sway * _ramp((tg + 0.45) / 0.4)])
+        phase = (tg / self.gait.period) % 1.0
+        if phase < 0.3:
+            y = -sway
+        elif phase < 0.5:
+            y = -sway + 2.0 * sway * _ramp((phase - 0.32) / 0.16)
+        elif phase < 0.8:
+            y = sway
+        else:
+            y = sway - 2.0 * sway * _ramp((phase - 0.82) / 0.16)
+        return np.array([0.0, y])
 
     def __call__(
         self, t: float, q: FloatArray, v: FloatArray, contact: NDArray[np.bool_]
@@ -219,10 +227,11 @@ class QuadrupedController:
         target[2] = ground + self.tuning.height + (com[2] - p[2])
         err = target - com
         err[:2] = np.clip(err[:2], -0.08, 0.08)
-        self.p_des[:2] = com[:2] + np.clip(self.p_des[:2] - com[:2], -0.08, 0.08)
+        ref = com[:2] - shift
+        self.p_des[:2] = ref + np.clip(self.p_des[:2] - ref, -0.08, 0.08)
 
         m = self.mass
-        force = m * (np.array([120.0, 120.0, 500.0]) * err
+        force = m * (np.array([200.0, 200.0, 500.0]) * err
                      + np.array([30.0, 30.0, 45.0]) * (v_des - vcom))
         force[2] += m * GRAVITY
         R_des = heading
@@ -263,9 +272,13 @@ class QuadrupedController:
                     self.swinging[k] = True
                     self.lift[k] = p_feet[k].copy()
                 hip_w = p + R @ self.hips[k]
+                hip_w[:2] -= shift
                 t_left = (1.0 - s) * self.gait.swing_time
-                land = hip_w + v_lin * t_left + v_lin * self.gait.stance_time / 2.0
-                land += 0.15 * (v_lin - v_des)
+                if self.gait.name == "walk":  # the sway is not a velocity to step after
+                    land = hip_w + v_des * (t_left + self.gait.stance_time / 2.0)
+                else:
+                    land = hip_w + v_lin * (t_left + self.gait.stance_time / 2.0)
+                    land += 0.15 * (v_lin - v_des)
                 land[2] = self.terrain.height(land[0], land[1]) + robot.foot_radius - 0.01
                 p_d, v_d = self._swing_point(self.lift[k], land, s)
                 f = self.tuning.swing_kp * (p_d - p_feet[k]) + self.tuning.swing_kd * (
@@ -318,8 +331,9 @@ class QuadrupedController:
         f = np.linalg.solve(H, A.T @ Q @ W).reshape(n, 3)
         f_max = 2.0 * self.mass * GRAVITY
         out = []
-        for fk in f:
-            fz = float(np.clip(fk[2], 8.0, f_max))
+        for fk, u in zip(f, unload, strict=True):
+            f_min = (1.0 - u) * 0.1 * self.mass * GRAVITY + u * 5.0
+            fz = float(np.clip(fk[2], f_min, f_max))
             fxy = fk[:2]
             norm = float(np.linalg.norm(fxy))
             lim = self.tuning.mu * fz

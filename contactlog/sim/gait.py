@@ -45,7 +45,7 @@ GAITS: dict[str, Gait] = {
     # Diagonal pairs LF+RH and RF+LH; short four-foot phases between the pairs.
     "trot": Gait("trot", period=0.5, duty=0.58, offsets=(0.0, 0.5, 0.5, 0.0), speed=0.4,
                  clearance=0.09),
-    # Crawl: one foot at a time, LH -> LF -> RH -> RF, three or four feet down.
-    "walk": Gait("walk", period=2.0, duty=0.8, offsets=(0.25, 0.75, 0.0, 0.5), speed=0.1,
+    # Crawl: one foot at a time, LH -> LF, sway, RH -> RF, sway; three or four feet down.
+    "walk": Gait("walk", period=2.4, duty=0.85, offsets=(0.15, 0.65, 0.0, 0.5), speed=0.1,
                  clearance=0.08),
 }
