@@ -5,14 +5,14 @@ from __future__ import annotations
 import functools
 import logging
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import ParamSpec, TypeVar
 
 import typer
 
 from contactlog.errors import ContactlogError
 
-__all__ = ["configure_logging", "echo", "guarded", "log"]
+__all__ = ["configure_logging", "echo", "guarded", "log", "print_table"]
 
 P = ParamSpec("P")
 R = TypeVar("R")
@@ -71,3 +71,10 @@ def guarded(fn: Callable[P, R]) -> Callable[P, R]:
 def echo(text: str) -> None:
     """Print command output to stdout."""
     typer.echo(text)
+
+
+def print_table(rows: Sequence[Sequence[str]]) -> None:
+    """Print rows as left-aligned columns, the first row being the header."""
+    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
+    for row in rows:
+        echo("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip())

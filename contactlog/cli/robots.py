@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from contactlog.cli._common import echo, guarded
+from contactlog.cli._common import echo, guarded, print_table
 from contactlog.errors import UsageError
 from contactlog.robot import PRESETS, RobotModel, RobotSpec, load_robot
 
@@ -54,7 +54,7 @@ def robots(
             name, robot.base_kind, str(robot.nq), str(robot.nv), f"{robot.total_mass:.2f}",
             ",".join(robot.feet), legs,
         ))
-    _table(rows)
+    print_table(rows)
 
 
 def _describe(robot: RobotModel) -> None:
@@ -64,11 +64,4 @@ def _describe(robot: RobotModel) -> None:
          f" base coordinates {list(map(int, robot.base_v_idx))}")
     rows = [("foot", "leg joints", "velocity indices")]
     rows += [(leg.foot, ",".join(leg.joints), ",".join(map(str, leg.v_idx))) for leg in robot.legs]
-    _table(rows)
-
-
-def _table(rows: list[tuple[str, ...]]) -> None:
-    """Print rows as left-aligned columns."""
-    widths = [max(len(row[i]) for row in rows) for i in range(len(rows[0]))]
-    for row in rows:
-        echo("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip())
+    print_table(rows)

@@ -1,0 +1,211 @@
+"""The glue of one analysis: log -> state -> rigid-body terms -> estimates -> evaluation."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from contactlog.config import Config, apply_overrides
+from contactlog.errors import ConfigError, UsageError
+from contactlog.estimators.params import EstimatorParams, estimator_params
+from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
+from contactlog.estimators.result import ContactEstimate
+from contactlog.evaluate import Evaluation, EvaluationParams, evaluate_all
+from contactlog.groundtruth import GroundTruth, GroundTruthParams, ground_truth
+from contactlog.io.read import read_recording, resolve_config
+from contactlog.io.recording import Recording
+from contactlog.reconstruct.pipeline import ReconstructOptions, reconstruct
+from contactlog.reconstruct.state import RobotState
+from contactlog.robot import RigidBodyTerms, RobotModel, compute_terms, load_robot
+
+__all__ = [
+    "DEFAULT_ESTIMATORS",
+    "Analysis",
+    "PreparedLog",
+    "analyze_log",
+    "evaluate_estimates",
+    "prepare_log",
+    "profile_of",
+    "reconstruction_notes",
+    "run_estimators",
+]
+
+log = logging.getLogger("contactlog")
+
+DEFAULT_ESTIMATORS = ("prob", "gm")
+
+Progress = Callable[[str], None]
+
+
+@dataclass(frozen=True)
+class PreparedLog:
+    """Everything an estimator needs from one log, computed once."""
+
+    path: Path
+    config: Config
+    robot: RobotModel
+    recording: Recording
+    state: RobotState
+    terms: RigidBodyTerms
+    prepare_s: float
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """One log analysed by several estimators, with the evaluation when labels exist."""
+
+    prepared: PreparedLog
+    estimates: tuple[ContactEstimate, ...]
+    truth: GroundTruth | None
+    truth_params: GroundTruthParams
+    eval_params: EvaluationParams
+    evaluations: Mapping[str, tuple[Evaluation, ...]]
+    notes: tuple[str, ...]
+    wall_s: float
+
+
+def reconstruction_notes(state: RobotState) -> tuple[str, ...]:
+    """How the state was reconstructed, as report notes."""
+    info = state.info
+    return (
+        f"base pose: {info.base_pose}; base velocity: {info.base_velocity}",
+        f"joint velocity: {info.joint_velocity}; joint acceleration: {info.joint_acceleration}",
+    )
+
+
+def _noop(_: str) -> None:
+    return None
+
+
+def prepare_log(
+    path: Path | str,
+    config: Config | None = None,
+    overrides: Sequence[str] = (),
+    *,
+    start: float | None = None,
+    end: float | None = None,
+    progress: Progress = _noop,
+) -> PreparedLog:
+    """Read, reconstruct and run the rigid-body pass once for `path`."""
+    began = time.perf_counter()
+    path = Path(path)
+    cfg = resolve_config(path, config)
+    if overrides:
+        cfg = apply_overrides(cfg, list(overrides))
+    robot = load_robot(cfg.robot.spec())
+    progress(f"reading {path.name}")
+    recording = read_recording(path, cfg, start=start, end=end)
+    for warning in recording.warnings:
+        log.warning("%s", warning)
+    progress(f"reconstructing the state of {robot.name}")
+    state = reconstruct(recording, robot, ReconstructOptions.from_config(cfg.reconstruction))
+    progress(f"rigid-body pass over {state.steps} steps")
+    terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
+    return PreparedLog(path, cfg, robot, recording, state, terms, time.perf_counter() - began)
+
+
+def profile_of(config: Config) -> str:
+    """The estimator parameter profile named by `estimators.profile` (default "sim")."""
+    profile = config.estimators.get("profile", "sim")
+    if not isinstance(profile, str):
+        msg = "estimators.profile must be a name: sim or real"
+        raise ConfigError(msg)
+    return profile
+
+
+def estimator_mapping(config: Config, name: str) -> Mapping[str, Any]:
+    """The `estimators.<name>` mapping of the configuration (empty if absent)."""
+    raw = config.estimators.get(name) or {}
+    if not isinstance(raw, Mapping):
+        msg = f"estimators.{name} must be a mapping of parameter names to values"
+        raise ConfigError(msg)
+    return raw
+
+
+def check_estimator_names(names: Sequence[str]) -> None:
+    """Raise a ConfigError for an unknown key of the `estimators` section."""
+    for key in names:
+        if key not in ESTIMATORS and key != "profile":
+            valid = ", ".join([*ESTIMATORS, "profile"])
+            msg = f"estimators.{key}: unknown estimator; valid keys: {valid}"
+            raise ConfigError(msg)
+
+
+def run_estimators(
+    prepared: PreparedLog,
+    names: Sequence[str],
+    params: Mapping[str, EstimatorParams] | None = None,
+    progress: Progress = _noop,
+) -> tuple[tuple[ContactEstimate, ...], tuple[str, ...]]:
+    """Run each named estimator that the log supports; notes say which were skipped and why."""
+    cfg = prepared.config
+    check_estimator_names(list(cfg.estimators))
+    profile = profile_of(cfg)
+    estimates: list[ContactEstimate] = []
+    notes: list[str] = []
+    for name in names:
+        chosen = (params or {}).get(name)
+        if chosen is None:
+            chosen = estimator_params(name, estimator_mapping(cfg, name), profile)
+        why = estimator_unavailable(name, prepared.state)
+        if why is not None:
+            notes.append(f"{name} skipped: {why}")
+            log.warning("%s skipped: %s", name, why)
+            continue
+        progress(f"estimator {name}")
+        estimates.append(
+            run_estimator(name, prepared.robot, prepared.terms, prepared.state, chosen)
+        )
+    return tuple(estimates), tuple(notes)
+
+
+def evaluate_estimates(
+    prepared: PreparedLog, estimates: Sequence[ContactEstimate]
+) -> tuple[
+    GroundTruth | None, GroundTruthParams, EvaluationParams, dict[str, tuple[Evaluation, ...]]
+]:
+    """Label the log and score every estimate against every label set it has."""
+    truth_params = GroundTruthParams.from_config(prepared.config.ground_truth)
+    eval_params = EvaluationParams.from_ground_truth(truth_params)
+    truth = ground_truth(prepared.recording, truth_params)
+    if truth.primary is None:
+        return truth, truth_params, eval_params, {}
+    evaluations = evaluate_all(estimates, truth, valid=prepared.state.valid, params=eval_params)
+    return truth, truth_params, eval_params, evaluations
+
+
+def analyze_log(
+    path: Path | str,
+    config: Config | None = None,
+    estimators: Sequence[str] = DEFAULT_ESTIMATORS,
+    overrides: Sequence[str] = (),
+    *,
+    start: float | None = None,
+    end: float | None = None,
+    progress: Progress = _noop,
+) -> Analysis:
+    """The whole analysis of one log, as `contactlog analyze` runs it."""
+    began = time.perf_counter()
+    for name in estimators:
+        if name not in ESTIMATORS:
+            msg = f"--estimator {name!r}: unknown; valid names: {', '.join(ESTIMATORS)}"
+            raise UsageError(msg)
+    prepared = prepare_log(path, config, overrides, start=start, end=end, progress=progress)
+    estimates, notes = run_estimators(prepared, estimators, progress=progress)
+    progress("evaluating")
+    truth, truth_params, eval_params, evaluations = evaluate_estimates(prepared, estimates)
+    notes_all = [*notes, *reconstruction_notes(prepared.state)]
+    return Analysis(
+        prepared=prepared,
+        estimates=estimates,
+        truth=truth,
+        truth_params=truth_params,
+        eval_params=eval_params,
+        evaluations=evaluations,
+        notes=tuple(notes_all),
+        wall_s=time.perf_counter() - began,
+    )
