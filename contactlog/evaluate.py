@@ -431,6 +431,12 @@ def evaluate(
             f"estimate {estimate.name!r} has {n} samples but the ground truth "
             f"({labels.source}) has {labels.contact.shape[0]}; evaluate on the same clock"
         )
+    if n and not np.allclose(labels.t, t, rtol=0.0, atol=1e-6):
+        worst = float(np.max(np.abs(labels.t - t)))
+        raise DataError(
+            f"estimate {estimate.name!r} and the ground truth ({labels.source}) have different "
+            f"time stamps (up to {worst:.3g} s apart); evaluate on the recording's clock"
+        )
     feet = tuple(f for f in estimate.feet if f in labels.feet)
     if not feet:
         raise DataError(

@@ -57,10 +57,10 @@ class GroundTruthParams(BaseModel):
     """Length of the initial window for `bias: initial` (the foot must be in the air)."""
     bias_quantile: float = Field(default=0.1, gt=0.0, le=1.0)
     """Fraction of lowest normal readings that estimate the air reading for `bias: air`."""
-    min_contact_s: float = Field(default=0.0, ge=0.0)
-    """Contact phases shorter than this become air (spikes)."""
-    min_air_s: float = Field(default=0.0, ge=0.0)
-    """Air phases shorter than this become contact (bounces at touch-down)."""
+    min_contact_s: float = Field(default=0.02, ge=0.0)
+    """Contact phases shorter than this become air (spikes); applies to both sources."""
+    min_air_s: float = Field(default=0.05, ge=0.0)
+    """Air phases shorter than this become contact (bounces at touch-down); both sources."""
     evaluation: dict[str, Any] = Field(default_factory=dict)
     """Matching parameters, validated by `contactlog.evaluate.EvaluationParams`."""
 
@@ -84,13 +84,18 @@ class GroundTruthParams(BaseModel):
                 f"config ground_truth.{where}: {first['msg']} (see docs/evaluation.md for the keys)"
             ) from None
 
+    def describe_durations(self) -> str:
+        """The minimum phase durations in words."""
+        return (
+            f"min contact {self.min_contact_s * 1e3:g} ms, min air {self.min_air_s * 1e3:g} ms"
+        )
+
     def describe(self) -> str:
-        """One line naming the labelling rule, for reports."""
+        """One line naming the force-labelling rule, for reports."""
         signal = "normal component" if self.component == "normal" else "force norm"
         return (
             f"force sensors ({signal}, on > {self.f_on:g} N, off < {self.f_off:g} N, "
-            f"bias {self.bias}, min contact {self.min_contact_s * 1e3:g} ms, "
-            f"min air {self.min_air_s * 1e3:g} ms)"
+            f"bias {self.bias}, {self.describe_durations()})"
         )
 
 
@@ -270,19 +275,30 @@ def labels_from_forces(
     )
 
 
-def labels_from_truth(t: FloatArray, truth: ContactTruth) -> ContactLabels:
-    """Labels from a simulator's exact contact flags."""
+def labels_from_truth(
+    t: FloatArray, truth: ContactTruth, params: GroundTruthParams | None = None
+) -> ContactLabels:
+    """Labels from a simulator's exact contact flags, with the minimum phase durations applied.
+
+    Impacts bounce in simulation (contact 25 ms, air 2 ms, contact ...); filling short air
+    gaps makes one stance per step. Pass `min_air_s=0, min_contact_s=0` for the raw flags.
+    """
+    p = params or GroundTruthParams()
     c = np.asarray(truth.contact, dtype=np.bool_)
     if c.ndim != 2 or c.shape[0] != t.shape[0]:
         raise DataError(
             f"contact truth has shape {c.shape}, expected ({t.shape[0]}, F) on the log's clock"
         )
+    tt = np.asarray(t, dtype=np.float64)
+    out = np.zeros(c.shape, dtype=np.bool_)
+    for i in range(c.shape[1]):
+        out[:, i] = enforce_min_durations(c[:, i], tt, p.min_contact_s, p.min_air_s)
     return ContactLabels(
         feet=tuple(truth.feet),
-        t=np.asarray(t, dtype=np.float64),
-        contact=c.copy(),
+        t=tt,
+        contact=out,
         source=SOURCE_SIMULATOR,
-        description="simulator contact flags (exact)",
+        description=f"simulator contact flags ({p.describe_durations()})",
     )
 
 
@@ -294,7 +310,7 @@ def ground_truth(recording: Recording, params: GroundTruthParams | None = None) 
     if recording.foot_forces is not None:
         labels[SOURCE_FORCES] = labels_from_forces(recording.t, recording.foot_forces, p)
     if recording.truth is not None:
-        labels[SOURCE_SIMULATOR] = labels_from_truth(recording.t, recording.truth)
+        labels[SOURCE_SIMULATOR] = labels_from_truth(recording.t, recording.truth, p)
     if p.source == "auto":
         primary = next((k for k in (SOURCE_FORCES, SOURCE_SIMULATOR) if k in labels), None)
     elif p.source in labels:

@@ -221,6 +221,10 @@ def test_mismatched_inputs_raise_data_errors() -> None:
     truth = _gait()
     with pytest.raises(DataError, match="samples"):
         evaluate(_estimate(truth[:-1]), _labels(truth))
+    shifted = _labels(truth)
+    shifted = ContactLabels(shifted.feet, shifted.t + 0.01, shifted.contact, "forces")
+    with pytest.raises(DataError, match="different time stamps"):
+        evaluate(_estimate(truth), shifted)
     with pytest.raises(DataError, match="share none"):
         evaluate(_estimate(truth), _labels(truth, ("RH",)))
 

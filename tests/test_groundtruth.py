@@ -193,3 +193,19 @@ def test_labels_from_truth_checks_the_shape() -> None:
     assert labels_from_truth(_t(5), truth).source == "simulator"
     with pytest.raises(DataError, match="shape"):
         labels_from_truth(_t(6), truth)
+
+
+def test_simulator_bounces_merge_into_one_stance_by_default() -> None:
+    flags = np.zeros((300, 1), dtype=bool)
+    flags[100:125, 0] = True  # impact: 25 ms contact, 2 ms air, then the stance
+    flags[127:280, 0] = True
+    flags[200:202, 0] = True
+    flags[40:42, 0] = True  # a 2 ms scuff in the swing
+    truth = ContactTruth(("LF",), flags, np.zeros((300, 1)))
+    merged = labels_from_truth(_t(300), truth)
+    want = np.zeros(300, dtype=bool)
+    want[100:280] = True
+    assert np.array_equal(merged.contact[:, 0], want)
+    assert "min air 50 ms" in merged.description
+    raw = labels_from_truth(_t(300), truth, GroundTruthParams(min_contact_s=0, min_air_s=0))
+    assert np.array_equal(raw.contact, flags)

@@ -73,8 +73,13 @@ def plot_foot(
     panels += ["from_contact"] if with_from_c else []
     panels += ["from_air"] if with_from_a else []
     panels += ["force"] if with_force else []
-    fig = Figure(figsize=(10.0, 1.9 * len(panels) + 0.6), layout="constrained")
+    height = 1.9 * len(panels) + 0.8
+    fig = Figure(figsize=(10.0, height))
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
+    # fixed margins (inches) instead of a layout engine, which would draw the figure twice
+    fig.subplots_adjust(
+        left=0.1, right=0.98, top=1.0 - 0.35 / height, bottom=0.5 / height, hspace=0.12
+    )
     for ax, panel in zip(axes, panels, strict=True):
         if panel != "force":
             _shade(ax, ts, truth)

@@ -1,0 +1,70 @@
+"""Speed of the evaluation and the report writers on a 20 s, 4-foot, 400 Hz synthetic log.
+
+    .venv/bin/python benchmarks/bench_evaluate.py
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from contactlog.estimators.result import ContactEstimate
+from contactlog.evaluate import evaluate_all
+from contactlog.groundtruth import ContactLabels, GroundTruth
+from contactlog.report.estimates import write_estimates_parquet
+from contactlog.report.events import write_events_csv
+from contactlog.report.json import build_report, write_report
+from contactlog.report.markdown import write_markdown
+from contactlog.report.plots import write_figures
+
+RATE, SECONDS = 400.0, 20.0
+FEET = ("LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT")
+
+
+def _case() -> tuple[GroundTruth, tuple[ContactEstimate, ...]]:
+    rng = np.random.default_rng(0)
+    n = int(RATE * SECONDS)
+    t = np.arange(n) / RATE
+    phase = (t[:, None] * 2.0 + np.array([0.0, 0.5, 0.5, 0.0])) % 1.0
+    truth = phase < 0.6
+    gt = GroundTruth({"forces": ContactLabels(FEET, t, truth, "forces", "synthetic")}, "forces")
+    p = np.clip(np.roll(truth, 6, axis=0) * 0.9 + rng.normal(0.05, 0.08, truth.shape), 0, 1)
+    terms = {k: np.clip(p + rng.normal(0, 0.1, p.shape), 0, 1) for k in
+             ("dynamics", "differential", "kinematics")}
+    prob = ContactEstimate("prob", FEET, t, p, p > 0.5, terms, np.full(p.shape, 0.01),
+                           np.full(p.shape, 0.02), rng.normal(0, 1, (n, 4, 3)))
+    c = np.roll(truth, 10, axis=0) | (rng.random(truth.shape) < 0.001)
+    gm = ContactEstimate("gm", FEET, t, c.astype(float), c, force=rng.normal(0, 1, (n, 4, 3)))
+    return gt, (prob, gm)
+
+
+def _timed(label: str, fn: object) -> object:
+    start = time.perf_counter()
+    out = fn()  # type: ignore[operator]
+    print(f"{label:28s} {1e3 * (time.perf_counter() - start):8.1f} ms")
+    return out
+
+
+def main() -> None:
+    """Print wall times of each step."""
+    gt, estimates = _case()
+    print(f"{SECONDS:g} s at {RATE:g} Hz, {len(FEET)} feet, {len(estimates)} estimators")
+    evals = _timed("evaluate_all", lambda: evaluate_all(estimates, gt))
+    report = _timed("build_report", lambda: build_report(
+        log_path="x.mcap", duration_s=SECONDS, rate_hz=RATE, steps=int(RATE * SECONDS),
+        wall_s=1.0, estimates=estimates, evaluations=evals, truth=gt))  # type: ignore[arg-type]
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d)
+        _timed("write report.json", lambda: write_report(out / "report.json", report))
+        _timed("write report.md", lambda: write_markdown(out / "report.md", report))
+        _timed("write events.csv", lambda: write_events_csv(out / "e.csv", estimates, evals))
+        _timed("write estimates.parquet", lambda: write_estimates_parquet(
+            out / "e.parquet", estimates, gt))
+        _timed("write 4 figures (whole log)", lambda: write_figures(out, estimates, gt.default))
+
+
+if __name__ == "__main__":
+    main()
