@@ -41,11 +41,17 @@ def rail_leg_pose(robot: RobotModel, rest_length: float = 0.40) -> FloatArray:
 
 
 class HopController:
-    """Stance: `tau = h_l - J^T f` with `f_z` a leg spring-damper plus thrust while the base
-    rises; flight: Cartesian PD that brings the foot back under the hip at rest length.
+    """A three-phase hopper. Compression: leg spring `f_z = k (L0 - L) - d dL/dt`;
+    push (base rising): the spring's rest length becomes `push_length`; flight (leg
+    extended to `release_length`, until the foot touches again after 50 ms): Cartesian PD
+    that brings the foot back under the hip at `L0`. Ground forces map to torques through
+    `tau = h_l - J_fl^T f` in stance and `tau = h_l + J_fl^T f_pd` in flight.
     """
 
-    def __init__(self, robot: RobotModel, rest_length: float = 0.40, thrust: float = 60.0) -> None:
+    def __init__(
+        self, robot: RobotModel, rest_length: float = 0.40, push_length: float = 0.47,
+        release_length: float = 0.43, stiffness: float = 2000.0, apex: float = 0.50,
+    ) -> None:
         if robot.base_kind != "rail" or len(robot.legs) != 1 or len(robot.joint_names) != 2:
             msg = f"{robot.name}: the hop controller needs the rail leg (rail, hip, knee)"
             raise RobotModelError(msg)
@@ -53,9 +59,19 @@ class HopController:
         self.model = robot.model
         self.data = robot.model.createData()
         self.rest = rest_length
-        self.thrust = thrust
-        self.mass = robot.total_mass
+        self.push = push_length
+        self.release = release_length
+        self.k = stiffness
         self.leg = robot.legs[0]
+        iv = int(robot.base_v_idx[0])
+        self.rail_q = next(
+            j.idx_q for j in robot.model.joints[1:] if j.idx_v == iv
+        )
+        self.apex_target = apex
+        self.apex = apex
+        self.top = 0.0
+        self.phase = "flight"
+        self.since = 0.0
 
     def __call__(self, t: float, q: FloatArray, v: FloatArray, contact: bool) -> FloatArray:
         """Hip and knee torques for state `q, v`; `contact` is the foot's contact flag."""
@@ -69,17 +85,32 @@ class HopController:
         rel = foot - hip
         v_base = float(v[self.robot.base_v_idx[0]])
         v_rel = J @ v - np.array([0.0, 0.0, v_base])
+        length = -float(rel[2])
         h = np.asarray(data.nle)[leg.v_idx]
-        if contact:
-            length = -rel[2]
-            f_z = 900.0 * (self.rest - length) - 40.0 * (-v_rel[2])
-            if v_base > 0.0:
-                f_z += self.thrust
-            f_z = max(f_z, 0.0)
-            f_x = -400.0 * rel[0] - 20.0 * v_rel[0]
-            tau = h - Jl.T @ np.array([f_x, 0.0, f_z])
-        else:
+        z = float(q[self.rail_q])
+        if self.phase == "flight":
+            self.top = max(self.top, z)
+        if self.phase == "flight" and contact and t - self.since > 0.05:
+            self.phase, self.since = "compression", t
+            self.apex, self.top = self.top, 0.0
+        elif self.phase == "compression" and v_base > 0.0:
+            self.phase, self.since = "push", t
+        elif self.phase == "push" and length >= self.release:
+            self.phase, self.since = "flight", t
+        elif self.phase == "push" and v_base < -0.05:
+            self.phase, self.since = "compression", t
+        if self.phase == "flight":
             target = np.array([0.0, 0.0, -self.rest])
             f = 600.0 * (target - rel) - 25.0 * v_rel
             tau = h + Jl.T @ f
+        else:
+            if self.phase == "compression":
+                rest, damping = self.rest, 120.0
+            else:  # push harder when the last apex was low, less when high
+                extra = float(np.clip(self.push - self.rest
+                                      + 2.0 * (self.apex_target - self.apex), 0.05, 0.09))
+                rest, damping = self.rest + extra, 40.0
+            f_z = max(self.k * (rest - length) - damping * (-float(v_rel[2])), 0.0)
+            f_x = -400.0 * float(rel[0]) - 20.0 * float(v_rel[0])
+            tau = h - Jl.T @ np.array([f_x, 0.0, f_z])
         return np.asarray(np.clip(tau, -TORQUE_LIMIT, TORQUE_LIMIT), dtype=np.float64)
