@@ -49,7 +49,7 @@ class HopController:
     """
 
     def __init__(
-        self, robot: RobotModel, rest_length: float = 0.40, push_length: float = 0.47,
+        self, robot: RobotModel, *, rest_length: float = 0.40, push_length: float = 0.47,
         release_length: float = 0.43, stiffness: float = 2000.0, apex: float = 0.50,
     ) -> None:
         if robot.base_kind != "rail" or len(robot.legs) != 1 or len(robot.joint_names) != 2:
