@@ -74,11 +74,11 @@ def plot_foot(
     panels += ["from_air"] if with_from_a else []
     panels += ["force"] if with_force else []
     height = 1.9 * len(panels) + 0.8
-    fig = Figure(figsize=(10.0, height))
+    fig = Figure(figsize=(12.0, height))
     axes = np.atleast_1d(fig.subplots(len(panels), 1, sharex=True))
     # fixed margins (inches) instead of a layout engine, which would draw the figure twice
     fig.subplots_adjust(
-        left=0.1, right=0.98, top=1.0 - 0.35 / height, bottom=0.5 / height, hspace=0.12
+        left=0.08, right=0.8, top=1.0 - 0.35 / height, bottom=0.5 / height, hspace=0.12
     )
     for ax, panel in zip(axes, panels, strict=True):
         if panel != "force":
@@ -141,7 +141,7 @@ def plot_foot(
                     )
             ax.set_ylabel("estimated\nforce z [N]")
             ax.axhline(0.0, color="0.5", linewidth=0.5)
-        ax.legend(loc="upper right", fontsize="small", ncols=2)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.005, 1.0), fontsize="small", frameon=False)
         ax.grid(True, linewidth=0.3)
     axes[-1].set_xlabel("time [s]")
     return fig
