@@ -1,0 +1,129 @@
+"""`contactlog analyze`: outputs, report validity, evaluation, and bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import jsonschema
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from contactlog.cli import app
+
+runner = CliRunner()
+SCHEMA = Path(__file__).resolve().parents[2] / "schemas" / "report.schema.json"
+
+
+@pytest.fixture(scope="module")
+def analysed(trot_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("out") / "trot"
+    rrd = out.parent / "trot.rrd"
+    result = runner.invoke(
+        app, ["analyze", str(trot_log), "--out", str(out), "--rerun", str(rrd)]
+    )
+    assert result.exit_code == 0, result.output
+    assert "prob" in result.output and "gm" in result.output
+    assert "touch-down ms" in result.output
+    return out
+
+
+def test_analyze_writes_every_output(analysed: Path) -> None:
+    names = {p.name for p in analysed.iterdir()}
+    assert {"report.json", "report.md", "events.csv", "estimates.parquet", "figures"} <= names
+    assert len(list((analysed / "figures").glob("*.png"))) == 4
+    assert (analysed.parent / "trot.rrd").stat().st_size > 10_000
+
+
+def test_report_is_valid_and_evaluates_both_estimators(analysed: Path) -> None:
+    report = json.loads((analysed / "report.json").read_text())
+    jsonschema.validate(report, json.loads(SCHEMA.read_text()))
+    assert report["log"]["rate_hz"] == pytest.approx(400.0)
+    assert report["log"]["duration_s"] == pytest.approx(3.0, abs=0.01)
+    for name in ("prob", "gm"):
+        est = report["estimators"][name]
+        assert est["touchdown"]["count"] > 0
+        assert set(est["touchdown"]["delay_ms"]) >= {"mean", "std", "median", "p95", "max"}
+        assert 0.0 <= est["samples"]["f1"] <= 1.0
+        assert set(est["per_foot"]) == {"LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT"}
+    assert report["timing"]["wall_s"] > 0
+
+
+def test_estimates_table_has_probabilities_and_truth(analysed: Path) -> None:
+    table = pd.read_parquet(analysed / "estimates.parquet")
+    assert len(table) > 0
+    probability = [c for c in table.columns if "prob" in c and "probability" in c]
+    assert probability, table.columns
+    assert table[probability[0]].between(0.0, 1.0).all()
+
+
+def test_rerun_output_must_be_rrd(trot_log: Path, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["analyze", str(trot_log), "--out", str(tmp_path / "o"), "--rerun", "x.txt"]
+    )
+    assert result.exit_code == 2
+    assert "must end in .rrd" in result.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_unknown_estimator_lists_the_valid_names(trot_log: Path, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app, ["analyze", str(trot_log), "-e", "magic", "--out", str(tmp_path / "o")]
+    )
+    assert result.exit_code == 2
+    assert "valid names: prob, gm" in result.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_unknown_parameter_is_an_error_not_ignored(trot_log: Path, tmp_path: Path) -> None:
+    result = runner.invoke(
+        app,
+        ["analyze", str(trot_log), "--set", "estimators.gm.gian=3", "--out", str(tmp_path / "o")],
+    )
+    assert result.exit_code == 2
+    assert "estimators.gm.gian" in result.output
+
+
+def test_missing_log_is_one_line(tmp_path: Path) -> None:
+    result = runner.invoke(app, ["analyze", str(tmp_path / "none.mcap")])
+    assert result.exit_code == 2
+    assert result.output.strip() == f"error: {tmp_path / 'none.mcap'}: no such log file or folder"
+
+
+def test_failed_run_leaves_the_earlier_output_untouched(
+    analysed: Path, trot_log: Path
+) -> None:
+    before = (analysed / "report.json").read_bytes()
+    result = runner.invoke(
+        app, ["analyze", str(trot_log), "--out", str(analysed), "--set", "clock=nonsense"]
+    )
+    assert result.exit_code == 2
+    assert (analysed / "report.json").read_bytes() == before
+
+
+def test_without_ground_truth_it_still_writes_estimates(trot_log: Path, tmp_path: Path) -> None:
+    out = tmp_path / "nogt"
+    result = runner.invoke(
+        app,
+        ["analyze", str(trot_log), "--out", str(out), "--no-figures",
+         "--set", "topics.foot_forces={}", "--set", "topics.contact_truth=null"],
+    )
+    assert result.exit_code == 0, result.output
+    assert "no evaluation" in result.output.lower()
+    report = json.loads((out / "report.json").read_text())
+    assert report["evaluation"]["possible"] is False
+    assert (out / "estimates.parquet").is_file()
+
+
+def test_same_log_gives_the_same_report_bytes(trot_log: Path, tmp_path: Path) -> None:
+    reports = []
+    for name in ("a", "b"):
+        result = runner.invoke(
+            app, ["analyze", str(trot_log), "--out", str(tmp_path / name), "--no-figures"]
+        )
+        assert result.exit_code == 0, result.output
+        data = json.loads((tmp_path / name / "report.json").read_text())
+        data.pop("timing")
+        reports.append(json.dumps(data, sort_keys=True))
+    assert reports[0] == reports[1]
