@@ -53,6 +53,7 @@ earlier ones are durations from the log's zero (e.g. simulation time)."""
 
 _ROBOT = "robot"
 _TRAIL_S = 2.0
+_WINDOW_S = 2.0
 _AIR_RGB = np.array([70.0, 130.0, 255.0])
 _CONTACT_RGB = np.array([255.0, 80.0, 20.0])
 _NAN_RGB = np.array([128, 128, 128], dtype=np.uint8)
@@ -627,8 +628,8 @@ def _blueprint(
     collision = [] if robot_name is None else [f"/{_ROBOT}/{robot_name}/collision_geometries"]
     window = rrb.VisibleTimeRange(
         TIMELINE,
-        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-5.0),
-        end=rrb.TimeRangeBoundary.cursor_relative(seconds=5.0),
+        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-_WINDOW_S),
+        end=rrb.TimeRangeBoundary.cursor_relative(seconds=_WINDOW_S),
     )
     scene = rrb.Spatial3DView(
         name="robot",

@@ -268,6 +268,17 @@ def test_series_have_legend_names(written: dict[str, Entity]) -> None:
     assert written[series_path("RH_FOOT", "prob", "probability")].static["SeriesLines:names"] == [
         ["P(contact) prob"]
     ]
+    # the binary flag and the transitions start hidden (listed in the legend, one click away)
+    visible = {
+        signal: written[series_path("RH_FOOT", "prob", signal)].static["SeriesLines:visible_series"]
+        for signal in ("probability", "contact", "transition/from_air", "terms/dynamics")
+    }
+    assert visible == {
+        "probability": [[True]],
+        "contact": [[False]],
+        "transition/from_air": [[False]],
+        "terms/dynamics": [[True]],
+    }
 
 
 def test_events_are_the_edges_of_truth_and_estimates(
