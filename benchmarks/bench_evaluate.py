@@ -1,10 +1,11 @@
-"""Speed of the evaluation and the report writers on a 20 s, 4-foot, 400 Hz synthetic log.
+"""Speed of the evaluation and the report writers on a synthetic 4-foot, 400 Hz trot.
 
-    .venv/bin/python benchmarks/bench_evaluate.py
+    .venv/bin/python benchmarks/bench_evaluate.py [--seconds 20] [--no-figures]
 """
 
 from __future__ import annotations
 
+import argparse
 import tempfile
 import time
 from pathlib import Path
@@ -20,7 +21,8 @@ from contactlog.report.json import build_report, write_report
 from contactlog.report.markdown import write_markdown
 from contactlog.report.plots import write_figures
 
-RATE, SECONDS = 400.0, 20.0
+RATE = 400.0
+SECONDS = 20.0
 FEET = ("LF_FOOT", "RF_FOOT", "LH_FOOT", "RH_FOOT")
 
 
@@ -50,6 +52,12 @@ def _timed(label: str, fn: object) -> object:
 
 def main() -> None:
     """Print wall times of each step."""
+    global SECONDS  # noqa: PLW0603 (a script's one setting)
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--no-figures", action="store_true")
+    args = parser.parse_args()
+    SECONDS = args.seconds
     gt, estimates = _case()
     print(f"{SECONDS:g} s at {RATE:g} Hz, {len(FEET)} feet, {len(estimates)} estimators")
     evals = _timed("evaluate_all", lambda: evaluate_all(estimates, gt))
@@ -63,7 +71,8 @@ def main() -> None:
         _timed("write events.csv", lambda: write_events_csv(out / "e.csv", estimates, evals))
         _timed("write estimates.parquet", lambda: write_estimates_parquet(
             out / "e.parquet", estimates, gt))
-        _timed("write 4 figures (whole log)", lambda: write_figures(out, estimates, gt.default))
+        if not args.no_figures:
+            _timed("write 4 figures (whole log)", lambda: write_figures(out, estimates, gt.default))
 
 
 if __name__ == "__main__":
