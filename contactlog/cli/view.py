@@ -9,14 +9,27 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
+import numpy as np
 import typer
 
 from contactlog.cli._common import echo, guarded, log
 from contactlog.errors import DataError, UsageError
 
-__all__ = ["ViewerLaunch", "find_viewer", "has_display", "instructions", "launch", "view"]
+if TYPE_CHECKING:
+    from rerun.experimental import ViewerClient
+
+__all__ = [
+    "ViewerLaunch",
+    "check_rrd",
+    "find_viewer",
+    "has_display",
+    "instructions",
+    "launch",
+    "screenshot",
+    "view",
+]
 
 _RRD_MAGIC = b"RRF"
 _STARTUP_S = 2.0
@@ -116,8 +129,6 @@ def screenshot(path: Path, out: Path, *, viewer: Path, at_s: float | None) -> No
     """Render `path` in a headless viewer and save a PNG of the whole window to `out`."""
     from rerun.experimental import ViewerClient
 
-    from contactlog.report.rerun import TIMELINE
-
     if out.suffix.lower() != ".png":
         raise UsageError(f"{out}: the screenshot must be a .png file")
     if not out.parent.is_dir():
@@ -131,7 +142,7 @@ def screenshot(path: Path, out: Path, *, viewer: Path, at_s: float | None) -> No
         client.open(str(path.resolve()))
         time.sleep(3.0)
         if at_s is not None:
-            client.set_time(TIMELINE, duration=at_s, play_state="paused")
+            _seek(client, at_s)
         else:
             client.set_time(play_state="paused")
         time.sleep(_SETTLE_S)  # meshes load and the start-up notifications fade
@@ -147,6 +158,25 @@ def screenshot(path: Path, out: Path, *, viewer: Path, at_s: float | None) -> No
         tmp.unlink(missing_ok=True)
         if client is not None:
             client.quit(timeout=5.0)
+
+
+def _seek(client: ViewerClient, at_s: float) -> None:
+    """Pause the viewer `at_s` seconds after the start of the recording's log clock."""
+    from contactlog.report.rerun import TIMELINE
+
+    state = client.get_state()
+    line = next(
+        (tl for rec in state.recordings for tl in rec.timelines if tl.name == TIMELINE), None
+    )
+    if line is None or line.start is None:
+        raise DataError(
+            f"the recording has no {TIMELINE!r} timeline; was it written by contactlog?"
+        )
+    ns = int(line.start) + round(at_s * 1e9)
+    if line.time_type == "timestamp":
+        client.set_time(TIMELINE, timestamp=np.datetime64(ns, "ns"), play_state="paused")
+    else:
+        client.set_time(TIMELINE, duration=np.timedelta64(ns, "ns"), play_state="paused")
 
 
 def _free_port() -> int:
@@ -173,7 +203,7 @@ def view(
     ] = None,
     at: Annotated[
         float | None,
-        typer.Option("--at", help="With --screenshot: seconds on the log clock to show."),
+        typer.Option("--at", help="With --screenshot: seconds after the recording's start."),
     ] = None,
 ) -> None:
     """Open a Rerun recording in the viewer; on a headless machine, print how to open it."""
