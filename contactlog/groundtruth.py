@@ -8,7 +8,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from contactlog.errors import ConfigError, DataError
 from contactlog.io.recording import ContactTruth, FootForces, Recording
@@ -64,6 +64,19 @@ class GroundTruthParams(BaseModel):
     evaluation: dict[str, Any] = Field(default_factory=dict)
     """Matching parameters, validated by `contactlog.evaluate.EvaluationParams`."""
 
+    @field_validator("evaluation")
+    @classmethod
+    def _check_evaluation(cls, value: dict[str, Any]) -> dict[str, Any]:
+        from contactlog.evaluate import EvaluationParams  # evaluate imports this module
+
+        try:
+            EvaluationParams.model_validate(value)
+        except ValidationError as err:
+            first = err.errors()[0]
+            where = ".".join(str(p) for p in first["loc"])
+            raise ValueError(f"{where}: {first['msg']}") from None
+        return value
+
     @model_validator(mode="after")
     def _check(self) -> GroundTruthParams:
         if self.f_off > self.f_on:
@@ -86,9 +99,7 @@ class GroundTruthParams(BaseModel):
 
     def describe_durations(self) -> str:
         """The minimum phase durations in words."""
-        return (
-            f"min contact {self.min_contact_s * 1e3:g} ms, min air {self.min_air_s * 1e3:g} ms"
-        )
+        return f"min contact {self.min_contact_s * 1e3:g} ms, min air {self.min_air_s * 1e3:g} ms"
 
     def describe(self) -> str:
         """One line naming the force-labelling rule, for reports."""

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from contactlog.errors import ConfigError, DataError
 from contactlog.estimators.result import ContactEstimate
@@ -246,3 +248,46 @@ def test_evaluation_params_from_config() -> None:
     assert EvaluationParams.from_config({}) == EvaluationParams()
     with pytest.raises(ConfigError, match=r"evaluation\.window"):
         EvaluationParams.from_config({"evaluation": {"window": 1}})
+
+
+def _runs(draw_lengths: list[int], start: bool) -> np.ndarray:
+    out, state = [], start
+    for n in draw_lengths:
+        out.extend([state] * n)
+        state = not state
+    return np.array(out, dtype=bool)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    label_runs=st.lists(st.integers(1, 40), min_size=1, max_size=12),
+    est_runs=st.lists(st.integers(1, 40), min_size=1, max_size=12),
+    label_start=st.booleans(),
+    est_start=st.booleans(),
+)
+def test_invariants_on_random_sequences(
+    label_runs: list[int], est_runs: list[int], label_start: bool, est_start: bool
+) -> None:
+    y = _runs(label_runs, label_start)
+    c = _runs(est_runs, est_start)
+    n = min(y.size, c.size)
+    y, c = y[:n], c[:n]
+    ev = evaluate(_estimate(c), _labels(y))
+    for scores in (ev.touchdown, ev.takeoff):
+        assert scores.count + scores.unmatched == scores.labelled
+        if scores.count:
+            assert scores.delay_ms.min is not None
+            assert scores.delay_ms.min >= -50.0 - 1e-9
+    rises_in_air = int(np.count_nonzero(c[1:] & ~c[:-1] & ~y[1:]))
+    assert ev.failures <= rises_in_air
+    assert ev.missed <= ev.stance_phases
+    assert ev.samples.count == n
+    same = evaluate(_estimate(y), _labels(y))
+    assert (same.failures, same.missed, same.touchdown.unmatched, same.takeoff.unmatched) == (
+        0,
+        0,
+        0,
+        0,
+    )
+    assert same.samples.accuracy == 1.0
+    assert same.touchdown.delay_ms.max in (None, 0.0)

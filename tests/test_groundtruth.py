@@ -129,13 +129,17 @@ def test_nan_forces_mark_labels_invalid() -> None:
 
 
 def test_params_from_config_validates_keys_and_thresholds() -> None:
-    p = GroundTruthParams.from_config({"f_on": 50, "f_off": 10, "evaluation": {"x": 1}})
+    p = GroundTruthParams.from_config(
+        {"f_on": 50, "f_off": 10, "evaluation": {"window_before_s": 0.1}}
+    )
     assert (p.f_on, p.f_off) == (50.0, 10.0)
     assert GroundTruthParams.from_config(None) == GroundTruthParams()
     with pytest.raises(ConfigError, match=r"ground_truth\.f_onn"):
         GroundTruthParams.from_config({"f_onn": 5})
     with pytest.raises(ConfigError, match="f_off"):
         GroundTruthParams.from_config({"f_on": 10, "f_off": 20})
+    with pytest.raises(ConfigError, match=r"ground_truth\.evaluation: .*window_befor"):
+        GroundTruthParams.from_config({"evaluation": {"window_befor_s": 0.1}})
     with pytest.raises(ConfigError, match=r"ground_truth\.component"):
         GroundTruthParams.from_config({"component": "z"})
 
