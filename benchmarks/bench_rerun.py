@@ -3,6 +3,9 @@
 Two estimates (a "prob" one with 3 terms, 2 transitions and a force; a "gm" one with a force),
 ground-truth labels and measured foot forces, 4 feet: what `analyze --rerun` sends.
 
+Prints the time with the foot forward kinematics done inside `write_rrd`, and with the foot
+positions given (`foot_world`, as `analyze` can pass `RigidBodyTerms.oMf_translation`).
+
 Run: .venv/bin/python benchmarks/bench_rerun.py [--minutes 10] [--rate 400] [--out FILE.rrd]
 """
 
@@ -88,21 +91,27 @@ def main() -> None:
         "estimates prob + gm, labels, measured forces"
     )
     start = time.perf_counter()
-    foot_positions(robot, q)
+    feet_world = foot_positions(robot, q)
     fk = time.perf_counter() - start
+    print(f"  foot forward kinematics alone     {fk:6.2f} s   ({fk / n * 1e6:.1f} us/step)")
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp) / "bench.rrd"
-        start = time.perf_counter()
-        summary = write_rrd(
-            out, robot=robot, state=state, estimates=[prob, gm], labels=labels, foot_forces=measured
-        )
-        wall = time.perf_counter() - start
-        size = summary.size_bytes / 1e6
-    print(
-        f"  write_rrd            {wall:6.2f} s   ({len(summary.entities)} temporal entities, "
-        f"{size:.0f} MB)"
-    )
-    print(f"  of which foot FK     {fk:6.2f} s   (pinocchio, {fk / n * 1e6:.1f} us/step)")
+        for label, given in (("FK inside", None), ("foot_world given", feet_world)):
+            start = time.perf_counter()
+            summary = write_rrd(
+                out,
+                robot=robot,
+                state=state,
+                estimates=[prob, gm],
+                labels=labels,
+                foot_forces=measured,
+                foot_world=given,
+            )
+            wall = time.perf_counter() - start
+            print(
+                f"  write_rrd, {label:22s} {wall:6.2f} s   ({len(summary.entities)} temporal "
+                f"entities, {summary.size_bytes / 1e6:.0f} MB)"
+            )
 
 
 if __name__ == "__main__":

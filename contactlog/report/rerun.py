@@ -129,6 +129,7 @@ def write_rrd(
     estimates: Sequence[ContactEstimate] = (),
     labels: ContactLabels | None = None,
     foot_forces: FootForces | None = None,
+    foot_world: FloatArray | None = None,
     application_id: str = "contactlog",
     recording_name: str | None = None,
 ) -> RrdSummary:
@@ -136,6 +137,8 @@ def write_rrd(
 
     The foot trajectories are coloured by the first estimate's P(contact). `foot_forces` are
     on the state's clock (the `Recording`'s), `labels` and each estimate on their own `t`.
+    `foot_world` (T, F, 3), in `robot.feet` order, saves the forward kinematics when the
+    caller has it (`RigidBodyTerms.oMf_translation`).
     """
     target = Path(path)
     if target.suffix != ".rrd":
@@ -143,6 +146,11 @@ def write_rrd(
     if not target.parent.is_dir():
         raise UsageError(f"{target}: folder {target.parent} does not exist; create it first")
     _check_inputs(robot, state, estimates, labels, foot_forces)
+    if foot_world is not None and foot_world.shape != (state.steps, len(robot.legs), 3):
+        raise DataError(
+            f"foot_world has shape {foot_world.shape}, expected ({state.steps}, "
+            f"{len(robot.legs)}, 3): one world position per step and foot of {robot.name}"
+        )
 
     tmp = target.with_name(f".{target.name}.{os.getpid()}.tmp")
     rec = rr.RecordingStream(application_id)
@@ -159,7 +167,7 @@ def write_rrd(
         rec.send_recording_name(recording_name or target.stem)
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         _write_robot(writer, robot, tree)
-        _write_trails(writer, robot, estimates, labels)
+        _write_trails(writer, robot, estimates, labels, foot_world)
         for i, est in enumerate(estimates):
             _write_estimate(writer, est, _ESTIMATE_COLORS[i % len(_ESTIMATE_COLORS)])
         if labels is not None:
@@ -493,9 +501,10 @@ def _write_trails(
     robot: RobotModel,
     estimates: Sequence[ContactEstimate],
     labels: ContactLabels | None,
+    foot_world: FloatArray | None,
 ) -> None:
     """Foot trajectories in the world, one point per step, coloured by P(contact)."""
-    pos = foot_positions(robot, w.state.q)
+    pos = foot_positions(robot, w.state.q) if foot_world is None else foot_world
     for i, foot in enumerate(robot.feet):
         ok = np.isfinite(pos[:, i]).all(axis=1)
         if not ok.any():
@@ -548,7 +557,10 @@ def _write_labels(w: _Writer, labels: ContactLabels) -> None:
     for i, foot in enumerate(labels.feet):
         path = series_path(foot, "truth", "contact")
         w.style(path, [f"truth ({labels.source})"], [(235, 235, 235)], width=2.5)
-        w.scalars(path, labels.contact[:, i].astype(np.float64), t)
+        values = labels.contact[:, i].astype(np.float64)
+        if labels.valid is not None:
+            values[~labels.valid[:, i]] = np.nan  # unknown label: a gap in the plot
+        w.scalars(path, values, t)
     _write_events(
         w, source="truth", contact=labels.contact, t=t, feet=labels.feet, color=(235, 235, 235)
     )

@@ -535,3 +535,32 @@ def test_failure_midway_leaves_no_file(
         _write(tmp_path, case, name="keep.rrd")
     assert old.read_bytes() == before  # the previous recording is untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.rrd"]
+
+
+def test_given_foot_positions_are_used_instead_of_kinematics(case: Case, tmp_path: Path) -> None:
+    given = foot_positions(case.robot, case.state.q) + np.array([0.0, 0.0, 1.0])
+    path = tmp_path / "given.rrd"
+    write_rrd(path, robot=case.robot, state=case.state, foot_world=given)
+    trail = read_rrd(path)["/world/feet/RH_FOOT"]
+    got = np.array([row[0] for row in trail.columns["Points3D:positions"]])
+    np.testing.assert_allclose(got, given[:, 3], atol=1e-6)
+    with pytest.raises(DataError, match=r"foot_world has shape \(400, 3, 3\)"):
+        write_rrd(tmp_path / "bad.rrd", robot=case.robot, state=case.state, foot_world=given[:, :3])
+
+
+def test_unknown_labels_are_gaps_in_the_truth_series(case: Case, tmp_path: Path) -> None:
+    valid = np.ones_like(case.labels.contact)
+    valid[50:60, 1] = False
+    labels = ContactLabels(
+        feet=case.labels.feet,
+        t=case.labels.t,
+        contact=case.labels.contact,
+        source="forces",
+        valid=valid,
+    )
+    path = tmp_path / "gaps.rrd"
+    write_rrd(path, robot=case.robot, state=case.state, labels=labels)
+    got = read_rrd(path)[series_path("RF_FOOT", "truth", "contact")].scalars()
+    assert np.isnan(got[50:60]).all()
+    np.testing.assert_array_equal(got[:50], case.labels.contact[:50, 1].astype(np.float64))
+    assert np.isfinite(read_rrd(path)[series_path("LF_FOOT", "truth", "contact")].scalars()).all()
