@@ -2,8 +2,10 @@
 
 Matching rule (docs/evaluation.md): a labelled touch-down at index a of stance [a, b) is
 matched to the first estimated rising edge in [max(prev_b + 1, t_a - before), b), capped at
-t_a + after when `window_after_s` is set; its delay is t_estimate - t_label. A take-off at b is
-matched the same way to the first falling edge in [max(a + 1, t_b - before), next_a). An
+t_a + after when `window_after_s` is set, whose estimated contact lasts at least until a (an
+early blip that ends in the air does not belong to the touch-down); its delay is
+t_estimate - t_label. A take-off at b is matched the same way to the first falling edge in
+[max(a + 1, t_b - before), next_a) whose estimated air phase lasts at least until b. An
 estimated rising edge inside a labelled air phase that is not matched to a touch-down is a
 failure. A labelled stance phase without any estimated contact sample is a missed contact.
 """
@@ -49,9 +51,10 @@ MATCHING_RULE = (
     "a labelled touch-down (take-off) is matched to the first estimated rising (falling) edge "
     "in the window from window_before_s before the event (but after the start of the labelled "
     "phase the event ends) to the end of the labelled phase it begins (or window_after_s after "
-    "the event, if set); delay = t_estimate - t_label. An estimated rising edge in a labelled "
-    "air phase that matches no touch-down is a failure; a labelled stance phase without any "
-    "estimated contact is a missed contact."
+    "the event, if set) whose new estimated state lasts at least until the labelled event; "
+    "delay = t_estimate - t_label. An estimated rising edge in a labelled air phase that "
+    "matches no touch-down is a failure; a labelled stance phase without any estimated contact "
+    "is a missed contact."
 )
 
 
@@ -281,6 +284,19 @@ def _edges(c: BoolArray) -> tuple[IntArray, IntArray]:
     return rise, fall
 
 
+def _first_lasting(edges: IntArray, lo: int, hi: int, opposite: IntArray, until: int) -> int | None:
+    """First edge in [lo, hi) whose new state lasts through index `until` (no opposite edge in
+    (edge, until])."""
+    k = int(np.searchsorted(edges, lo, side="left"))
+    while k < edges.size and int(edges[k]) < hi:
+        e = int(edges[k])
+        nxt = _first_in(opposite, e + 1, until + 1)
+        if nxt is None:
+            return e
+        k += 1
+    return None
+
+
 def _first_in(edges: IntArray, lo: int, hi: int) -> int | None:
     k = int(np.searchsorted(edges, lo, side="left"))
     if k < edges.size and int(edges[k]) < hi:
@@ -325,7 +341,7 @@ def _evaluate_foot(
             td_labelled += 1
             lo = max(prev_b + 1 if j > 0 else 1, int(np.searchsorted(t, t[a] - before - 1e-12)))
             hi = b if after is None else min(b, int(np.searchsorted(t, t[a] + after + 1e-12)))
-            r = _first_in(rise, lo, hi)
+            r = _first_lasting(rise, lo, hi, fall, a)
             if r is not None:
                 matched_rise.add(r)
                 td.append((float(t[r]) - float(t[a])) * 1e3)
@@ -348,7 +364,7 @@ def _evaluate_foot(
                 if after is None
                 else min(next_a, int(np.searchsorted(t, t[b] + after + 1e-12)))
             )
-            d = _first_in(fall, lo, hi)
+            d = _first_lasting(fall, lo, hi, rise, b)
             if d is not None:
                 to.append((float(t[d]) - float(t[b])) * 1e3)
             evts.append(

@@ -140,6 +140,27 @@ def test_early_detection_inside_the_window_matches_outside_fails() -> None:
     assert ev.touchdown.delay_ms.min == pytest.approx(-75.0)
 
 
+def test_an_early_blip_that_ends_in_the_air_is_a_failure_not_the_touch_down() -> None:
+    truth = _gait()
+    est = _shift(truth, 4)  # 10 ms late
+    est[100 - 12 : 100 - 8] = True  # a 10 ms blip 30 ms before touch-down, inside the window
+    ev = evaluate(_estimate(est), _labels(truth))
+    assert ev.failures == 1
+    assert ev.failure_events[0].index == 88
+    assert ev.touchdown.count == 3
+    assert ev.touchdown.delay_ms.min == pytest.approx(10.0)
+
+
+def test_a_dropout_just_before_take_off_is_not_the_take_off() -> None:
+    truth = _gait()
+    est = _shift(truth, 2)  # 5 ms late
+    est[250 - 10 : 250 - 6] = False  # recovers before the labelled take-off
+    ev = evaluate(_estimate(est), _labels(truth))
+    assert ev.takeoff.count == 3
+    assert ev.takeoff.delay_ms.min == pytest.approx(5.0)
+    assert ev.failures == 0
+
+
 def test_window_after_caps_late_matches() -> None:
     truth = _gait()
     est = _shift(truth, 20)  # 50 ms late
