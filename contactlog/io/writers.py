@@ -401,6 +401,9 @@ def write_log(result: SimResult, path: Path | str, fmt: str | None = None) -> Pa
             _write_db3(result, tmp)
             (tmp / "contactlog.yaml").write_text(text, encoding="utf-8")
         return out
+    if out.is_dir():
+        msg = f"--out {out}: is a directory; give a file name ending in .{kind}"
+        raise UsageError(msg)
     if sidecar is not None and sidecar.is_dir():
         msg = f"--out {out}: the sidecar {sidecar} is a directory; remove it"
         raise UsageError(msg)

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from contactlog.errors import UsageError
-from contactlog.robot import RobotModel, RobotSpec, load_robot
+from contactlog.robot import RobotModel, RobotSpec, get_preset, load_robot
 from contactlog.sim.controller import QUADRUPED_TUNING, QuadrupedController, standing_pose
 from contactlog.sim.gait import GAITS
 from contactlog.sim.hopper import HopController, rail_leg_pose
@@ -139,7 +139,7 @@ def _check(config: SimConfig) -> None:
     if config.noise not in NOISE_LEVELS:
         msg = f"unknown noise level {config.noise!r}; choose one of: {', '.join(NOISE_LEVELS)}"
         raise UsageError(msg)
-    preset = config.robot_preset
+    preset = get_preset(config.robot_preset).name  # unknown names list the valid ones
     if config.scenario == "rail-leg" and preset != "rail_leg":
         msg = f"scenario rail-leg runs the rail_leg robot only, not {preset!r}; drop --robot"
         raise UsageError(msg)

@@ -1,0 +1,172 @@
+"""Every log format reads back (rosbags, mcap, pandas, our own reader) with its configuration;
+same seed, same signals; failed writes leave nothing behind."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+from mcap.reader import make_reader
+from rosbags.highlevel import AnyReader
+
+from contactlog.errors import UsageError
+from contactlog.io import writers
+from contactlog.io.writers import STAMP_EPOCH_NS, typestore, write_log
+from contactlog.sim import SimConfig, SimResult, simulate
+
+
+@pytest.fixture(scope="module")
+def trot() -> SimResult:
+    return simulate(SimConfig(scenario="trot", duration=0.5, noise="paper", seed=7))
+
+
+@pytest.fixture(scope="module")
+def hop() -> SimResult:
+    return simulate(SimConfig(scenario="rail-leg", duration=0.3, noise="low"))
+
+
+def _messages(path: Path) -> dict[str, list[tuple[int, Any]]]:
+    out: dict[str, list[tuple[int, Any]]] = {}
+    with AnyReader([path], default_typestore=typestore(2)) as reader:
+        for conn, stamp, raw in reader.messages():
+            out.setdefault(conn.topic, []).append((stamp, reader.deserialize(raw, conn.msgtype)))
+    return out
+
+
+@pytest.mark.parametrize("fmt", ["mcap", "bag", "db3"])
+def test_bags_read_back_with_rosbags(trot: SimResult, tmp_path: Path, fmt: str) -> None:
+    path = write_log(trot, tmp_path / f"trot.{fmt}")
+    msgs = _messages(path)
+    topics = {"/joint_states", "/imu", "/odom", "/ground_truth/contact",
+              "/foot_force/LF", "/foot_force/RF", "/foot_force/LH", "/foot_force/RH"}
+    assert set(msgs) == topics
+    assert all(len(m) == trot.steps for m in msgs.values())
+    joints = [m for _, m in msgs["/joint_states"]]
+    assert list(joints[0].name) == list(trot.joint_names)
+    np.testing.assert_array_equal([m.position for m in joints], trot.joint_position)
+    np.testing.assert_array_equal([m.effort for m in joints], trot.joint_effort)
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in joints]
+    np.testing.assert_array_equal(stamps, STAMP_EPOCH_NS + np.round(trot.t * 1e9).astype(int))
+    assert all(t > s for (t, _), s in zip(msgs["/joint_states"], stamps, strict=True))
+    truth = [m for _, m in msgs["/ground_truth/contact"]]
+    assert list(truth[0].feet) == list(trot.feet)
+    np.testing.assert_array_equal([m.contact for m in truth], trot.contact)
+    np.testing.assert_array_equal([m.normal_force for m in truth], trot.normal_force)
+    rf = [m.wrench.force for _, m in msgs["/foot_force/RF"]]
+    np.testing.assert_array_equal([[f.x, f.y, f.z] for f in rf], trot.foot_force[:, 1])
+    assert msgs["/foot_force/RF"][0][1].header.frame_id == "odom"
+    odom = msgs["/odom"][5][1]
+    assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base")
+    assert trot.odom_linear_velocity is not None and trot.imu_linear_acceleration is not None
+    v = odom.twist.twist.linear
+    np.testing.assert_array_equal([v.x, v.y, v.z], trot.odom_linear_velocity[5])
+    acc = msgs["/imu"][5][1].linear_acceleration
+    np.testing.assert_array_equal([acc.x, acc.y, acc.z], trot.imu_linear_acceleration[5])
+
+
+def _config_of(path: Path, fmt: str) -> dict[str, Any]:
+    if fmt == "mcap":
+        with path.open("rb") as stream:
+            records = list(make_reader(stream).iter_metadata())
+        assert [r.name for r in records] == ["contactlog"]
+        text = records[0].metadata["config"]
+    elif fmt == "db3":
+        text = (path / "contactlog.yaml").read_text()
+    else:
+        text = path.with_name(path.stem + ".contactlog.yaml").read_text()
+    data = yaml.safe_load(text)
+    from contactlog.config import parse_config_text
+
+    parse_config_text(text, str(path))  # the ingest's validating parser accepts it
+    return dict(data)
+
+
+@pytest.mark.parametrize("fmt", ["mcap", "bag", "db3", "csv"])
+def test_every_format_carries_its_configuration(trot: SimResult, tmp_path: Path, fmt: str) -> None:
+    path = write_log(trot, tmp_path / f"trot.{fmt}")
+    config = _config_of(path, fmt)
+    assert config["robot"] == {"preset": "anymal_b"}
+    assert config["topics"]["foot_forces"]["LH_FOOT"] == "/foot_force/LH"
+    assert config["topics"]["contact_truth"] == "/ground_truth/contact"
+
+
+@pytest.mark.parametrize("fmt", ["mcap", "bag", "db3", "csv"])
+def test_our_reader_reads_every_format(
+    trot: SimResult, hop: SimResult, tmp_path: Path, fmt: str
+) -> None:
+    from contactlog.io import read_recording
+
+    for result, name in ((trot, "trot"), (hop, "hop")):
+        rec = read_recording(write_log(result, tmp_path / f"{name}.{fmt}"))
+        assert rec.steps == result.steps
+        names = list(result.joint_names)
+        cols = [names.index(j) for j in rec.joint_names]
+        np.testing.assert_allclose(rec.joint_position, result.joint_position[:, cols],
+                                   rtol=1e-8, atol=1e-8)
+        assert rec.truth is not None and rec.foot_forces is not None
+        feet = list(result.feet)
+        order = [feet.index(f) for f in rec.truth.feet]
+        np.testing.assert_array_equal(rec.truth.contact, result.contact[:, order])
+        order = [feet.index(f) for f in rec.foot_forces.feet]
+        np.testing.assert_allclose(rec.foot_forces.force, result.foot_force[:, order],
+                                   rtol=1e-8, atol=1e-6)
+
+
+def test_csv_wide_table(hop: SimResult, tmp_path: Path) -> None:
+    path = write_log(hop, tmp_path / "hop.csv")
+    table = pd.read_csv(path)
+    assert len(table) == hop.steps
+    assert list(table.columns[:4]) == [
+        "time", "joint/rail/position", "joint/rail/velocity", "joint/rail/effort"
+    ]
+    assert {"force/foot/z", "truth/foot/contact", "truth/foot/normal_force"} <= set(table.columns)
+    assert not any(c.startswith(("imu/", "odom/")) for c in table.columns)
+    np.testing.assert_allclose(table["time"] - table["time"][0], hop.t - hop.t[0], atol=2e-6)
+    np.testing.assert_array_equal(table["truth/foot/contact"], hop.contact[:, 0].astype(int))
+    np.testing.assert_allclose(table["joint/knee/position"], hop.joint_position[:, 2], rtol=1e-8)
+
+
+def test_same_seed_same_signals_and_bytes(trot: SimResult, tmp_path: Path) -> None:
+    again = simulate(SimConfig(scenario="trot", duration=0.5, noise="paper", seed=7))
+    for name in ("q", "v", "tau", "joint_position", "joint_velocity", "joint_effort",
+                 "foot_force", "imu_linear_acceleration", "odom_position", "normal_force"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(trot, name), err_msg=name)
+    for fmt in ("mcap", "csv"):
+        a = write_log(trot, tmp_path / f"a.{fmt}").read_bytes()
+        b = write_log(again, tmp_path / f"b.{fmt}").read_bytes()
+        assert a == b
+    other = simulate(SimConfig(scenario="trot", duration=0.5, noise="paper", seed=8))
+    np.testing.assert_array_equal(other.q, trot.q)  # flat ground: the seed is only the noise
+    assert not np.allclose(other.joint_position, trot.joint_position)
+
+
+def test_failed_write_leaves_nothing(
+    trot: SimResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def broken(*_: object) -> None:
+        (tmp_path / "sentinel").touch()  # the stage dir is elsewhere: this file is ours
+        raise RuntimeError("disk full")
+
+    for fmt, name in (("mcap", "_write_mcap"), ("bag", "_write_bag"), ("db3", "_write_db3"),
+                      ("csv", "_write_csv")):
+        monkeypatch.setattr(writers, name, broken)
+        with pytest.raises(RuntimeError, match="disk full"):
+            write_log(trot, tmp_path / f"x.{fmt}")
+        (tmp_path / "sentinel").unlink()
+        assert list(tmp_path.iterdir()) == []
+
+
+def test_refuses_bad_outputs(trot: SimResult, tmp_path: Path) -> None:
+    (tmp_path / "dir.mcap").mkdir()
+    with pytest.raises(UsageError, match="is a directory"):
+        write_log(trot, tmp_path / "dir.mcap")
+    with pytest.raises(UsageError, match="does not exist"):
+        write_log(trot, tmp_path / "missing" / "x.bag")
+    write_log(trot, tmp_path / "bag", "db3")
+    with pytest.raises(UsageError, match="exists already"):
+        write_log(trot, tmp_path / "bag.db3")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag", "dir.mcap"]
