@@ -1,8 +1,9 @@
 """Grid search of estimator parameters on labelled logs (what `contactlog tune` runs).
 
-Objective, in order: no false contacts in the air (failures), then the lowest mean
-touch-down delay, then the fewest missed contacts, then the highest F1. A trial whose
-touch-downs were never matched counts as infinitely late.
+Objective, in order: the fewest false contacts in the air (failures; zero wins), then the
+fewest labelled touch-downs with no estimated edge (an estimate stuck in contact through a
+swing makes no edge and would otherwise look fast), then the lowest mean touch-down delay,
+then the fewest missed contacts, then the highest F1.
 """
 
 from __future__ import annotations
@@ -33,8 +34,9 @@ __all__ = [
 ]
 
 OBJECTIVE = (
-    "zero failures first, then the lowest mean touch-down delay, then the fewest missed "
-    "contacts, then the highest F1 (all summed or pooled over the logs)"
+    "zero failures first, then the fewest unmatched touch-downs, then the lowest mean "
+    "touch-down delay, then the fewest missed contacts, then the highest F1 (all summed or "
+    "pooled over the logs)"
 )
 
 DEFAULT_GRIDS: dict[str, dict[str, list[Any]]] = {
@@ -62,11 +64,12 @@ class Trial:
     touchdown_labelled: int
     f1: float | None
 
-    def key(self) -> tuple[float, float, float, float]:
+    def key(self) -> tuple[float, float, float, float, float]:
         """Sort key of the objective (smaller is better)."""
         delay = math.inf if self.touchdown_mean_ms is None else self.touchdown_mean_ms
         f1 = -1.0 if self.f1 is None else self.f1
-        return (float(self.failures), delay, float(self.missed), -f1)
+        unmatched = self.touchdown_labelled - self.touchdown_matched
+        return (float(self.failures), float(unmatched), delay, float(self.missed), -f1)
 
 
 @dataclass(frozen=True)

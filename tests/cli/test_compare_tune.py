@@ -98,7 +98,7 @@ def test_tune_bad_grid_and_estimator(trot_log: Path) -> None:
 
 def test_objective_prefers_zero_failures_then_delay_then_missed_then_f1() -> None:
     def trial(failures: int, delay: float | None, missed: int, f1: float) -> Trial:
-        return Trial({}, failures, missed, delay, 10, 10, f1)
+        return Trial({}, failures, missed, delay, 0 if delay is None else 10, 10, f1)
 
     ranked = sorted(
         [trial(1, 1.0, 0, 0.99), trial(0, 9.0, 0, 0.9), trial(0, 5.0, 2, 0.9),
@@ -118,3 +118,9 @@ def test_parse_grid_reads_numbers_and_defaults() -> None:
     assert "gain" in parse_grid("gm", [])
     with pytest.raises(UsageError):
         parse_grid("dynamics-only", [])
+
+
+def test_objective_ranks_unmatched_touchdowns_before_delay() -> None:
+    stuck = Trial({}, 0, 0, 1.0, 6, 10, 0.9)
+    slower = Trial({}, 0, 0, 20.0, 10, 10, 0.9)
+    assert sorted([stuck, slower], key=Trial.key) == [slower, stuck]
