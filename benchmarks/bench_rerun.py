@@ -3,8 +3,10 @@
 Two estimates (a "prob" one with 3 terms, 2 transitions and a force; a "gm" one with a force),
 ground-truth labels and measured foot forces, 4 feet: what `analyze --rerun` sends.
 
-Prints the time with the foot forward kinematics done inside `write_rrd`, and with the foot
-positions given (`foot_world`, as `analyze` can pass `RigidBodyTerms.oMf_translation`).
+Prints the time with the foot positions composed inside `write_rrd` from the joint transforms
+it records (the default), and with them given (`foot_world`, as `analyze` can pass
+`RigidBodyTerms.oMf_translation`); and, for reference, pinocchio's forward kinematics loop,
+the fallback for contact frames that are not URDF links.
 
 Run: .venv/bin/python benchmarks/bench_rerun.py [--minutes 10] [--rate 400] [--out FILE.rrd]
 """
@@ -93,10 +95,10 @@ def main() -> None:
     start = time.perf_counter()
     feet_world = foot_positions(robot, q)
     fk = time.perf_counter() - start
-    print(f"  foot forward kinematics alone     {fk:6.2f} s   ({fk / n * 1e6:.1f} us/step)")
+    print(f"  pinocchio foot FK alone (fallback) {fk:6.2f} s   ({fk / n * 1e6:.1f} us/step)")
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp) / "bench.rrd"
-        for label, given in (("FK inside", None), ("foot_world given", feet_world)):
+        for label, given in (("feet from joint chain", None), ("foot_world given", feet_world)):
             start = time.perf_counter()
             summary = write_rrd(
                 out,

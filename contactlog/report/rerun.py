@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
@@ -52,6 +53,7 @@ EPOCH_THRESHOLD_S = 1.0e8
 earlier ones are durations from the log's zero (e.g. simulation time)."""
 
 _ROBOT = "robot"
+_MOVING = ("revolute", "continuous", "prismatic")
 _TRAIL_S = 2.0
 _WINDOW_S = 2.0
 _AIR_RGB = np.array([70.0, 130.0, 255.0])
@@ -166,7 +168,9 @@ def write_rrd(
         rec.save(tmp, default_blueprint=blueprint)
         rec.send_recording_name(recording_name or target.stem)
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        _write_robot(writer, robot, tree)
+        chain = _write_robot(writer, robot, tree)
+        if foot_world is None:
+            foot_world = _chain_feet(chain, robot, state.steps)
         _write_trails(writer, robot, estimates, labels, foot_world)
         for i, est in enumerate(estimates):
             _write_estimate(writer, est, _ESTIMATE_COLORS[i % len(_ESTIMATE_COLORS)])
@@ -208,13 +212,14 @@ class _Writer:
         self.rec = rec
         self.state = state
         self.t = np.asarray(state.t, dtype=np.float64)
+        self.clock = time_column(self.t)
         self.entities: set[str] = set()
 
     def send(
         self, entity: str, columns: rr.ComponentColumnList, t: FloatArray | None = None
     ) -> None:
         """Send one entity's columns; `t` defaults to the state's clock."""
-        index = time_column(self.t if t is None else t)
+        index = self.clock if t is None or t is self.t else time_column(t)
         self.rec.send_columns(entity, indexes=[index], columns=columns)
         self.entities.add(entity)
 
@@ -363,11 +368,17 @@ def _load_tree(robot: RobotModel) -> rr.urdf.UrdfTree | None:
 
 def _quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
     """Hamilton product of x, y, z, w quaternions, broadcast over leading axes."""
-    av, aw = a[..., :3], a[..., 3:]
-    bv, bw = b[..., :3], b[..., 3:]
-    w = aw * bw - np.sum(av * bv, axis=-1, keepdims=True)
-    v = aw * bv + bw * av + np.cross(av, bv)
-    return np.concatenate([v, w], axis=-1)
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
 
 
 def joint_transform(
@@ -377,15 +388,22 @@ def joint_transform(
     joint_type: str,
     values: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """Parent-from-child translation (N, 3) and quaternion x y z w (N, 4) of a URDF joint."""
+    """Parent-from-child translation (N, 3) and quaternion x y z w (N, 4) of a URDF joint.
+
+    `values` are angles (revolute, continuous) or distances (prismatic); ignored when fixed.
+    """
     vals = np.asarray(values, dtype=np.float64)
     n = vals.shape[0]
     R_o = np.asarray(pin.rpy.rpyToMatrix(np.asarray(origin_rpy, dtype=np.float64)))
     q_o = np.asarray(pin.Quaternion(R_o).coeffs(), dtype=np.float64)  # x y z w
     xyz = np.asarray(origin_xyz, dtype=np.float64)
     ax = np.asarray(axis, dtype=np.float64)
-    ax = ax / np.linalg.norm(ax)
-    if joint_type == "prismatic":
+    norm = float(np.linalg.norm(ax))
+    ax = ax / norm if norm > 0.0 else np.array([1.0, 0.0, 0.0])
+    if joint_type not in _MOVING:
+        translation = np.tile(xyz, (n, 1))
+        quaternion = np.tile(q_o, (n, 1))
+    elif joint_type == "prismatic":
         translation = xyz[None, :] + vals[:, None] * (R_o @ ax)[None, :]
         quaternion = np.tile(q_o, (n, 1))
     else:
@@ -408,54 +426,112 @@ def _joint_values(robot: RobotModel, name: str, q: FloatArray) -> FloatArray | N
     return None
 
 
-def _write_robot(w: _Writer, robot: RobotModel, tree: rr.urdf.UrdfTree | None) -> None:
+@dataclass(frozen=True)
+class _Chain:
+    """Every link's parent-from-child transform over the steps with a finite q."""
+
+    ok: BoolArray
+    """(T,) the steps the arrays below hold."""
+    root: str
+    links: dict[str, tuple[str, FloatArray, FloatArray]]
+    """Child link -> (parent link or "tf#/", translation (n, 3), quaternion (n, 4))."""
+
+    def world(self, link: str) -> FloatArray | None:
+        """(n, 3) world position of `link`'s origin, or None if the chain does not reach it."""
+        chain: list[tuple[FloatArray, FloatArray]] = []
+        frame = link
+        while frame != "tf#/":
+            if frame not in self.links or len(chain) > len(self.links):
+                return None
+            parent, tr, qu = self.links[frame]
+            chain.append((tr, qu))
+            frame = parent
+        n = int(np.count_nonzero(self.ok))
+        pos = np.zeros((n, 3))
+        rot = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        for tr, qu in reversed(chain):
+            pos = pos + _rotate(rot, tr)
+            rot = _quat_mul(rot, qu)
+        return pos
+
+
+def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+    """Vectors `v` (n, 3) rotated by unit quaternions `q` (n, 4), x y z w."""
+    u, w = q[:, :3], q[:, 3:]
+    c = _cross(u, v)
+    return np.asarray(v + 2.0 * w * c + 2.0 * _cross(u, c), dtype=np.float64)
+
+
+def _repeat(text: str, n: int) -> pa.Array:
+    """`text` n times as an Arrow string array (built in C++, not from a Python list)."""
+    codes = pa.array(np.zeros(n, dtype=np.int32))
+    return pa.DictionaryArray.from_arrays(codes, pa.array([text])).cast(pa.utf8())
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Row-wise cross product of (n, 3) arrays (np.cross is slower on long arrays)."""
+    ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
+    bx, by, bz = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=1)
+
+
+def _write_robot(w: _Writer, robot: RobotModel, tree: rr.urdf.UrdfTree | None) -> _Chain | None:
     """URDF geometry (static), joint transforms and the world-from-base pose over time."""
     if tree is None:
-        return
+        return None
     with _package_paths(robot):
         tree.log_urdf_to_recording(w.rec)
     q = np.asarray(w.state.q, dtype=np.float64)
-    ok = np.isfinite(q).all(axis=1)
+    ok = np.asarray(np.isfinite(q).all(axis=1), dtype=np.bool_)
     t = w.t[ok]
     n = int(t.shape[0])
     root = tree.root_link().name
+    links: dict[str, tuple[str, FloatArray, FloatArray]] = {}
     if robot.base_kind == "floating":
         # pinocchio's free flyer: x y z, then the base orientation as x y z w (Rerun's order)
+        links[root] = ("tf#/", q[ok, :3], q[ok, 3:7])
         w.send(
             f"/{_ROBOT}/base_pose",
             rr.Transform3D.columns(
                 translation=q[ok, :3].astype(np.float32),
                 quaternion=q[ok, 3:7].astype(np.float32),
-                parent_frame=["tf#/"] * n,
-                child_frame=[root] * n,
+                parent_frame=_repeat("tf#/", n),
+                child_frame=_repeat(root, n),
             ),
             t,
         )
     else:
+        links[root] = ("tf#/", np.zeros((n, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)))
         w.rec.log(
             f"/{_ROBOT}/base_pose",
             rr.Transform3D(parent_frame="tf#/", child_frame=root),
             static=True,
         )
+    q_ok = q[ok]
     for joint in tree.joints():
-        if joint.joint_type not in ("revolute", "continuous", "prismatic"):
-            continue
-        values = _joint_values(robot, joint.name, q[ok])
-        if values is None:
-            continue
+        values = _joint_values(robot, joint.name, q_ok)
+        moving = joint.joint_type in _MOVING and values is not None
         translation, quaternion = joint_transform(
-            joint.origin_xyz, joint.origin_rpy, joint.axis, joint.joint_type, values
+            joint.origin_xyz,
+            joint.origin_rpy,
+            joint.axis,
+            joint.joint_type if moving else "fixed",
+            values if values is not None else np.zeros(n),
         )
+        links[joint.child_link] = (joint.parent_link, translation, quaternion)
+        if not moving:
+            continue  # Rerun's importer logged it in /tf_static
         w.send(
             f"/{_ROBOT}/joints/{joint.name}",
             rr.Transform3D.columns(
                 translation=translation.astype(np.float32),
                 quaternion=quaternion.astype(np.float32),
-                parent_frame=[joint.parent_link] * n,
-                child_frame=[joint.child_link] * n,
+                parent_frame=_repeat(joint.parent_link, n),
+                child_frame=_repeat(joint.child_link, n),
             ),
             t,
         )
+    return _Chain(ok=ok, root=root, links=links)
 
 
 def foot_positions(robot: RobotModel, q: FloatArray) -> FloatArray:
@@ -493,6 +569,20 @@ def _on_clock(src_t: FloatArray, values: FloatArray, t: FloatArray) -> FloatArra
     idx = np.searchsorted(src_t, t, side="right") - 1
     out = np.asarray(values, dtype=np.float64)[np.clip(idx, 0, None)]
     out[idx < 0] = np.nan
+    return out
+
+
+def _chain_feet(chain: _Chain | None, robot: RobotModel, steps: int) -> FloatArray | None:
+    """(T, F, 3) foot positions composed from the recorded joint transforms (NaN where q is
+    not finite); None if a foot is not a URDF link (then pinocchio computes them)."""
+    if chain is None:
+        return None
+    out = np.full((steps, len(robot.feet), 3), np.nan)
+    for i, foot in enumerate(robot.feet):
+        pos = chain.world(foot)
+        if pos is None:
+            return None
+        out[chain.ok, i] = pos
     return out
 
 

@@ -404,6 +404,10 @@ def test_rail_leg_rail_joint_is_animated_and_base_is_static(tmp_path: Path) -> N
     assert written["/robot/joints/rail"].rows == steps
     assert written["/robot/base_pose"].rows == 0  # static identity: world is the URDF root
     _check_feet_match_pinocchio(robot, state, written, [0, 25, steps - 1])
+    trail = written["/world/feet/foot"].columns["Points3D:positions"]
+    np.testing.assert_allclose(
+        np.array([row[0] for row in trail]), foot_positions(robot, q)[:, 0], atol=1e-6
+    )
     # no estimate and no labels: the trail is grey
     colors = written["/world/feet/foot"].columns["Points3D:colors"]
     assert {row[0] for row in colors} == {(128 << 24) | (128 << 16) | (128 << 8) | 0xFF}
@@ -564,3 +568,18 @@ def test_unknown_labels_are_gaps_in_the_truth_series(case: Case, tmp_path: Path)
     assert np.isnan(got[50:60]).all()
     np.testing.assert_array_equal(got[:50], case.labels.contact[:50, 1].astype(np.float64))
     assert np.isfinite(read_rrd(path)[series_path("LF_FOOT", "truth", "contact")].scalars()).all()
+
+
+def test_a_contact_frame_that_is_not_a_link_falls_back_to_pinocchio(tmp_path: Path) -> None:
+    robot = load_robot(RobotSpec(preset="anymal_b", feet=("LF_KFE", "RH_FOOT")))
+    base = _anymal_case(steps=40)
+    state = base.state
+    path = tmp_path / "joint_frame.rrd"
+    write_rrd(path, robot=robot, state=state)
+    written = read_rrd(path)
+    expected = foot_positions(robot, state.q)
+    for i, foot in enumerate(robot.feet):
+        rows = written[f"/world/feet/{foot}"].columns["Points3D:positions"]
+        np.testing.assert_allclose(np.array([r[0] for r in rows]), expected[:, i], atol=1e-6)
+    # the knee joint frame is not the shank link's foot: the two trails differ
+    assert np.abs(expected[:, 0] - foot_positions(base.robot, state.q)[:, 0]).max() > 0.1
