@@ -5,6 +5,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
+from numpy.polynomial.hermite_e import hermeval
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import log_ndtr, ndtr, ndtri, ndtri_exp
 
@@ -33,6 +34,10 @@ def _broadcast(*args: ArrayLike) -> list[FloatArray]:
     return [np.asarray(a, dtype=np.float64) for a in np.broadcast_arrays(*args)]
 
 
+_SERIES_ORDER = 8
+_FACTORIALS = np.cumprod(np.arange(1, _SERIES_ORDER + 1, dtype=np.float64))
+
+
 def impact_probability(  # noqa: PLR0917
     mu_pf: ArrayLike,
     sigma_pf: ArrayLike,
@@ -41,8 +46,8 @@ def impact_probability(  # noqa: PLR0917
     mu_vf: ArrayLike,
     sigma_vf: ArrayLike,
     dt: ArrayLike,
-    nodes_position: int = 3,
-    nodes_velocity: int = 8,
+    nodes_position: int = 6,
+    nodes_velocity: int = 16,
 ) -> FloatArray:
     """T(N | F) = P(phi(t+1) < 0), method.md 3.2 / paper eq. 16-17, deterministic.
 
@@ -50,12 +55,18 @@ def impact_probability(  # noqa: PLR0917
     foot velocity `v_f ~ N(mu_vf, sigma_vf)`, ground `p_i ~ N(p_i, sigma_pi)` truncated
     to `p_i < p_f`. With `W = dt v_f`, the impact is `p_f + W < p_i < p_f`, so
 
-        T = E_{p_f, W}[ 1{W < 0} (1 - Phi(h(p_f + W)) / Phi(h(p_f))) ],  h(y) = (y - p_i) / sigma_pi
+        T = E_{p_f}[ E_W[ 1{W < 0} (1 - Phi(h + W / sigma_pi) / Phi(h)) ] ],
+        h = (p_f - p_i) / sigma_pi,
 
-    (the inner expectation over the truncated `p_i` in closed form). The outer
-    expectation is a product rule: Gauss-Hermite over `p_f`, Gauss-Legendre over the
-    quantile of `W` restricted to `W < 0`, where the integrand is smooth and vanishes at
-    `W = 0`. Broadcasts over its array arguments.
+    the truncated `p_i` done in closed form. The outer expectation is Gauss-Hermite over
+    `p_f` (`nodes_position` nodes; half as many where sigma_pf <= sigma_pi / 4, and
+    `ceil(sigma_pf / sigma_pi)` (up to 8) times as many where p_f is the wider). The inner
+    one is a Taylor series in `delta = W / sigma_pi` whose terms are the truncated
+    moments of `W` (closed form): `1 - Phi(h + d) / Phi(h) = -lambda(h)
+    sum_n (-1)^(n-1) He_(n-1)(h) d^n / n!` with `lambda = phi / Phi`; it is used where
+    `|delta| (1 + |h|) <= 1` (error below 3e-6 with 8 terms). Elsewhere (a step's travel
+    comparable with the terrain spread) a Gauss-Legendre rule over the quantile of
+    `W < 0` takes over. Broadcasts over its array arguments.
     """
     mu, sf, pi, si, mv, sv, h = _broadcast(mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt)
     shape = mu.shape
@@ -63,34 +74,84 @@ def impact_probability(  # noqa: PLR0917
     c = h * mv
     s = np.maximum(h * sv, 1e-300)
     z0 = -c / s
-    log_p_neg = log_ndtr(z0)
     out = np.zeros(mu.shape)
-    live = log_p_neg > -690.0
+    live = z0 > -37.0  # P(W < 0) > 1e-300
     if not np.any(live):
         return out.reshape(shape)
-    if not np.all(live):
-        mu, sf, pi, si, c, s, log_p_neg = (
-            a[live] for a in (mu, sf, pi, si, c, s, log_p_neg)
-        )
-    xg, wg = _hermite(nodes_position)
-    ul, wl = _legendre(nodes_velocity)
-    # W_k = c + s * Phi^-1(u_k * P(W < 0)): quantiles of W given W < 0, (n, K).
+    mu, sf, pi, si, c, s, z0 = (a[live] for a in (mu, sf, pi, si, c, s, z0))
+    # Gauss-Hermite over p_f: half the nodes where p_f is much narrower than the terrain
+    # spread, `nodes_position * ceil(sigma_pf / sigma_pi)` (up to 8x) where it is wider.
+    ratio = sf / si
+    group = np.where(ratio <= 0.25, 0, np.clip(np.ceil(ratio), 1, 8)).astype(np.intp)
+    value = np.empty(mu.shape)
+    for m in np.unique(group):
+        sel = slice(None) if m == group[0] and np.all(group == m) else group == m
+        n_x = max(2, nodes_position // 2) if m == 0 else int(nodes_position * m)
+        xg, wg = _hermite(n_x)
+        h_j = (mu[sel, None] + sf[sel, None] * xg[None, :] - pi[sel, None]) / si[sel, None]
+        cc, ss, ii, zz = c[sel], s[sel], si[sel], z0[sel]
+        reach = (np.abs(cc) + 8.0 * ss) / ii
+        series = np.all(reach[:, None] * (1.0 + np.abs(h_j)) <= 1.0, axis=1)
+        part = np.empty(h_j.shape[0])
+        if np.any(series):
+            part[series] = _series(h_j[series], cc[series], ss[series], ii[series], zz[series]) @ wg
+        rest = ~series
+        if np.any(rest):
+            part[rest] = _quadrature(
+                h_j[rest], cc[rest], ss[rest], ii[rest], zz[rest], nodes_velocity
+            ) @ wg
+        value[sel] = part
+    out[live] = np.clip(value, 0.0, ndtr(z0))
+    return out.reshape(shape)
+
+
+def _series(
+    h: FloatArray, c: FloatArray, s: FloatArray, si: FloatArray, z0: FloatArray
+) -> FloatArray:
+    """P(impact | p_f) at the nodes `h (n, J)` by the Taylor series in `delta = W / sigma_pi`."""
+    # Truncated moments E_n = E[W^n 1{W < 0}] by Stein's identity:
+    # E_n = c E_(n-1) + (n-1) s^2 E_(n-2), with E_0 = Phi(z0), E_1 = c Phi(z0) - s phi(z0).
+    N = _SERIES_ORDER
+    pdf = np.exp(-0.5 * z0 * z0) / np.sqrt(2.0 * np.pi)
+    e0 = ndtr(z0)
+    e1 = c * e0 - s * pdf
+    moments = [e1 / si]
+    s2 = s * s
+    scale = 1.0 / si
+    prev, cur = e0, e1
+    for n in range(2, N + 1):
+        prev, cur = cur, c * cur + (n - 1) * s2 * prev
+        scale = scale / si
+        moments.append(cur * scale)
+    cdf = ndtr(h)
+    lam = np.exp(-0.5 * h * h) / np.sqrt(2.0 * np.pi) / np.where(cdf > 0.0, cdf, 1.0)
+    deep = h < -5.0
+    if np.any(deep):
+        lam[deep] = np.exp(-0.5 * h[deep] ** 2 - log_ndtr(h[deep])) / np.sqrt(2.0 * np.pi)
+    # sum_n (-1)^(n-1) He_(n-1)(h) m_n / n!, as a Hermite series in h (Clenshaw).
+    coef = np.stack(
+        [(-1.0) ** (n - 1) * moments[n - 1] / _FACTORIALS[n - 1] for n in range(1, N + 1)]
+    )
+    total = hermeval(h, coef[:, :, None], tensor=False)
+    return np.asarray(-lam * total, dtype=np.float64)
+
+
+def _quadrature(  # noqa: PLR0917
+    h: FloatArray, c: FloatArray, s: FloatArray, si: FloatArray, z0: FloatArray, nodes: int
+) -> FloatArray:
+    """P(impact | p_f) at the nodes `h (n, J)` by Gauss-Legendre over the quantile of W < 0."""
+    ul, wl = _legendre(nodes)
+    log_p_neg = log_ndtr(z0)
     W = c[:, None] + s[:, None] * ndtri_exp(np.log(ul)[None, :] + log_p_neg[:, None])
-    inv_si = 1.0 / si
-    h_j = (mu[:, None] + sf[:, None] * xg[None, :] - pi[:, None]) * inv_si[:, None]  # (n, J)
-    h_jk = h_j[:, :, None] + (W * inv_si[:, None])[:, None, :]  # (n, J, K)
-    phi_j = ndtr(h_j)
-    ratio = ndtr(h_jk) / np.where(phi_j > 0.0, phi_j, 1.0)[:, :, None]
-    deep = h_j < -20.0
+    h_jk = h[:, :, None] + (W / si[:, None])[:, None, :]
+    cdf = ndtr(h)
+    ratio = ndtr(h_jk) / np.where(cdf > 0.0, cdf, 1.0)[:, :, None]
+    deep = h < -20.0
     if np.any(deep):
         rows, cols = np.nonzero(deep)
-        ratio[rows, cols] = np.exp(log_ndtr(h_jk[rows, cols]) - log_ndtr(h_j[rows, cols])[:, None])
-    inner = (1.0 - np.minimum(ratio, 1.0)) @ wl  # (n, J)
-    value = np.exp(log_p_neg) * (inner @ wg)
-    if np.all(live):
-        return np.asarray(np.clip(value, 0.0, 1.0).reshape(shape), dtype=np.float64)
-    out[live] = np.clip(value, 0.0, 1.0)
-    return out.reshape(shape)
+        ratio[rows, cols] = np.exp(log_ndtr(h_jk[rows, cols]) - log_ndtr(h[rows, cols])[:, None])
+    inner = (1.0 - np.minimum(ratio, 1.0)) @ wl
+    return np.asarray(np.exp(log_p_neg)[:, None] * inner, dtype=np.float64)
 
 
 def impact_probability_mc(  # noqa: PLR0917
@@ -121,10 +182,15 @@ def impact_probability_mc(  # noqa: PLR0917
         n = m.shape[0]
         pf = m + f * rng.standard_normal((n, samples))
         u = rng.random((n, samples))
-        log_cdf = log_ndtr((pf - p) / g)
-        pin = p + g * np.where(
-            log_cdf > -1e-3, ndtri(np.exp(np.log(u) + log_cdf)), ndtri_exp(np.log(u) + log_cdf)
-        )
+        z = (pf - p) / g
+        cdf = ndtr(z)
+        pin = p + g * ndtri(u * cdf)
+        tiny = cdf < 1e-300
+        if np.any(tiny):
+            pin[tiny] = p[:, 0].repeat(samples).reshape(n, samples)[tiny] + (
+                g[:, 0].repeat(samples).reshape(n, samples)[tiny]
+                * ndtri_exp(np.log(u[tiny]) + log_ndtr(z[tiny]))
+            )
         pin = np.minimum(pin, pf)
         out[sl] = ndtr(((pin - pf) / d - v) / w).mean(axis=1)
     return out.reshape(shape)

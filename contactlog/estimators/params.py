@@ -38,23 +38,25 @@ class TerrainParams(_Params):
     """Where the ground is (method.md 2.3): `flat`, `footholds` or `heightmap`."""
 
     model: Literal["flat", "footholds", "heightmap"] = Field(
-        "flat", description="Terrain model."
+        default="flat", description="Terrain model."
     )
-    height: float = Field(0.0, description="flat: plane height in the world frame, m.")
+    height: float = Field(default=0.0, description="flat: plane height in the world frame, m.")
     sigma: float = Field(
-        0.2, gt=0.0, description="flat (and footholds before the first touch-down): spread, m."
+        default=0.2, gt=0.0,
+        description="flat (and footholds before the first touch-down): spread, m.",
     )
     roughness: float = Field(
-        0.05, gt=0.0, description="footholds: spread around the last foothold's height, m."
+        default=0.05, gt=0.0, description="footholds: spread around the last foothold's height, m."
     )
     source: Literal["same", "nearest"] = Field(
-        "same", description="footholds: this foot's last foothold, or the nearest foot's (xy)."
+        default="same",
+        description="footholds: this foot's last foothold, or the nearest foot's (xy).",
     )
     path: str | None = Field(
-        None, description="heightmap: .npz with x0, y0, resolution, height[, sigma]."
+        default=None, description="heightmap: .npz with x0, y0, resolution, height[, sigma]."
     )
     outside_sigma: float = Field(
-        0.2, gt=0.0, description="heightmap: spread used outside the grid (at `height`), m."
+        default=0.2, gt=0.0, description="heightmap: spread used outside the grid (at `height`), m."
     )
 
 
@@ -62,69 +64,91 @@ class ImpactParams(_Params):
     """How T(N | F) is evaluated (method.md 3.2)."""
 
     method: Literal["deterministic", "montecarlo"] = Field(
-        "deterministic", description="Quadrature (default) or the paper's Monte Carlo."
+        default="deterministic", description="Quadrature (default) or the paper's Monte Carlo."
     )
-    samples: int = Field(500, ge=1, description="montecarlo: samples per step (paper: 500).")
-    seed: int = Field(0, ge=0, description="montecarlo: random seed.")
+    samples: int = Field(
+        default=500, ge=1, description="montecarlo: samples per step (paper: 500)."
+    )
+    seed: int = Field(default=0, ge=0, description="montecarlo: random seed.")
     nodes_position: int = Field(
-        3, ge=1, le=64, description="deterministic: Gauss-Hermite nodes over p_f."
+        default=6, ge=1, le=64, description="deterministic: Gauss-Hermite nodes over p_f."
     )
     nodes_velocity: int = Field(
-        8, ge=1, le=64, description="deterministic: Gauss-Legendre nodes over the step's travel."
+        default=16, ge=1, le=64,
+        description="deterministic: Gauss-Legendre nodes over the step's travel.",
     )
 
 
 class ProbParams(_Params):
     """The probabilistic estimator (method.md 1-3); noise values are standard deviations."""
 
-    sigma_qdd: float = Field(100.0, gt=0.0, description="w_qdd of leg joints, rad/s^2.")
-    sigma_qd_joint: float = Field(0.3, gt=0.0, description="w_qd of joints, rad/s.")
-    sigma_qd_base_linear: float = Field(0.2, gt=0.0, description="w_qd of base translation, m/s.")
-    sigma_qd_base_angular: float = Field(0.3, gt=0.0, description="w_qd of base rotation, rad/s.")
-    sigma_q_joint: float = Field(0.02, gt=0.0, description="w_q of joints, rad.")
-    sigma_q_base_linear: float = Field(0.04, gt=0.0, description="w_q of base translation, m.")
-    sigma_q_base_angular: float = Field(0.02, gt=0.0, description="w_q of base rotation, rad.")
-    sigma_d: float = Field(2.0, gt=0.0, description="w_d on leg joint torques, N m.")
+    sigma_qdd: float = Field(default=100.0, gt=0.0, description="w_qdd of leg joints, rad/s^2.")
+    sigma_qd_joint: float = Field(default=0.3, gt=0.0, description="w_qd of joints, rad/s.")
+    sigma_qd_base_linear: float = Field(
+        default=0.2, gt=0.0, description="w_qd of base translation, m/s."
+    )
+    sigma_qd_base_angular: float = Field(
+        default=0.3, gt=0.0, description="w_qd of base rotation, rad/s."
+    )
+    sigma_q_joint: float = Field(default=0.02, gt=0.0, description="w_q of joints, rad.")
+    sigma_q_base_linear: float = Field(
+        default=0.04, gt=0.0, description="w_q of base translation, m."
+    )
+    sigma_q_base_angular: float = Field(
+        default=0.02, gt=0.0, description="w_q of base rotation, rad."
+    )
+    sigma_d: float = Field(default=2.0, gt=0.0, description="w_d on leg joint torques, N m.")
     force_noise_scale: float = Field(
-        1.0, ge=0.0, description="k in S_lambda = diag((k lambda_hat)^2) + floor^2."
+        default=1.0, ge=0.0, description="k in S_lambda = diag((k lambda_hat)^2) + floor^2."
     )
-    force_noise_floor: float = Field(1.0, gt=0.0, description="floor in S_lambda, N.")
+    force_noise_floor: float = Field(default=1.0, gt=0.0, description="floor in S_lambda, N.")
     force_rows: Literal["xyz", "z"] = Field(
-        "xyz", description="Contact force rows: all, or the z row only (slipping feet)."
+        default="xyz", description="Contact force rows: all, or the z row only (slipping feet)."
     )
-    sigma_jacobian: float = Field(0.05, gt=0.0, description="w_J (s_J), m/s.")
-    joint_speed_limit: float = Field(25.0, gt=0.0, description="vmax, rad/s (Table I).")
-    stance_duration: float = Field(0.5, gt=0.0, description="T_s, mean stance duration, s.")
+    sigma_jacobian: float = Field(default=0.05, gt=0.0, description="w_J (s_J), m/s.")
+    joint_speed_limit: float = Field(default=25.0, gt=0.0, description="vmax, rad/s (Table I).")
+    stance_duration: float = Field(default=0.5, gt=0.0, description="T_s, mean stance duration, s.")
     takeoff_acceleration: float = Field(
-        50.0, gt=0.0, description="a_F, largest take-off acceleration along e, m/s^2."
+        default=50.0, gt=0.0, description="a_F, largest take-off acceleration along e, m/s^2."
     )
     impact_axis: tuple[float, float, float] = Field(
-        (0.0, 0.0, 1.0), description="e, unit vector pointing out of the ground (world)."
+        default=(0.0, 0.0, 1.0), description="e, unit vector pointing out of the ground (world)."
     )
-    clamp_dynamics: float = Field(1.0, ge=0.5, le=1.0, description="c of the dynamics term.")
+    clamp_dynamics: float = Field(
+        default=1.0, ge=0.5, le=1.0, description="c of the dynamics term."
+    )
     clamp_differential: float = Field(
-        1.0, ge=0.5, le=1.0, description="c of the differential-kinematics term."
+        default=1.0, ge=0.5, le=1.0, description="c of the differential-kinematics term."
     )
-    clamp_kinematics: float = Field(1.0, ge=0.5, le=1.0, description="c of the kinematics term.")
-    use_dynamics: bool = Field(True, description="Use the dynamics term.")
-    use_differential: bool = Field(True, description="Use the differential-kinematics term.")
-    use_kinematics: bool = Field(True, description="Use the kinematics term.")
+    clamp_kinematics: float = Field(
+        default=1.0, ge=0.5, le=1.0, description="c of the kinematics term."
+    )
+    use_dynamics: bool = Field(default=True, description="Use the dynamics term.")
+    use_differential: bool = Field(
+        default=True, description="Use the differential-kinematics term."
+    )
+    use_kinematics: bool = Field(default=True, description="Use the kinematics term.")
     transition_floor: float = Field(
-        1e-9, gt=0.0, lt=0.01, description="Transition probabilities are kept in [f, 1 - f]."
+        default=1e-9, gt=0.0, lt=0.01,
+        description="Transition probabilities are kept in [f, 1 - f].",
     )
-    initial_probability: float = Field(0.5, gt=0.0, lt=1.0, description="p before step 0.")
-    threshold_on: float = Field(0.5, gt=0.0, lt=1.0, description="Contact when p rises above.")
+    initial_probability: float = Field(default=0.5, gt=0.0, lt=1.0, description="p before step 0.")
+    threshold_on: float = Field(
+        default=0.5, gt=0.0, lt=1.0, description="Contact when p rises above."
+    )
     threshold_off: float = Field(
-        0.5, gt=0.0, lt=1.0, description="Air when p falls below (<= threshold_on)."
+        default=0.5, gt=0.0, lt=1.0, description="Air when p falls below (<= threshold_on)."
     )
     base_acceleration_sigma: float = Field(
-        5.0, gt=0.0, description="No IMU: spread of the unknown base acceleration, m/s^2, rad/s^2."
+        default=5.0, gt=0.0,
+        description="No IMU: spread of the unknown base acceleration, m/s^2, rad/s^2.",
     )
     base_velocity_sigma: float = Field(
-        1.0, gt=0.0, description="No base velocity: spread of the unknown base velocity, m/s."
+        default=1.0, gt=0.0,
+        description="No base velocity: spread of the unknown base velocity, m/s.",
     )
-    terrain: TerrainParams = Field(default_factory=TerrainParams)  # type: ignore[arg-type]
-    impact: ImpactParams = Field(default_factory=ImpactParams)  # type: ignore[arg-type]
+    terrain: TerrainParams = Field(default_factory=TerrainParams)
+    impact: ImpactParams = Field(default_factory=ImpactParams)
 
     @model_validator(mode="after")
     def _check(self) -> ProbParams:
@@ -141,7 +165,7 @@ class ConstantTransitionParams(ProbParams):
     """`constant-transition`: the measurement model with one constant switching probability."""
 
     switch_probability: float = Field(
-        0.02, gt=0.0, lt=0.5, description="T(F | N) = T(N | F) at every step."
+        default=0.02, gt=0.0, lt=0.5, description="T(F | N) = T(N | F) at every step."
     )
 
 
@@ -152,15 +176,18 @@ class DynamicsOnlyParams(ProbParams):
 class GMParams(_Params):
     """The generalized-momentum observer baseline (method.md 4)."""
 
-    gain: float = Field(50.0, gt=0.0, description="K_I, observer gain, 1/s.")
-    threshold_on: float = Field(30.0, description="Contact when the force along e exceeds, N.")
+    gain: float = Field(default=50.0, gt=0.0, description="K_I, observer gain, 1/s.")
+    threshold_on: float = Field(
+        default=30.0, description="Contact when the force along e exceeds, N."
+    )
     threshold_off: float | None = Field(
-        None, description="Hysteresis: air when the force falls below, N (default: threshold_on)."
+        default=None,
+        description="Hysteresis: air when the force falls below, N (default: threshold_on).",
     )
     solve: Literal["leg", "all"] = Field(
-        "leg", description="Foot forces leg by leg (J_fl), or least squares over all feet."
+        default="leg", description="Foot forces leg by leg (J_fl), or least squares over all feet."
     )
-    impact_axis: tuple[float, float, float] = Field((0.0, 0.0, 1.0), description="e.")
+    impact_axis: tuple[float, float, float] = Field(default=(0.0, 0.0, 1.0), description="e.")
 
     @model_validator(mode="after")
     def _check(self) -> GMParams:
@@ -173,8 +200,10 @@ class GMParams(_Params):
 class ForceThresholdParams(ProbParams):
     """`force-threshold`: lambda_hat (method.md 2.1) through a Schmitt trigger."""
 
-    force_on: float = Field(30.0, description="Contact when lambda_hat along e rises above, N.")
-    force_off: float = Field(15.0, description="Air when it falls below, N.")
+    force_on: float = Field(
+        default=30.0, description="Contact when lambda_hat along e rises above, N."
+    )
+    force_off: float = Field(default=15.0, description="Air when it falls below, N.")
 
     @model_validator(mode="after")
     def _check_force(self) -> ForceThresholdParams:

@@ -1,0 +1,52 @@
+"""Shared helpers: batched SPD algebra, Gaussian log densities, hysteresis, noise vectors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import multivariate_normal
+
+from contactlog.errors import DataError
+from contactlog.estimators._common import (
+    coordinate_sigmas,
+    gaussian_logpdf,
+    schmitt_trigger,
+    spd_inverse,
+    step_durations,
+)
+from contactlog.robot import RobotModel
+
+
+def test_spd_inverse_and_logpdf_match_numpy_and_scipy() -> None:
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 3, 5):
+        B = rng.normal(size=(20, n, n))
+        A = B @ np.swapaxes(B, -1, -2) + 0.1 * np.eye(n)
+        np.testing.assert_allclose(spd_inverse(A), np.linalg.inv(A), rtol=1e-9, atol=1e-9)
+        r = rng.normal(size=(20, n))
+        expected = [multivariate_normal(np.zeros(n), A[i]).logpdf(r[i]) for i in range(20)]
+        np.testing.assert_allclose(gaussian_logpdf(r, A), expected, rtol=1e-10)
+
+
+def test_schmitt_trigger() -> None:
+    x = np.array([0.0, 0.6, 0.45, 0.3, 0.1, 0.5, 0.8, 0.2])[:, None]
+    np.testing.assert_array_equal(
+        schmitt_trigger(x, 0.55, 0.25)[:, 0], [0, 1, 1, 1, 0, 0, 1, 0]
+    )
+    np.testing.assert_array_equal(
+        schmitt_trigger(np.array([0.4, 0.4]), 0.5, 0.3, initial=True), [True, True]
+    )
+
+
+def test_coordinate_sigmas(rail: RobotModel, anymal: RobotModel) -> None:
+    np.testing.assert_allclose(coordinate_sigmas(rail, 0.3, 0.2, 0.7), [0.2, 0.3, 0.3])
+    s = coordinate_sigmas(anymal, 0.3, 0.2, 0.7)
+    np.testing.assert_allclose(s[:3], 0.2)
+    np.testing.assert_allclose(s[3:6], 0.7)
+    np.testing.assert_allclose(s[6:], 0.3)
+
+
+def test_step_durations() -> None:
+    np.testing.assert_allclose(step_durations(np.array([0.0, 0.1, 0.3])), [0.1, 0.1, 0.2])
+    with pytest.raises(DataError, match="increase strictly"):
+        step_durations(np.array([0.0, 0.1, 0.1]))

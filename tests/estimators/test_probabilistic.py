@@ -1,0 +1,283 @@
+"""Known-answer tests of the probabilistic estimator on simulated rail-leg and ANYmal logs."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.stats import norm
+
+from contactlog.estimators import ProbParams, estimator_params, run_estimator
+from contactlog.estimators.probabilistic import (
+    forward_filter,
+    forward_filter_reference,
+    kinematics_log_ratio,
+    transition_from_contact,
+)
+from contactlog.robot import RobotModel
+
+ROBOTS = ["rail", "anymal"]
+
+
+def _robot(request: pytest.FixtureRequest, name: str) -> RobotModel:
+    robot: RobotModel = request.getfixturevalue(name)
+    return robot
+
+
+def _free_fall(
+    sim: ModuleType, robot: RobotModel, steps: int = 80, height: float = 0.5,
+    v0: np.ndarray | None = None,
+) -> Any:
+    q = sim.lifted_q(robot, height)
+    return sim.simulate(robot, q, steps, sim.pd(robot, q, 100.0, 4.0), lambda i: [], v0=v0)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_free_fall_is_air(sim: ModuleType, request: pytest.FixtureRequest, name: str) -> None:
+    robot = _robot(request, name)
+    log = _free_fall(sim, robot)
+    assert np.all(log.terms.a_f[:, :, 2] < -5.0)  # the scenario: feet falling freely
+    est = run_estimator("prob", robot, log.terms, log.state)
+    # Dropped from rest, a foot at zero speed looks like a foot on the ground to the
+    # differential term; once it falls faster than ~1 m/s (0.12 s) the estimate is air.
+    assert np.all(est.probability[48:] < 0.05)
+    assert est.probability[-1].max() < 1e-6
+    assert not est.contact[48:].any()
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_falling_leg_is_air(sim: ModuleType, request: pytest.FixtureRequest, name: str) -> None:
+    robot = _robot(request, name)
+    v0 = np.zeros(robot.nv)
+    v0[0 if robot.base_kind == "rail" else 2] = -1.5  # already falling at 1.5 m/s
+    log = _free_fall(sim, robot, steps=40, v0=v0)
+    est = run_estimator("prob", robot, log.terms, log.state)
+    assert np.all(est.probability[3:] < 0.05)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_stance_is_contact(sim: ModuleType, request: pytest.FixtureRequest, name: str) -> None:
+    robot = _robot(request, name)
+    feet = list(range(len(robot.legs)))
+    log = sim.static_log(robot, sim.standing_q(robot), 60, feet)
+    est = run_estimator("prob", robot, log.terms, log.state)
+    assert np.all(est.probability[5:] > 0.95)
+    assert est.contact[5:].all()
+    # lambda_hat is the ground's force on the foot: it carries the robot's weight.
+    assert est.force is not None
+    np.testing.assert_allclose(est.force[-1], log.force[-1], atol=1e-3 * robot.total_mass * 9.81)
+    assert est.force[-1, :, 2].sum() == pytest.approx(robot.total_mass * 9.81, rel=1e-3) or (
+        robot.base_kind == "rail"
+    )
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_takeoff_switches_to_air_within_a_few_steps(sim: ModuleType,
+    request: pytest.FixtureRequest, name: str
+) -> None:
+    robot = _robot(request, name)
+    log = sim.takeoff_log(robot, stance=40, steps=60, lift=150.0)
+    assert log.terms.a_f[41, 0, 2] == pytest.approx(150.0, rel=1e-6)
+    assert np.all(log.force[:40, :, 2] > 0.0)
+    assert np.all(log.force[40:, 1:, 2] > 0.0)  # the other feet still push on the ground
+    est = run_estimator("prob", robot, log.terms, log.state)
+    p = est.probability[:, 0]
+    assert np.all(p[5:40] > 0.95)
+    assert p[44] < 0.5  # at most 4 steps (10 ms) after the release
+    assert np.all(p[46:] < 0.05)
+    assert np.all(est.probability[5:, 1:] > 0.95)  # the other feet stay on the ground
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_fast_foot_in_air_differential_says_air(sim: ModuleType,
+    request: pytest.FixtureRequest, name: str
+) -> None:
+    robot = _robot(request, name)
+    v0 = np.zeros(robot.nv)
+    leg = robot.legs[0]
+    v0[leg.v_idx] = 8.0  # every joint of leg 0 at 8 rad/s
+    log = _free_fall(sim, robot, steps=10, height=0.4, v0=v0)
+    speed = np.linalg.norm(log.terms.v_f[0, 0])
+    assert speed > 2.0
+    est = run_estimator("prob", robot, log.terms, log.state)
+    assert est.terms["differential"][0, 0] < 0.05
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_apex_10cm_kinematics_says_air(
+    sim: ModuleType, request: pytest.FixtureRequest, name: str
+) -> None:
+    robot = _robot(request, name)
+    log = _free_fall(sim, robot, steps=3, height=0.1)
+    params = estimator_params("prob")
+    assert isinstance(params, ProbParams)
+    est = run_estimator("prob", robot, log.terms, log.state, params)
+    # The known answer at the apex (v = 0): P_gap = Phi(-0.1 / sigma_phi) with
+    # sigma_phi^2 = e^T J S_q J^T e + 0.2^2, J from pinocchio directly.
+    q = log.state.q[0]
+    data = robot.model.createData()
+    pin.computeJointJacobians(robot.model, data, q)
+    pin.updateFramePlacements(robot.model, data)
+    for k, leg in enumerate(robot.legs):
+        J = pin.getFrameJacobian(
+            robot.model, data, leg.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )[2]
+        s_q = np.full(robot.nv, 0.02)
+        if robot.base_kind == "rail":
+            s_q[robot.base_v_idx] = 0.04
+        else:
+            s_q[:3] = 0.04
+        sigma = np.sqrt(np.sum((J * s_q) ** 2) + 0.2**2)
+        gap = data.oMf[leg.frame_id].translation[2] - robot.foot_radius
+        assert gap == pytest.approx(0.1, abs=1e-9)
+        expected = norm.cdf(-gap / sigma)
+        assert est.terms["kinematics"][0, k] == pytest.approx(expected, rel=1e-9)
+        assert expected < 0.5
+
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_footholds_10cm_above_last_foothold_is_air(
+    sim: ModuleType, request: pytest.FixtureRequest, name: str
+) -> None:
+    robot = _robot(request, name)
+    log = sim.takeoff_log(robot, stance=20, steps=45, lift=150.0)
+    height = log.terms.oMf_translation[:, 0, 2] - robot.foot_radius
+    above = np.nonzero(height >= 0.1)[0]
+    assert above.size > 0
+    holds = estimator_params("prob", {"terrain": {"model": "footholds", "roughness": 0.03}})
+    est = run_estimator("prob", robot, log.terms, log.state, holds)
+    kin = est.terms["kinematics"][:, 0]
+    np.testing.assert_allclose(kin[5:20], 0.5, atol=0.02)  # on its own foothold: neutral
+    assert np.all(kin[above] < 0.05)
+    assert np.all(est.probability[above, 0] < 0.05)
+
+
+def test_no_torques_degrades_to_kinematic_terms(sim: ModuleType, rail: RobotModel) -> None:
+    log = sim.static_log(rail, sim.standing_q(rail), 40, [0])
+    state = dataclasses.replace(log.state, tau=None)
+    est = run_estimator("prob", rail, log.terms, state)
+    assert "dynamics" not in est.terms
+    assert set(est.terms) == {"differential", "kinematics"}
+    assert est.force is None
+    assert any("no joint torques" in n for n in est.notes)
+    assert np.all(est.probability[10:] > 0.9)
+
+
+def test_no_base_velocity_and_no_imu_are_noted(sim: ModuleType, anymal: RobotModel) -> None:
+    log = sim.static_log(anymal, sim.standing_q(anymal), 20, [0, 1, 2, 3])
+    state = dataclasses.replace(log.state, has_base_velocity=False, has_imu=False)
+    est = run_estimator("prob", anymal, log.terms, state)
+    assert "differential" not in est.terms
+    assert any("no base velocity" in n for n in est.notes)
+    assert any("no IMU" in n for n in est.notes)
+    assert np.all(est.probability[5:] > 0.95)
+
+
+def test_scan_filter_matches_log_space_reference() -> None:
+    rng = np.random.default_rng(7)
+    T = 1000
+    llr = rng.normal(0, 30, (T, 3))
+    llr[100:120] = 900.0  # beyond double range in linear space
+    llr[300:310] = -900.0
+    leave = rng.uniform(1e-9, 0.5, (T, 3))
+    land = rng.uniform(1e-9, 0.5, (T, 3))
+    fast = forward_filter(llr, leave, land, 0.3)
+    ref = forward_filter_reference(llr, leave, land, 0.3)
+    np.testing.assert_allclose(fast, ref, atol=1e-12)
+
+
+def test_filter_known_two_steps() -> None:
+    # p0 = 0.5, T(F|N) = 0.1, T(N|F) = 0.2: prior 0.5*0.9 + 0.5*0.2 = 0.55; L ratio 3.
+    llr = np.log(np.array([[3.0], [1.0]]))
+    p = forward_filter(llr, np.full((2, 1), 0.1), np.full((2, 1), 0.2), 0.5)
+    p1 = 0.55 * 3 / (0.55 * 3 + 0.45)
+    prior2 = p1 * 0.9 + (1 - p1) * 0.2
+    np.testing.assert_allclose(p[:, 0], [p1, prior2], rtol=1e-12)
+
+
+def test_transition_from_contact_known_values() -> None:
+    params = ProbParams(stance_duration=0.5, takeoff_acceleration=40.0)
+    dt = np.array([0.0025])
+    sigma = np.array([0.1])
+    # v = 0: l_stay = N(0; 0, s), l_leave = (Phi(0) - Phi(-aF dt / s)) / (aF dt).
+    a = 40.0 * 0.0025
+    l_stay = norm.pdf(0.0, scale=0.1)
+    l_leave = (0.5 - norm.cdf(-a / 0.1)) / a
+    pi = 0.0025 / 0.5
+    expected = l_leave * pi / (l_leave * pi + l_stay * (1 - pi))
+    got = transition_from_contact(np.array([0.0]), sigma, dt, params)
+    assert got[0] == pytest.approx(expected, rel=1e-9)
+    # A foot moving up at 0.8 a_F dt has probably left; one pressed down has not.
+    fast = transition_from_contact(
+        np.array([0.08, -0.08]), np.full(2, 0.02), np.full(2, 0.0025), params
+    )
+    l_leave_up = (norm.cdf(4.0) - norm.cdf(-1.0)) / a
+    l_stay_up = norm.pdf(4.0) / 0.02
+    assert fast[0] == pytest.approx(
+        l_leave_up * pi / (l_leave_up * pi + l_stay_up * (1 - pi)), rel=1e-9
+    )
+    assert fast[0] > 0.8
+    assert fast[1] < 1e-3
+
+
+def test_kinematics_term_signs() -> None:
+    llr = kinematics_log_ratio(np.array([-0.2, 0.0, 0.3]), np.array([0.1, 0.1, 0.1]))
+    np.testing.assert_allclose(
+        llr, np.log(norm.cdf([2.0, 0.0, -3.0]) / norm.cdf([-2.0, 0.0, 3.0])), rtol=1e-9
+    )
+
+
+def test_clamp_limits_the_alone_posterior(sim: ModuleType, rail: RobotModel) -> None:
+    v0 = np.zeros(rail.nv)
+    v0[rail.legs[0].v_idx] = 8.0
+    log = _free_fall(sim, rail, steps=5, height=0.4, v0=v0)
+    params = estimator_params("prob", profile="real")
+    assert isinstance(params, ProbParams)
+    assert params.clamp_differential == 0.9
+    est = run_estimator("prob", rail, log.terms, log.state, params)
+    assert est.terms["differential"][0, 0] == pytest.approx(0.1, rel=1e-9)
+
+
+def test_heightmap_terrain(sim: ModuleType, rail: RobotModel, tmp_path: Path) -> None:
+    # A step of 0.1 m under the foot: standing on it, the kinematics term is neutral.
+    q = sim.lifted_q(rail, 0.1)
+    log = sim.static_log(rail, q, 5, [0])
+    path = tmp_path / "map.npz"
+    height = np.full((5, 5), 0.1)
+    np.savez(path, x0=-1.0, y0=-1.0, resolution=0.5, height=height, sigma=np.full((5, 5), 0.01))
+    params = estimator_params("prob", {"terrain": {"model": "heightmap", "path": str(path)}})
+    est = run_estimator("prob", rail, log.terms, log.state, params)
+    np.testing.assert_allclose(est.terms["kinematics"][:, 0], 0.5, atol=1e-6)
+    flat = run_estimator("prob", rail, log.terms, log.state)
+    assert np.all(flat.terms["kinematics"][:, 0] < 0.35)
+
+
+def test_constant_transition_uses_its_constant(sim: ModuleType, rail: RobotModel) -> None:
+    v0 = np.zeros(rail.nv)
+    v0[0] = -1.5
+    log = _free_fall(sim, rail, steps=20, v0=v0)
+    params = estimator_params("constant-transition", {"switch_probability": 0.03})
+    est = run_estimator("constant-transition", rail, log.terms, log.state, params)
+    assert est.transition_from_air is not None
+    assert est.transition_from_contact is not None
+    np.testing.assert_allclose(est.transition_from_air, 0.03)
+    np.testing.assert_allclose(est.transition_from_contact, 0.03)
+    assert est.probability[-1, 0] < 0.05
+
+
+def test_deterministic_and_montecarlo_impact_modes_agree(sim: ModuleType, rail: RobotModel) -> None:
+    log = sim.takeoff_log(rail, stance=10, steps=30, lift=150.0)
+    det = run_estimator("prob", rail, log.terms, log.state)
+    mc_params = estimator_params("prob", {"impact": {"method": "montecarlo", "samples": 4000}})
+    mc = run_estimator("prob", rail, log.terms, log.state, mc_params)
+    assert det.transition_from_air is not None and mc.transition_from_air is not None
+    np.testing.assert_allclose(det.transition_from_air, mc.transition_from_air, atol=0.03)
+    again = run_estimator("prob", rail, log.terms, log.state, mc_params)
+    assert again.transition_from_air is not None
+    np.testing.assert_array_equal(again.transition_from_air, mc.transition_from_air)
