@@ -93,7 +93,7 @@ def instructions(path: Path, reason: str) -> str:
             f"  rerun {path}",
             "      native viewer (the `rerun` executable comes with pip install rerun-sdk==0.41.*)",
             f"  rerun --web-viewer {path}",
-            "      serves the web viewer at http://localhost:9090 (forward that port over ssh)",
+            "      web viewer: open the link it prints (over ssh, forward ports 9090 and 9876)",
         ]
     )
 
