@@ -8,8 +8,12 @@ import typer
 
 from contactlog import __version__
 from contactlog.cli._common import configure_logging
+from contactlog.cli.inspect import inspect_log
+from contactlog.cli.analyze import analyze
+from contactlog.cli.compare import compare
 from contactlog.cli.robots import robots
 from contactlog.cli.simulate import simulate
+from contactlog.cli.tune import tune_command
 from contactlog.cli.view import view
 
 __all__ = ["app", "main"]
@@ -49,9 +53,13 @@ def _global(
     configure_logging(verbose, quiet, debug)
 
 
+app.command("analyze")(analyze)
 app.command("robots")(robots)
+app.command("inspect")(inspect_log)
 app.command("simulate")(simulate)
 app.command("view")(view)
+app.command("compare")(compare)
+app.command("tune")(tune_command)
 
 
 def main() -> None:

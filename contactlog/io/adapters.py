@@ -96,7 +96,7 @@ def _joint_state(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) 
         raise DataError(f"{topic}: JointState.name is not a string list")
     warnings: list[str] = []
     codes = names.codes if names.codes.ndim == 2 else names.codes[:, None]
-    keep = np.arange(codes.shape[0])
+    keep: NDArray[np.intp] | slice = slice(None)
     if codes.shape[0] and np.any(codes != codes[0]):
         rows, inverse, counts = np.unique(codes, axis=0, return_inverse=True, return_counts=True)
         ref = rows[int(np.argmax(counts))]

@@ -289,6 +289,8 @@ def concat_columns(blocks: Sequence[Mapping[str, Column]]) -> dict[str, Column]:
     """Concatenate per-block columns (same names in every block)."""
     if not blocks:
         return {}
+    if len(blocks) == 1:
+        return dict(blocks[0])
     out: dict[str, Column] = {}
     for name in blocks[0]:
         parts = [b[name] for b in blocks if name in b]

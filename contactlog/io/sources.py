@@ -18,7 +18,6 @@ from contactlog.errors import DataError
 from contactlog.io.adapters import Adapter
 from contactlog.io.columns import (
     Column,
-    ObjectExtractor,
     Strings,
     concat_columns,
     extract_arrow,
@@ -136,14 +135,21 @@ class McapSource(LogSource):
         return dict(self._topics)
 
     def extract(self, requests: Mapping[str, Adapter]) -> dict[str, dict[str, Column]]:
-        """One streaming pass per file; every chunk is converted to numpy at once."""
+        """Fixed-layout topics in bulk from the chunk index, the rest through rerun."""
         blocks: dict[str, list[dict[str, Column]]] = {t: [] for t in requests}
         for file in self.files:
-            reader = self._reader(file, ["ros2_reflection"], list(requests))
+            slow = dict(requests)
+            if not self.recover.get(file, False):
+                fast, slow = _extract_fast(file, requests)
+                for topic, got in fast.items():
+                    blocks[topic].extend(got)
+            if not slow:
+                continue
+            reader = self._reader(file, ["ros2_reflection"], list(slow))
             try:
                 for chunk in reader.stream():
                     topic = chunk.entity_path
-                    if topic not in requests:
+                    if topic not in slow:
                         continue
                     block = self._chunk_columns(chunk.to_record_batch(), requests[topic], topic)
                     if block is not None:
@@ -201,8 +207,38 @@ class McapSource(LogSource):
         return {t: np.sort(np.concatenate(p)) for t, p in parts.items()}
 
 
+def _extract_fast(
+    file: Path, requests: Mapping[str, Adapter]
+) -> tuple[dict[str, list[dict[str, Column]]], dict[str, Adapter]]:
+    """Bulk-decode the topics whose messages share one layout; returns them and the others."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from contactlog.io.mcapfast import extract_fixed, read_index
+
+    index = read_index(file)
+    if index is None:
+        return {}, dict(requests)
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    usable: dict[str, Adapter] = {}
+    for topic, adapter in requests.items():
+        cids = index.channel_ids(topic)
+        schemas = [index.schemas.get(index.channels[c].schema_id) for c in cids]
+        if not cids or any(s is None or s.encoding != "ros2msg" for s in schemas):
+            continue
+        schema: Any = schemas[0]
+        name = schema.name
+        if name not in ts.types:
+            try:
+                ts.register(get_types_from_msg(schema.data.decode(), name))
+            except Exception:  # an unparsable definition: leave it to rerun
+                continue
+        usable[topic] = adapter
+    fast, _ = extract_fixed(file, index, usable, ts, lambda m, t: bytes(ts.serialize_cdr(m, t)))
+    return {t: [c] for t, c in fast.items()}, {t: a for t, a in requests.items() if t not in fast}
+
+
 class RosbagsSource(LogSource):
-    """ROS 1 bags and ROS 2 bag folders through rosbags' AnyReader (per-message deserialize)."""
+    """ROS 1 bags and ROS 2 db3 bags through rosbags' AnyReader (raw bytes, bulk decoded)."""
 
     def __init__(self, path: Path, fmt: LogFormat) -> None:
         from rosbags.highlevel import AnyReader
@@ -229,18 +265,16 @@ class RosbagsSource(LogSource):
         }
 
     def extract(self, requests: Mapping[str, Adapter]) -> dict[str, dict[str, Column]]:
-        """One pass over the bag; messages are deserialized and dropped one at a time."""
-        extractors = {t: ObjectExtractor(a.fields) for t, a in requests.items()}
-        times: dict[str, list[int]] = {t: [] for t in requests}
+        """One pass over the bag: raw bytes batched per topic, bulk-decoded where they fit."""
+        from contactlog.io.bagbulk import decoders_for
+
         conns = [c for c in self.reader.connections if c.topic in requests]
+        msgtypes = {c.topic: c.msgtype for c in conns}
+        decoders = decoders_for(requests, msgtypes, self.reader, self.format == "ros1")
         try:
             for conn, stamp, raw in self.reader.messages(connections=conns):
-                msg = self.reader.deserialize(raw, conn.msgtype)
-                adapter = requests[conn.topic]
-                items = getattr(msg, adapter.explode) if adapter.explode else (msg,)
-                for item in items:
-                    extractors[conn.topic].add(item)
-                    times[conn.topic].append(stamp)
+                decoders[conn.topic].add(raw, stamp)
+            results = {t: d.result() for t, d in decoders.items()}
         except KeyError as err:
             raise DataError(
                 f"{self.path}: a message has no field {err.args[0]!r}; the message definition "
@@ -251,14 +285,7 @@ class RosbagsSource(LogSource):
             raise DataError(
                 f"{self.path}: reading failed ({first}); the bag may be corrupt"
             ) from None
-        out: dict[str, dict[str, Column]] = {}
-        for topic, ex in extractors.items():
-            if ex.count == 0:
-                continue
-            cols = ex.result()
-            cols["log_time"] = np.asarray(times[topic], dtype=np.int64)
-            out[topic] = _sort_rows(cols)
-        return out
+        return {t: _sort_rows(concat_columns(b)) for t, b in results.items() if b}
 
     def log_times(self) -> dict[str, NDArray[np.int64]]:
         """Receive times per topic (no deserialization)."""

@@ -145,7 +145,12 @@ def align_signal(
         warnings.append(f"{label}: {clean.out_of_order} out-of-order stamps were re-sorted")
     if clean.duplicates:
         warnings.append(f"{label}: {clean.duplicates} duplicated stamps were dropped")
-    vals = {k: np.asarray(v, dtype=np.float64)[clean.order] for k, v in values.items()}
+    identity = clean.order.size == stamp_ns.size and bool(
+        np.all(clean.order == np.arange(stamp_ns.size)))
+    vals = {
+        k: np.asarray(v, dtype=np.float64) if identity else np.asarray(v, np.float64)[clean.order]
+        for k, v in values.items()
+    }
     bad = bad_rows(vals)
     n_bad = int(bad.sum())
     if n_bad:
@@ -161,9 +166,12 @@ def align_signal(
     good = ~bad
     t_good = clean.t[good]
     out: dict[str, FloatArray] = {}
+    same_clock = t_good.size == t_ref.size and np.array_equal(t_good, t_ref)
     for key, raw in vals.items():
         arr = raw[good]
-        if key in quaternions:
+        if same_clock:
+            out[key] = arr
+        elif key in quaternions:
             out[key] = slerp(t_good, arr, t_ref)
         elif key in held:
             out[key] = hold(t_good, arr, t_ref)
