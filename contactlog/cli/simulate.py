@@ -34,6 +34,8 @@ def simulate(
         "(URDF link names, case-insensitive).")] = None,
     noise: Annotated[str, typer.Option(help="paper (Table II levels), low or none.")] = "paper",
     force_lag: Annotated[float, typer.Option(help="Foot force sensor time constant, s.")] = 0.010,
+    compress: Annotated[bool, typer.Option(help="Compress a bag (ROS 1: bz2 chunks; db3: zstd "
+                                           "file); MCAP is always zstd.")] = False,
 ) -> None:
     """Simulate SCENARIO in PyBullet and write a log with its configuration and exact truth."""
     from contactlog.io.writers import format_for, write_log
@@ -66,7 +68,7 @@ def simulate(
             " no log written (try flat terrain or another seed, and report it)"
         )
         raise DataError(msg)
-    path = write_log(result, out, fmt)
+    path = write_log(result, out, fmt, compress=compress)
     td = result.touchdowns()
     log.info("touch-downs per foot: %s", dict(zip(result.feet, td.tolist(), strict=True)))
     echo(f"wrote {path} ({result.steps} samples, {config.duration:g} s at {config.rate:g} Hz)")

@@ -287,11 +287,14 @@ def _write_mcap(result: SimResult, path: Path, config_text: str) -> None:
         writer.finish()  # type: ignore[no-untyped-call]
 
 
-def _write_bag(result: SimResult, path: Path) -> None:
+def _write_bag(result: SimResult, path: Path, compress: bool) -> None:
     from rosbags.rosbag1 import Writer
 
     store = typestore(1)
-    with Writer(path) as writer:
+    writer = Writer(path)
+    if compress:
+        writer.set_compression(Writer.CompressionFormat.BZ2)
+    with writer:
         conns = {
             topic: writer.add_connection(topic, msgtype, typestore=store)
             for topic, msgtype in _topic_types(result)
@@ -301,11 +304,15 @@ def _write_bag(result: SimResult, path: Path) -> None:
                                                                             msg.msgtype))
 
 
-def _write_db3(result: SimResult, path: Path) -> None:
+def _write_db3(result: SimResult, path: Path, compress: bool) -> None:
     from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
 
     store = typestore(2)
-    with Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3) as writer:
+    writer = Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3)
+    if compress:
+        writer.set_compression(CompressionMode.FILE, CompressionFormat.ZSTD)
+    with writer:
         conns = {
             topic: writer.add_connection(topic, msgtype, typestore=store)
             for topic, msgtype in _topic_types(result)
@@ -386,10 +393,13 @@ def _staged(final: Path, is_dir: bool) -> Iterator[Path]:
         shutil.rmtree(stage, ignore_errors=True)
 
 
-def write_log(result: SimResult, path: Path | str, fmt: str | None = None) -> Path:
+def write_log(
+    result: SimResult, path: Path | str, fmt: str | None = None, *, compress: bool = False
+) -> Path:
     """Write `result` to `path` in `fmt` (default: from the suffix) with its configuration.
 
-    Returns the path written (for db3, the bag folder).
+    `compress`: bz2 chunks in a ROS 1 bag, a zstd-compressed .db3 file in a db3 bag (an MCAP is
+    always zstd-chunked; CSV is plain text). Returns the path written (db3: the bag folder).
     """
     path = Path(path)
     kind = format_for(path, fmt)
@@ -398,7 +408,7 @@ def write_log(result: SimResult, path: Path | str, fmt: str | None = None) -> Pa
     sidecar = config_path_for(out, kind)
     if kind == "db3":
         with _staged(out, is_dir=True) as tmp:
-            _write_db3(result, tmp)
+            _write_db3(result, tmp, compress)
             (tmp / "contactlog.yaml").write_text(text, encoding="utf-8")
         return out
     if out.is_dir():
@@ -411,7 +421,7 @@ def write_log(result: SimResult, path: Path | str, fmt: str | None = None) -> Pa
         if kind == "mcap":
             _write_mcap(result, tmp, text)
         elif kind == "bag":
-            _write_bag(result, tmp)
+            _write_bag(result, tmp, compress)
         else:
             _write_csv(result, tmp)
         if sidecar is not None:

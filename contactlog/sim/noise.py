@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["NOISE_LEVELS", "NoiseLevel", "NoiseSpec", "get_noise"]
+__all__ = ["NOISE_LEVELS", "RESOLUTION", "NoiseLevel", "NoiseSpec", "gaussian", "quantize"]
 
 FloatArray = NDArray[np.float64]
 NoiseLevel = Literal["paper", "low", "none"]
@@ -42,6 +42,24 @@ class NoiseSpec:
     """N per axis, foot force sensor (not in Table II)."""
     force_hysteresis: float
     """N, half-width of the force sensor's play (backlash) hysteresis on each axis."""
+    quantized: bool = True
+    """Round measured channels to the sensor resolutions of `RESOLUTION`."""
+
+
+RESOLUTION: dict[str, float] = {
+    "joint_position": 2.0**-16,  # rad (~1.5e-5: a 19-bit absolute encoder)
+    "joint_velocity": 2.0**-12,  # rad/s
+    "joint_torque": 2.0**-10,  # N m
+    "rail_position": 2.0**-16,  # m
+    "rail_velocity": 2.0**-12,  # m/s
+    "base_position": 2.0**-16,  # m
+    "base_orientation": 2.0**-20,  # quaternion component
+    "base_linear_velocity": 2.0**-12,  # m/s
+    "base_angular_velocity": 2.0**-14,  # rad/s
+    "imu_acceleration": 2.0**-10,  # m/s^2
+    "foot_force": 2.0**-6,  # N
+}
+"""Measurement resolutions (powers of two, as sensors and fixed-point buses have)."""
 
 
 NOISE_LEVELS: dict[str, NoiseSpec] = {
@@ -61,14 +79,9 @@ NOISE_LEVELS: dict[str, NoiseSpec] = {
         joint_position=0.0, joint_velocity=0.0, joint_torque=0.0, rail_position=0.0,
         rail_velocity=0.0, base_position=0.0, base_orientation=0.0,
         base_linear_velocity=0.0, base_angular_velocity=0.0, imu_acceleration=0.0,
-        foot_force=0.0, force_hysteresis=0.0,
+        foot_force=0.0, force_hysteresis=0.0, quantized=False,
     ),
 }
-
-
-def get_noise(level: str) -> NoiseSpec:
-    """The `NoiseSpec` of a level name (validated by the caller)."""
-    return NOISE_LEVELS[level]
 
 
 def gaussian(rng: np.random.Generator, std: float, shape: tuple[int, ...]) -> FloatArray:
@@ -76,3 +89,11 @@ def gaussian(rng: np.random.Generator, std: float, shape: tuple[int, ...]) -> Fl
     if std <= 0.0:
         return np.zeros(shape)
     return np.asarray(rng.normal(0.0, std, size=shape), dtype=np.float64)
+
+
+def quantize(values: FloatArray, channel: str, spec: NoiseSpec) -> FloatArray:
+    """`values` rounded to the resolution of `channel` when `spec` is quantized."""
+    if not spec.quantized:
+        return values
+    step = RESOLUTION[channel]
+    return np.asarray(np.round(values / step) * step, dtype=np.float64)

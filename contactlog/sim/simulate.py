@@ -15,7 +15,7 @@ from contactlog.robot import RobotModel, RobotSpec, get_preset, load_robot
 from contactlog.sim.controller import QUADRUPED_TUNING, QuadrupedController, standing_pose
 from contactlog.sim.gait import GAITS
 from contactlog.sim.hopper import HopController, rail_leg_pose
-from contactlog.sim.noise import NOISE_LEVELS, NoiseLevel, NoiseSpec, gaussian
+from contactlog.sim.noise import NOISE_LEVELS, NoiseLevel, NoiseSpec, gaussian, quantize
 from contactlog.sim.sensors import ForceSensor, rotate_quaternions
 from contactlog.sim.urdf import AddedMass
 from contactlog.sim.world import Terrain, World, make_terrain
@@ -255,21 +255,23 @@ def _measure(  # noqa: PLR0917 (internal helper of simulate)
     contact: BoolArray, normal: FloatArray, force: FloatArray, sensed: FloatArray,
     fell_at: float | None, terrain: Terrain, added: dict[str, float],
 ) -> SimResult:
-    """Add the seeded noise of `spec`; each channel draws from its own stream."""
+    """Add the seeded noise of `spec` and round to sensor resolution; one stream per channel."""
     rngs = [np.random.default_rng(s) for s in seeds[1:]]
     T = t.shape[0]
-    na = len(robot.joint_names)
-    jq = q[:, robot.joint_q_idx]
-    jv = v[:, robot.joint_v_idx]
-    pos = jq + gaussian(rngs[0], spec.joint_position, (T, na))
-    vel = jv + gaussian(rngs[1], spec.joint_velocity, (T, na))
-    eff = tau + gaussian(rngs[2], spec.joint_torque, (T, na))
+
+    def noisy(values: FloatArray, channel: str, k: int) -> FloatArray:
+        std = float(getattr(spec, channel))
+        return quantize(values + gaussian(rngs[k], std, values.shape), channel, spec)
+
+    pos = noisy(q[:, robot.joint_q_idx], "joint_position", 0)
+    vel = noisy(v[:, robot.joint_v_idx], "joint_velocity", 1)
+    eff = noisy(tau, "joint_torque", 2)
     names = robot.joint_names
-    foot_force = sensed + gaussian(rngs[3], spec.foot_force, sensed.shape)
+    foot_force = noisy(sensed, "foot_force", 3)
     extra: dict[str, FloatArray | None] = {}
     if robot.base_kind == "rail":
-        rail_q = q[:, robot.base_v_idx] + gaussian(rngs[4], spec.rail_position, (T, 1))
-        rail_v = v[:, robot.base_v_idx] + gaussian(rngs[5], spec.rail_velocity, (T, 1))
+        rail_q = noisy(q[:, robot.base_v_idx], "rail_position", 4)
+        rail_v = noisy(v[:, robot.base_v_idx], "rail_velocity", 5)
         pos = np.concatenate([rail_q, pos], axis=1)
         vel = np.concatenate([rail_v, vel], axis=1)
         eff = np.concatenate([np.zeros((T, 1)), eff], axis=1)
@@ -278,25 +280,18 @@ def _measure(  # noqa: PLR0917 (internal helper of simulate)
         quat = q[:, 3:7]
         R = _rotations(quat)
         specific = np.einsum("tji,tj->ti", R, acc + np.array([0.0, 0.0, 9.81]))
-        extra["imu_orientation"] = rotate_quaternions(
-            quat, gaussian(rngs[6], spec.base_orientation, (T, 3))
-        )
-        extra["imu_angular_velocity"] = v[:, 3:6] + gaussian(
-            rngs[7], spec.base_angular_velocity, (T, 3)
-        )
-        extra["imu_linear_acceleration"] = specific + gaussian(
-            rngs[8], spec.imu_acceleration, (T, 3)
-        )
-        extra["odom_position"] = q[:, :3] + gaussian(rngs[9], spec.base_position, (T, 3))
-        extra["odom_orientation"] = rotate_quaternions(
-            quat, gaussian(rngs[10], spec.base_orientation, (T, 3))
-        )
-        extra["odom_linear_velocity"] = v[:, :3] + gaussian(
-            rngs[11], spec.base_linear_velocity, (T, 3)
-        )
-        extra["odom_angular_velocity"] = v[:, 3:6] + gaussian(
-            rngs[12], spec.base_angular_velocity, (T, 3)
-        )
+
+        def attitude(k: int) -> FloatArray:
+            turned = rotate_quaternions(quat, gaussian(rngs[k], spec.base_orientation, (T, 3)))
+            return quantize(turned, "base_orientation", spec)
+
+        extra["imu_orientation"] = attitude(6)
+        extra["imu_angular_velocity"] = noisy(v[:, 3:6], "base_angular_velocity", 7)
+        extra["imu_linear_acceleration"] = noisy(specific, "imu_acceleration", 8)
+        extra["odom_position"] = noisy(q[:, :3], "base_position", 9)
+        extra["odom_orientation"] = attitude(10)
+        extra["odom_linear_velocity"] = noisy(v[:, :3], "base_linear_velocity", 11)
+        extra["odom_angular_velocity"] = noisy(v[:, 3:6], "base_angular_velocity", 12)
     return SimResult(
         config=config, robot=robot, t=t, q=q, v=v, tau=tau, joint_names=names,
         joint_position=pos, joint_velocity=vel, joint_effort=eff, contact=contact,

@@ -147,7 +147,7 @@ def test_same_seed_same_signals_and_bytes(trot: SimResult, tmp_path: Path) -> No
 def test_failed_write_leaves_nothing(
     trot: SimResult, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    def broken(*_: object) -> None:
+    def broken(*_: object, **__: object) -> None:
         (tmp_path / "sentinel").touch()  # the stage dir is elsewhere: this file is ours
         raise RuntimeError("disk full")
 
@@ -170,3 +170,30 @@ def test_refuses_bad_outputs(trot: SimResult, tmp_path: Path) -> None:
     with pytest.raises(UsageError, match="exists already"):
         write_log(trot, tmp_path / "bag.db3")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bag", "dir.mcap"]
+
+
+@pytest.mark.parametrize("fmt", ["bag", "db3"])
+def test_compressed_bags_read_back(trot: SimResult, tmp_path: Path, fmt: str) -> None:
+    from contactlog.io import read_recording
+
+    plain = write_log(trot, tmp_path / f"plain.{fmt}")
+    packed = write_log(trot, tmp_path / f"packed.{fmt}", compress=True)
+    assert _size(packed) < 0.8 * _size(plain)
+    a, b = _messages(plain), _messages(packed)
+    assert {k: len(v) for k, v in a.items()} == {k: len(v) for k, v in b.items()}
+    np.testing.assert_array_equal([m.position for _, m in b["/joint_states"]],
+                                  trot.joint_position)
+    assert read_recording(packed).steps == trot.steps
+
+
+def _size(path: Path) -> int:
+    return sum(p.stat().st_size for p in path.rglob("*")) if path.is_dir() else path.stat().st_size
+
+
+def test_measured_channels_have_sensor_resolution(trot: SimResult) -> None:
+    from contactlog.sim.noise import RESOLUTION
+
+    steps = trot.joint_position / RESOLUTION["joint_position"]
+    np.testing.assert_array_equal(steps, np.round(steps))
+    exact = simulate(SimConfig(scenario="rail-leg", duration=0.05, noise="none"))
+    np.testing.assert_array_equal(exact.joint_position[:, 1:], exact.q[:, 1:])  # none: exact
