@@ -305,8 +305,7 @@ def _write_bag(result: SimResult, path: Path, compress: bool) -> None:
 
 
 def _write_db3(result: SimResult, path: Path, compress: bool) -> None:
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
+    from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
     store = typestore(2)
     writer = Writer(path, version=8, storage_plugin=StoragePlugin.SQLITE3)
