@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -583,3 +584,24 @@ def test_a_contact_frame_that_is_not_a_link_falls_back_to_pinocchio(tmp_path: Pa
         np.testing.assert_allclose(np.array([r[0] for r in rows]), expected[:, i], atol=1e-6)
     # the knee joint frame is not the shank link's foot: the two trails differ
     assert np.abs(expected[:, 0] - foot_positions(base.robot, state.q)[:, 0]).max() > 0.1
+
+
+def test_package_meshes_are_resolved(written: dict[str, Entity]) -> None:
+    # anymal_b's meshes are package://example-robot-data/... paths
+    base = written["/robot/anymal/visual_geometries/base/visual_0"].static
+    assert base["Asset3D:media_type"] == [["model/vnd.collada+xml"]]
+    assert len(base["Asset3D:blob"][0][0]) > 1_000_000
+    assert "/robot/anymal/collision_geometries/sphere/LF_FOOT/collision_0" in written
+
+
+def test_package_paths_are_set_only_during_the_import(
+    case: Case, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("ROS_PACKAGE_PATH", "/somewhere")
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    path = tmp_path / "env.rrd"
+    write_rrd(path, robot=case.robot, state=case.state)
+    assert os.environ["ROS_PACKAGE_PATH"] == "/somewhere"
+    assert "AMENT_PREFIX_PATH" not in os.environ
+    base = read_rrd(path)["/robot/anymal/visual_geometries/base/visual_0"].static
+    assert "Asset3D:blob" in base  # resolved although the user's path has no such package
