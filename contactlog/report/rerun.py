@@ -105,11 +105,17 @@ def clock_ns(t: FloatArray) -> NDArray[np.int64]:
     return ns
 
 
-def time_column(t: FloatArray) -> rr.TimeColumn:
-    """The log clock as a Rerun time column in integer nanoseconds (`clock_ns`)."""
+def time_column(t: FloatArray, *, unix: bool | None = None) -> rr.TimeColumn:
+    """The log clock as a Rerun time column in integer nanoseconds (`clock_ns`).
+
+    `unix` chooses a timestamp (True) or duration (False) timeline; None decides from `t[0]`
+    against `EPOCH_THRESHOLD_S`.
+    """
     seconds = np.asarray(t, dtype=np.float64)
     ns = clock_ns(seconds)
-    if seconds.size and float(seconds[0]) > EPOCH_THRESHOLD_S:
+    if unix is None:
+        unix = bool(seconds.size) and float(seconds[0]) > EPOCH_THRESHOLD_S
+    if unix:
         return rr.TimeColumn(TIMELINE, timestamp=ns.astype("datetime64[ns]"))
     return rr.TimeColumn(TIMELINE, duration=ns.astype("timedelta64[ns]"))
 
@@ -212,14 +218,16 @@ class _Writer:
         self.rec = rec
         self.state = state
         self.t = np.asarray(state.t, dtype=np.float64)
-        self.clock = time_column(self.t)
+        # one timeline type for every entity, chosen from the state's first stamp
+        self.unix = bool(self.t[0] > EPOCH_THRESHOLD_S)
+        self.clock = time_column(self.t, unix=self.unix)
         self.entities: set[str] = set()
 
     def send(
         self, entity: str, columns: rr.ComponentColumnList, t: FloatArray | None = None
     ) -> None:
         """Send one entity's columns; `t` defaults to the state's clock."""
-        index = self.clock if t is None or t is self.t else time_column(t)
+        index = self.clock if t is None or t is self.t else time_column(t, unix=self.unix)
         self.rec.send_columns(entity, indexes=[index], columns=columns)
         self.entities.add(entity)
 

@@ -605,3 +605,13 @@ def test_package_paths_are_set_only_during_the_import(
     assert "AMENT_PREFIX_PATH" not in os.environ
     base = read_rrd(path)["/robot/anymal/visual_geometries/base/visual_0"].static
     assert "Asset3D:blob" in base  # resolved although the user's path has no such package
+
+
+def test_a_clock_crossing_the_unix_threshold_keeps_one_timeline_type(tmp_path: Path) -> None:
+    case = _anymal_case(steps=STEPS, t0=1e8 - 0.5)  # events after 1e8 s, the state before
+    path = _write(tmp_path, case)
+    for chunk in RrdReader(path).stream():
+        if not chunk.is_static and TIMELINE in chunk.timeline_names:
+            kind = str(chunk.to_record_batch().schema.field(TIMELINE).type)
+            assert kind == "duration[ns]", chunk.entity_path
+    assert str(time_column(np.array([2e8]), unix=False).as_arrow_array().type) == "duration[ns]"
