@@ -126,3 +126,87 @@ def schmitt_trigger(
     last = np.maximum.accumulate(idx, axis=0)
     state = np.take_along_axis(events, np.maximum(last, 0), axis=0) > 0
     return np.asarray(np.where(last >= 0, state, initial), dtype=np.bool_)
+
+
+# Small matrices per step, stored "steps last": a vector is (n, T), a matrix (n, m, T).
+# numpy's stacked matmul and cholesky cost 50-150 ns per 3 x 3 matrix; element-wise
+# loops over the few entries, each a contiguous (T,) operation, cost a tenth of that.
+
+
+def steps_last(A: FloatArray) -> FloatArray:
+    """`(T, ...)` -> `(..., T)`, contiguous."""
+    return np.ascontiguousarray(np.moveaxis(A, 0, -1))
+
+
+def sl_matmul(A: FloatArray, B: FloatArray) -> FloatArray:
+    """`(n, m, T) @ (m, p, T) -> (n, p, T)`."""
+    return np.asarray((A[:, :, None, :] * B[None, :, :, :]).sum(axis=1), dtype=np.float64)
+
+
+def sl_matvec(A: FloatArray, x: FloatArray) -> FloatArray:
+    """`(n, m, T) @ (m, T) -> (n, T)`."""
+    return np.asarray((A * x[None, :, :]).sum(axis=1), dtype=np.float64)
+
+
+def sl_transpose(A: FloatArray) -> FloatArray:
+    """`(n, m, T) -> (m, n, T)`."""
+    return np.ascontiguousarray(np.swapaxes(A, 0, 1))
+
+
+def sl_cholesky(A: FloatArray) -> list[list[FloatArray]]:
+    """Lower Cholesky factor of SPD `A (n, n, T)`, as rows of (T,) entries (upper unused)."""
+    n = A.shape[0]
+    L: list[list[FloatArray]] = [[np.zeros(0)] * n for _ in range(n)]
+    for j in range(n):
+        d = A[j, j].copy()
+        for k in range(j):
+            d -= L[j][k] * L[j][k]
+        L[j][j] = np.sqrt(d)
+        inv = 1.0 / L[j][j]
+        for i in range(j + 1, n):
+            s = A[i, j].copy()
+            for k in range(j):
+                s -= L[i][k] * L[j][k]
+            L[i][j] = s * inv
+    return L
+
+
+def sl_spd_inverse(A: FloatArray) -> FloatArray:
+    """Inverse of SPD `A (n, n, T)`, via its Cholesky factor."""
+    n = A.shape[0]
+    L = sl_cholesky(A)
+    X: list[list[FloatArray]] = [[np.zeros(0)] * n for _ in range(n)]
+    for i in range(n):
+        X[i][i] = 1.0 / L[i][i]
+        for j in range(i):
+            acc = L[i][j] * X[j][j]
+            for k in range(j + 1, i):
+                acc = acc + L[i][k] * X[k][j]
+            X[i][j] = -acc * X[i][i]
+    out = np.empty_like(A)
+    for i in range(n):
+        for j in range(i + 1):
+            acc = X[i][i] * X[i][j]
+            for k in range(i + 1, n):
+                acc = acc + X[k][i] * X[k][j]
+            out[i, j] = acc
+            out[j, i] = acc
+    return out
+
+
+def sl_gaussian_logpdf(r: FloatArray, S: FloatArray) -> FloatArray:
+    """`log Normal(r; 0, S)` for `r (n, T)` and SPD `S (n, n, T)`."""
+    n = r.shape[0]
+    L = sl_cholesky(S)
+    y: list[FloatArray] = []
+    quad = np.zeros(r.shape[1:])
+    logdet = np.zeros(r.shape[1:])
+    for i in range(n):
+        acc = r[i].copy()
+        for k in range(i):
+            acc -= L[i][k] * y[k]
+        yi = acc / L[i][i]
+        y.append(yi)
+        quad += yi * yi
+        logdet += np.log(L[i][i])
+    return np.asarray(-0.5 * quad - logdet - 0.5 * n * LOG_2PI, dtype=np.float64)

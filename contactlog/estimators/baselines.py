@@ -9,6 +9,8 @@ from contactlog.errors import DataError
 from contactlog.estimators._common import (
     generalized_torque,
     schmitt_trigger,
+    sl_matvec,
+    steps_last,
     unit_axis,
 )
 from contactlog.estimators.params import (
@@ -38,11 +40,19 @@ def _dynamics(
     T, F = terms.steps, len(robot.legs)
     llr = np.zeros((T, F))
     force = np.zeros((T, F, 3))
+    Ma = np.matmul(terms.M, state.a[:, :, None])[:, :, 0]
+    a_f = terms.a_f
+    if a_f is None:
+        a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
     for k, leg in enumerate(robot.legs):
+        M_l = steps_last(terms.M_l(k))
+        J_fl = steps_last(terms.J_fl(k))
+        a_l = np.ascontiguousarray(state.a[:, leg.v_idx].T)
         dyn = dynamics_term(
-            terms.M_l(k), terms.M_lb(k), terms.h_l(k), terms.J_fl(k), terms.J_fb(k),
-            terms.dJv_f[:, k], state.a[:, leg.v_idx], state.a[:, leg.other_v_idx],
-            tau_gen[:, leg.v_idx], params,
+            M_l, np.ascontiguousarray(terms.h_l(k).T), J_fl,
+            np.ascontiguousarray(Ma[:, leg.v_idx].T) - sl_matvec(M_l, a_l),
+            np.ascontiguousarray(a_f[:, k].T) - sl_matvec(J_fl, a_l), a_l,
+            np.ascontiguousarray(tau_gen[:, leg.v_idx].T), params,
         )
         llr[:, k] = dyn.log_ratio
         force[:, k] = dyn.force

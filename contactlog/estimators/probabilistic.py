@@ -12,11 +12,15 @@ from scipy.special import expit, log_ndtr
 from contactlog.estimators._common import (
     LOG_2PI,
     coordinate_sigmas,
-    gaussian_logpdf,
     generalized_torque,
     schmitt_trigger,
-    spd_inverse,
+    sl_gaussian_logpdf,
+    sl_matmul,
+    sl_matvec,
+    sl_spd_inverse,
+    sl_transpose,
     step_durations,
+    steps_last,
     unit_axis,
 )
 from contactlog.estimators.impact import impact_probability, impact_probability_mc
@@ -59,54 +63,46 @@ class DynamicsTerm:
     """(T, 3) lambda_hat, the ground's force on the foot, world axes, N."""
 
 
-def _mv(A: FloatArray, x: FloatArray) -> FloatArray:
-    """Batched matrix-vector product `A (..., m, n) @ x (..., n)`."""
-    return np.asarray((A @ x[..., None])[..., 0], dtype=np.float64)
-
-
 def free_acceleration(
-    M_l_inv: FloatArray, tau_l: FloatArray, M_lb: FloatArray, a_b: FloatArray, h_l: FloatArray
+    M_l_inv: FloatArray, tau_l: FloatArray, Mlb_ab: FloatArray, h_l: FloatArray
 ) -> FloatArray:
-    """`a_free = M_l^-1 (tau_l - M_lb a_b - h_l)`: method.md 2.1, paper eq. 5 with F_f = 0."""
-    return _mv(M_l_inv, tau_l - _mv(M_lb, a_b) - h_l)
+    """`a_free = M_l^-1 (tau_l - M_lb a_b - h_l)`: method.md 2.1, paper eq. 5 with F_f = 0.
+
+    Steps last: `M_l_inv (n, n, T)`, vectors `(n, T)`; `Mlb_ab` is the product `M_lb a_b`.
+    """
+    return sl_matvec(M_l_inv, tau_l - Mlb_ab - h_l)
 
 
-def contact_force(  # noqa: PLR0917
-    M_l_inv: FloatArray,
-    J_fl: FloatArray,
-    J_fb: FloatArray,
-    a_b: FloatArray,
-    a_free: FloatArray,
-    dJv: FloatArray,
+def contact_force(
+    M_l_inv: FloatArray, J_fl: FloatArray, drift: FloatArray, a_free: FloatArray
 ) -> FloatArray:
     """`lambda_hat = -Lambda (J_fb a_b + J_fl a_free + Jdot_f v)`: method.md 2.1, paper eq. 6.
 
-    `Lambda = (J_fl M_l^-1 J_fl^T + mu I)^-1` with a tiny damping `mu = 1e-9 tr / 3`, so
-    that a planar leg (rank-2 `J_fl`) or a stretched leg gives a finite force.
+    `drift (3, T)` is `J_fb a_b + Jdot_f v`, `J_fl (3, n, T)`. `Lambda = (J_fl M_l^-1
+    J_fl^T + mu I)^-1` with a tiny damping `mu = 1e-9 tr / 3`, so that a planar leg
+    (rank-2 `J_fl`) or a stretched leg gives a finite force. Returns `(3, T)`.
     """
-    A = J_fl @ M_l_inv @ np.swapaxes(J_fl, -1, -2)
-    mu = 1e-9 * np.trace(A, axis1=-2, axis2=-1)[..., None, None] / 3.0 + 1e-12
-    A = A + mu * np.eye(3)
-    rhs = _mv(J_fb, a_b) + _mv(J_fl, a_free) + dJv
-    return -_mv(spd_inverse(A), rhs)
+    A = sl_matmul(sl_matmul(J_fl, M_l_inv), sl_transpose(J_fl))
+    mu = 1e-9 * (A[0, 0] + A[1, 1] + A[2, 2]) / 3.0 + 1e-12
+    for i in range(3):
+        A[i, i] += mu
+    return -sl_matvec(sl_spd_inverse(A), drift + sl_matvec(J_fl, a_free))
 
 
 def contact_acceleration(
     a_free: FloatArray, M_l_inv: FloatArray, J_fl: FloatArray, force: FloatArray
 ) -> FloatArray:
     """`a_contact = a_free + M_l^-1 J_fl^T lambda_hat`: method.md 2.1, paper eq. 5."""
-    return a_free + _mv(M_l_inv @ np.swapaxes(J_fl, -1, -2), force)
+    return a_free + sl_matvec(M_l_inv, sl_matvec(sl_transpose(J_fl), force))
 
 
 def dynamics_term(  # noqa: PLR0917
     M_l: FloatArray,
-    M_lb: FloatArray,
     h_l: FloatArray,
     J_fl: FloatArray,
-    J_fb: FloatArray,
-    dJv: FloatArray,
+    Mlb_ab: FloatArray,
+    drift: FloatArray,
     a_l: FloatArray,
-    a_b: FloatArray,
     tau_l: FloatArray,
     params: ProbParams,
     extra_torque_cov: FloatArray | None = None,
@@ -115,41 +111,38 @@ def dynamics_term(  # noqa: PLR0917
 
     `L_dyn(F) = N(a_hat_l; a_free, M^-1 S_d M^-T + S_a)`,
     `L_dyn(N) = N(a_hat_l; a_contact, M^-1 (S_d + J_fl^T S_lambda J_fl) M^-T + S_a)`,
-    with `S_lambda = diag((k lambda_hat)^2) + floor^2`; `extra_torque_cov` is added to `S_d`.
+    with `S_lambda = diag((k lambda_hat)^2) + floor^2`; `extra_torque_cov (n, n, T)` is
+    added to `S_d`. Steps last (see `free_acceleration`); `drift = J_fb a_b + Jdot_f v`.
     """
-    n = M_l.shape[-1]
-    M_inv = spd_inverse(M_l)
-    a_free = free_acceleration(M_inv, tau_l, M_lb, a_b, h_l)
-    J_use = J_fl
+    n = M_l.shape[0]
+    M_inv = sl_spd_inverse(M_l)
+    a_free = free_acceleration(M_inv, tau_l, Mlb_ab, h_l)
     if params.force_rows == "z":
-        J_use = J_fl.copy()
-        J_use[..., :2, :] = 0.0
-    force = contact_force(M_inv, J_use, J_fb if params.force_rows == "xyz" else _zero_xy(J_fb),
-                          a_b, a_free, dJv if params.force_rows == "xyz" else _zero_xy_vec(dJv))
-    a_contact = contact_acceleration(a_free, M_inv, J_use, force)
-    S_d = np.eye(n) * params.sigma_d**2
-    if extra_torque_cov is not None:
-        S_d = S_d + extra_torque_cov
-    S_a = np.eye(n) * params.sigma_qdd**2
+        J_fl = J_fl.copy()
+        J_fl[:2] = 0.0
+        drift = drift.copy()
+        drift[:2] = 0.0
+    force = contact_force(M_inv, J_fl, drift, a_free)
+    a_contact = contact_acceleration(a_free, M_inv, J_fl, force)
     S_lam = (params.force_noise_scale * force) ** 2 + params.force_noise_floor**2
-    JtSJ = np.swapaxes(J_use, -1, -2) @ (S_lam[..., :, None] * J_use)
-    M_inv_T = np.swapaxes(M_inv, -1, -2)
-    cov_F = M_inv @ S_d @ M_inv_T + S_a
-    cov_N = M_inv @ (S_d + JtSJ) @ M_inv_T + S_a
-    log_ratio = gaussian_logpdf(a_l - a_contact, cov_N) - gaussian_logpdf(a_l - a_free, cov_F)
-    return DynamicsTerm(log_ratio=log_ratio, force=force)
-
-
-def _zero_xy(J: FloatArray) -> FloatArray:
-    out = J.copy()
-    out[..., :2, :] = 0.0
-    return out
-
-
-def _zero_xy_vec(x: FloatArray) -> FloatArray:
-    out = x.copy()
-    out[..., :2] = 0.0
-    return out
+    J_t = sl_transpose(J_fl)
+    inner_N = sl_matmul(J_t * S_lam[None, :, :], J_fl)
+    inner_F = np.zeros_like(inner_N)
+    for i in range(n):
+        inner_N[i, i] += params.sigma_d**2
+        inner_F[i, i] += params.sigma_d**2
+    if extra_torque_cov is not None:
+        inner_N += extra_torque_cov
+        inner_F += extra_torque_cov
+    cov_F = sl_matmul(sl_matmul(M_inv, inner_F), M_inv)
+    cov_N = sl_matmul(sl_matmul(M_inv, inner_N), M_inv)
+    for i in range(n):
+        cov_F[i, i] += params.sigma_qdd**2
+        cov_N[i, i] += params.sigma_qdd**2
+    log_ratio = sl_gaussian_logpdf(a_l - a_contact, cov_N) - sl_gaussian_logpdf(
+        a_l - a_free, cov_F
+    )
+    return DynamicsTerm(log_ratio=log_ratio, force=np.ascontiguousarray(force.T))
 
 
 def differential_log_ratio(  # noqa: PLR0917
@@ -163,11 +156,16 @@ def differential_log_ratio(  # noqa: PLR0917
     """Differential kinematics, method.md 2.2, paper eq. 8-9: log L_diff(N) - log L_diff(F).
 
     `L(N) = N(v_f; 0, S_vN)`, `S_vN = J_f S_v J_f^T + s_J^2 I`;
-    `L(F) = N(v_f; 0, S_vN + J_fl diag(vmax^2) J_fl^T)`.
+    `L(F) = N(v_f; 0, S_vN + J_fl diag(vmax^2) J_fl^T)`. Steps last: `v_f (3, T)`,
+    `J_f (3, m, T)` (any subset of columns holding its non-zeros) with `sigma_v (m,)`.
     """
-    S_vN = (J_f * sigma_v**2) @ np.swapaxes(J_f, -1, -2) + sigma_jacobian**2 * np.eye(3)
-    S_prior = joint_speed_limit**2 * (J_fl @ np.swapaxes(J_fl, -1, -2))
-    return gaussian_logpdf(v_f, S_vN) - gaussian_logpdf(v_f, S_vN + S_prior)
+    Js = J_f * sigma_v[None, :, None]
+    S_vN = sl_matmul(Js, sl_transpose(Js))
+    S_F = sl_matmul(J_fl, sl_transpose(J_fl)) * joint_speed_limit**2
+    for i in range(3):
+        S_vN[i, i] += sigma_jacobian**2
+    S_F += S_vN
+    return sl_gaussian_logpdf(v_f, S_vN) - sl_gaussian_logpdf(v_f, S_F)
 
 
 def gap_function(  # noqa: PLR0917
@@ -277,11 +275,9 @@ def forward_filter(
         nc = c1 * a2 + d1 * c2
         nd = c1 * b2 + d1 * d2
         scale = np.maximum(np.maximum(na, nb), np.maximum(nc, nd))
-        scale = np.where(scale > 0.0, scale, 1.0)
-        a = np.concatenate((a[:shift], na / scale))
-        b = np.concatenate((b[:shift], nb / scale))
-        c = np.concatenate((c[:shift], nc / scale))
-        d = np.concatenate((d[:shift], nd / scale))
+        np.divide(1.0, scale, out=scale, where=scale > 0.0)
+        # Every new product is computed from the old values before any is written back.
+        a[shift:], b[shift:], c[shift:], d[shift:] = na * scale, nb * scale, nc * scale, nd * scale
         shift *= 2
     alpha_n = a * p0 + b * (1.0 - p0)
     alpha_f = c * p0 + d * (1.0 - p0)
@@ -316,7 +312,8 @@ class _Prepared:
     sigma_pf: FloatArray
     v_e: FloatArray
     sigma_v: FloatArray
-    J_f: FloatArray
+    Je2: FloatArray
+    """(T, F, nv) squared foot Jacobian along e."""
     notes: tuple[str, ...]
 
 
@@ -355,30 +352,38 @@ def _prepare(
     llr_diff = np.zeros((T, F))
     force = np.zeros((T, F, 3)) if use_dyn else None
     base_set = set(robot.base_v_idx.tolist())
+    supports = [_support(robot, leg.frame_id) for leg in robot.legs]
+    Ma = np.matmul(terms.M, state.a[:, :, None])[:, :, 0] if use_dyn else None
+    a_f = terms.a_f
+    if a_f is None:
+        a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
     for k, leg in enumerate(robot.legs):
-        J_fl = terms.J_fl(k)
-        if use_dyn and tau_gen is not None and force is not None:
+        J_fl = steps_last(terms.J_fl(k))
+        if use_dyn and tau_gen is not None and force is not None and Ma is not None:
+            M_l = steps_last(terms.M_l(k))
+            a_l = np.ascontiguousarray(state.a[:, leg.v_idx].T)
+            Mlb_ab = np.ascontiguousarray(Ma[:, leg.v_idx].T) - sl_matvec(M_l, a_l)
+            drift = np.ascontiguousarray(a_f[:, k].T) - sl_matvec(J_fl, a_l)
             extra = None
-            M_lb = terms.M_lb(k)
             if no_imu:
-                cols = [i for i, j in enumerate(leg.other_v_idx.tolist()) if j in base_set]
-                Mb = M_lb[:, :, cols]
-                extra = params.base_acceleration_sigma**2 * (Mb @ np.swapaxes(Mb, -1, -2))
+                base_cols = np.array([j for j in leg.other_v_idx.tolist() if j in base_set])
+                Mb = steps_last(terms.M[:, leg.v_idx[:, None], base_cols[None, :]])
+                extra = params.base_acceleration_sigma**2 * sl_matmul(Mb, sl_transpose(Mb))
             dyn = dynamics_term(
-                terms.M_l(k), M_lb, terms.h_l(k), J_fl, terms.J_fb(k), terms.dJv_f[:, k],
-                state.a[:, leg.v_idx], state.a[:, leg.other_v_idx], tau_gen[:, leg.v_idx],
-                params, extra,
+                M_l, np.ascontiguousarray(terms.h_l(k).T), J_fl, Mlb_ab, drift, a_l,
+                np.ascontiguousarray(tau_gen[:, leg.v_idx].T), params, extra,
             )
             llr_dyn[:, k] = dyn.log_ratio
             force[:, k] = dyn.force
         if use_diff:
+            sup = supports[k]
             llr_diff[:, k] = differential_log_ratio(
-                terms.v_f[:, k], terms.J_f[:, k], J_fl, sig_v, params.sigma_jacobian,
-                params.joint_speed_limit,
+                np.ascontiguousarray(terms.v_f[:, k].T), steps_last(terms.J_f[:, k][:, :, sup]),
+                J_fl, sig_v[sup], params.sigma_jacobian, params.joint_speed_limit,
             )
-    Je = np.einsum("i,tkij->tkj", e, terms.J_f)
-    sigma_pf = np.sqrt((Je**2) @ sig_q**2)
-    sigma_v = np.sqrt((Je**2) @ sig_v**2 + params.sigma_jacobian**2 + extra_v**2)
+    Je2 = _axis_jacobian(terms.J_f, e) ** 2
+    sigma_pf = np.sqrt(Je2 @ sig_q**2)
+    sigma_v = np.sqrt(Je2 @ sig_v**2 + params.sigma_jacobian**2 + extra_v**2)
     llr: dict[str, FloatArray] = {}
     if use_dyn:
         llr["dynamics"] = clamp_log_ratio(llr_dyn, params.clamp_dynamics)
@@ -391,9 +396,29 @@ def _prepare(
         sigma_pf=sigma_pf,
         v_e=terms.v_f @ e,
         sigma_v=sigma_v,
-        J_f=terms.J_f,
+        Je2=Je2,
         notes=tuple(notes),
     )
+
+
+def _support(robot: RobotModel, frame_id: int) -> NDArray[np.intp]:
+    """Velocity coordinates that move a frame: the only non-zero columns of its Jacobian."""
+    model = robot.model
+    joints = model.supports[model.frames[frame_id].parentJoint]
+    idx = [
+        i for jid in joints if jid > 0
+        for i in range(model.joints[jid].idx_v, model.joints[jid].idx_v + model.joints[jid].nv)
+    ]
+    return np.array(sorted(idx), dtype=np.intp)
+
+
+def _axis_jacobian(J_f: FloatArray, e: FloatArray) -> FloatArray:
+    """`e^T J_f` per step and foot: (T, F, 3, nv) -> (T, F, nv)."""
+    out = np.zeros(J_f.shape[:2] + J_f.shape[3:])
+    for i in range(3):
+        if e[i] != 0.0:
+            out += e[i] * J_f[:, :, i, :]
+    return out
 
 
 def _previous(x: FloatArray) -> FloatArray:
@@ -410,8 +435,7 @@ def _static_kinematics(
     ground_pt = pts.copy()
     ground_pt[..., 2] = ground
     phi = (pts - ground_pt) @ e
-    Je = np.einsum("i,tkij->tkj", e, prep.J_f)
-    sigma_phi = np.sqrt((Je**2) @ sig_q**2 + spread**2)
+    sigma_phi = np.sqrt(prep.Je2 @ sig_q**2 + spread**2)
     return ground_pt @ e, spread, kinematics_log_ratio(phi, sigma_phi)
 
 
@@ -506,8 +530,7 @@ def _footholds_filter(  # noqa: PLR0917
     tp = params.terrain
     pts = prep.contact_point
     height = pts @ e
-    Je = np.einsum("i,tkij->tkj", e, prep.J_f)
-    var_q = (Je**2) @ sig_q**2
+    var_q = prep.Je2 @ sig_q**2
     hold_h = np.full(F, tp.height)
     hold_xy = np.full((F, 2), np.nan)
     hold_s = np.full(F, tp.sigma)
