@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -615,3 +616,27 @@ def test_a_clock_crossing_the_unix_threshold_keeps_one_timeline_type(tmp_path: P
             kind = str(chunk.to_record_batch().schema.field(TIMELINE).type)
             assert kind == "duration[ns]", chunk.entity_path
     assert str(time_column(np.array([2e8]), unix=False).as_arrow_array().type) == "duration[ns]"
+
+
+def test_a_urdf_rerun_cannot_read_still_gives_the_series(
+    case: Case, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    def unreadable(*_: object, **__: object) -> None:
+        raise ValueError("Failed to parse URDF: boom\nmore lines")
+
+    monkeypatch.setattr(rr.urdf.UrdfTree, "from_file_path", staticmethod(unreadable))
+    # the CLI's logging set-up (run by other tests) stops propagation to caplog's root handler
+    monkeypatch.setattr(logging.getLogger("contactlog"), "propagate", True)
+    path = tmp_path / "no3d.rrd"
+    with caplog.at_level("WARNING", logger="contactlog"):
+        summary = write_rrd(path, robot=case.robot, state=case.state, estimates=case.estimates)
+    assert not summary.robot_3d
+    assert "Rerun cannot read this URDF (Failed to parse URDF: boom)" in caplog.text
+    written = read_rrd(path)
+    assert not any(entity.startswith("/robot/") for entity in written)
+    # the trails fall back to pinocchio's forward kinematics
+    rows = written["/world/feet/LF_FOOT"].columns["Points3D:positions"]
+    np.testing.assert_allclose(
+        np.array([r[0] for r in rows]), foot_positions(case.robot, case.state.q)[:, 0], atol=1e-6
+    )
+    assert written[series_path("LF_FOOT", "prob", "probability")].rows == STEPS
