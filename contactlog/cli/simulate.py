@@ -34,6 +34,10 @@ def simulate(
         "(URDF link names, case-insensitive).")] = None,
     noise: Annotated[str, typer.Option(help="paper (Table II levels), low or none.")] = "paper",
     force_lag: Annotated[float, typer.Option(help="Foot force sensor time constant, s.")] = 0.010,
+    dropout: Annotated[float, typer.Option(help="Probability that a sensor message is lost "
+                                           "(per topic and sample, seeded).")] = 0.0,
+    jitter: Annotated[float, typer.Option(help="Receive-time jitter std, s (log time vs header "
+                                          "stamp; FIFO order kept).")] = 0.0,
     compress: Annotated[bool, typer.Option(help="Compress a bag (ROS 1: bz2 chunks; db3: zstd "
                                            "file); MCAP is always zstd.")] = False,
 ) -> None:
@@ -60,6 +64,8 @@ def simulate(
         added_mass=parse_added_mass(added_mass) if added_mass else (),
         noise=noise,  # type: ignore[arg-type]
         force_lag=force_lag,
+        dropout=dropout,
+        jitter=jitter,
     )
     result = run(config)
     if result.fell_at is not None:

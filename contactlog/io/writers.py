@@ -147,6 +147,7 @@ class _Msg:
     msgtype: str
     log_ns: int
     message: Any
+    index: int = 0
 
 
 def _covariance(std: float, n: int) -> FloatArray:
@@ -154,6 +155,22 @@ def _covariance(std: float, n: int) -> FloatArray:
 
 
 def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]:
+    """The log's messages in receive order, without the dropped ones."""
+    dropped = result.dropped
+    pending: list[_Msg] = []
+    for msg in _all_messages(result, store, ros1):
+        mask = dropped.get(msg.topic)
+        if mask is not None and mask[msg.index]:
+            continue
+        pending.append(msg)
+        if msg.topic == "/ground_truth/contact":  # the last message of each sample
+            pending.sort(key=lambda m: m.log_ns)  # stable: same-time messages keep order
+            yield from pending
+            pending.clear()
+    yield from pending
+
+
+def _all_messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]:
     """The log's messages in time order, built one sample at a time (nothing held in bulk)."""
     from contactlog.sim.noise import NOISE_LEVELS
 
@@ -186,6 +203,9 @@ def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]
         [noise.base_linear_velocity**2] * 3 + [noise.base_angular_velocity**2] * 3
     ).reshape(-1).astype(np.float64)
     stamps = STAMP_EPOCH_NS + np.round(result.t * 1e9).astype(np.int64)
+    delays = None
+    if result.receive_delay is not None:
+        delays = np.round(result.receive_delay * 1e9).astype(np.int64)
 
     def header(k: int, ns: int, frame: str) -> Any:
         stamp = Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
@@ -202,8 +222,9 @@ def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]
     r = result
     for k in range(r.steps):
         ns = int(stamps[k])
-        log_ns = ns + TRANSPORT_DELAY_NS
-        yield _Msg("/joint_states", "sensor_msgs/msg/JointState", log_ns, JointState(
+        log_ns = ns + (TRANSPORT_DELAY_NS if delays is None else int(delays[k]))
+        yield _Msg("/joint_states", "sensor_msgs/msg/JointState", log_ns, index=k,
+                   message=JointState(
             header=header(k, ns, ""), name=names,
             position=np.ascontiguousarray(r.joint_position[k]),
             velocity=np.ascontiguousarray(r.joint_velocity[k]),
@@ -211,7 +232,7 @@ def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]
         ))
         if (r.imu_orientation is not None and r.imu_angular_velocity is not None
                 and r.imu_linear_acceleration is not None):
-            yield _Msg("/imu", "sensor_msgs/msg/Imu", log_ns, Imu(
+            yield _Msg("/imu", "sensor_msgs/msg/Imu", log_ns, index=k, message=Imu(
                 header=header(k, ns, "base"), orientation=quat(r.imu_orientation[k]),
                 orientation_covariance=imu_cov[0],
                 angular_velocity=vec(r.imu_angular_velocity[k]),
@@ -222,7 +243,8 @@ def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]
         if (r.odom_position is not None and r.odom_orientation is not None
                 and r.odom_linear_velocity is not None and r.odom_angular_velocity is not None):
             p = r.odom_position[k]
-            yield _Msg("/odom", "nav_msgs/msg/Odometry", log_ns, Odometry(
+            yield _Msg("/odom", "nav_msgs/msg/Odometry", log_ns, index=k,
+                       message=Odometry(
                 header=header(k, ns, "odom"), child_frame_id="base",
                 pose=PoseCov(
                     pose=Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
@@ -236,11 +258,13 @@ def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]
                 ),
             ))
         for j, topic in enumerate(topics):
-            yield _Msg(topic, "geometry_msgs/msg/WrenchStamped", log_ns, WrenchStamped(
+            yield _Msg(topic, "geometry_msgs/msg/WrenchStamped", log_ns, index=k,
+                       message=WrenchStamped(
                 header=header(k, ns, "odom"),
                 wrench=Wrench(force=vec(r.foot_force[k, j]), torque=zero3),
             ))
-        yield _Msg("/ground_truth/contact", CONTACT_STATE_TYPE, log_ns, Contact(
+        yield _Msg("/ground_truth/contact", CONTACT_STATE_TYPE, log_ns, index=k,
+                   message=Contact(
             header=header(k, ns, ""), feet=feet,
             contact=np.ascontiguousarray(r.contact[k], dtype=np.bool_),
             normal_force=np.ascontiguousarray(r.normal_force[k]),
@@ -345,6 +369,13 @@ def csv_columns(result: SimResult) -> dict[str, FloatArray]:
     for j, foot in enumerate(r.feet):
         for i, axis in enumerate("xyz"):
             cols[f"force/{foot}/{axis}"] = r.foot_force[:, j, i]
+    prefixes = {"/joint_states": ("joint/",), "/imu": ("imu/",), "/odom": ("odom/",)}
+    for foot in r.feet:
+        prefixes[foot_topic(foot)] = (f"force/{foot}/",)
+    for topic, mask in r.dropped.items():
+        for name, values in cols.items():
+            if name.startswith(prefixes.get(topic, ())):
+                cols[name] = np.where(mask, np.nan, values)
     for j, foot in enumerate(r.feet):
         cols[f"truth/{foot}/contact"] = r.contact[:, j].astype(np.float64)
         cols[f"truth/{foot}/normal_force"] = r.normal_force[:, j]
@@ -361,6 +392,7 @@ def _write_csv(result: SimResult, path: Path) -> None:
         for row in table:
             stream.write(",".join(
                 ("1" if v else "0") if i in contact_cols else
+                "" if v != v else  # noqa: PLR0124 (NaN: a dropped sample is an empty field)
                 (f"{v:.6f}" if i == 0 else f"{v:.9g}")
                 for i, v in enumerate(row)
             ) + "\n")

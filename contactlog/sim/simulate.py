@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -52,6 +52,11 @@ class SimConfig:
     """Foot force sensor first-order time constant, s."""
     force_hysteresis: float | None = None
     """Force sensor play half-width, N; None: the noise level's value."""
+    dropout: float = 0.0
+    """Probability that a sensor message (joint states, IMU, odometry, one foot force) is
+    lost, independently per topic and sample; the ground-truth topic is never dropped."""
+    jitter: float = 0.0
+    """Std of the half-normal receive-time jitter added to the 0.5 ms transport delay, s."""
 
     @property
     def robot_preset(self) -> str:
@@ -105,6 +110,10 @@ class SimResult:
     terrain: Terrain = field(default_factory=Terrain)
     added_mass: dict[str, float] = field(default_factory=dict)
     """URDF link -> kg added in the simulation only."""
+    dropped: dict[str, BoolArray] = field(default_factory=dict)
+    """Topic -> (T,) True where that message is missing from the written log."""
+    receive_delay: FloatArray | None = None
+    """(T,) log (receive) time minus header stamp, s; None: the constant 0.5 ms."""
 
     @property
     def feet(self) -> tuple[str, ...]:
@@ -132,6 +141,10 @@ def _check(config: SimConfig) -> None:
         raise UsageError(msg)
     if not (config.duration > 0.0 and math.isfinite(config.duration)):
         msg = f"--duration must be a positive number of seconds, got {config.duration}"
+        raise UsageError(msg)
+    if not (0.0 <= config.dropout < 1.0) or not (0.0 <= config.jitter <= 1.0):
+        msg = f"--dropout must be in [0, 1) and --jitter in [0, 1] s, got {config.dropout}, " \
+            f"{config.jitter}"
         raise UsageError(msg)
     if not (10.0 <= config.rate <= 10000.0):
         msg = f"--rate must be between 10 and 10000 Hz, got {config.rate}"
@@ -235,10 +248,34 @@ def _run(  # noqa: PLR0917 (internal helper of simulate)
     q_log, v_log, tau_log, acc_log = q_log[:T], v_log[:T], tau_log[:T], acc_log[:T]
     contact_log, normal_log, force_log = contact_log[:T], normal_log[:T], force_log[:T]
     sensor_log = sensor_log[:T]
-    return _measure(
+    result = _measure(
         config, robot, spec, seeds, t, q_log, v_log, tau_log, acc_log, contact_log, normal_log,
         force_log, sensor_log, fell_at, terrain, world.added,
     )
+    return _transport(result, seeds)
+
+
+def _transport(result: SimResult, seeds: list[np.random.SeedSequence]) -> SimResult:
+    """Seeded message losses and receive-time jitter (the log's failure modes)."""
+    config = result.config
+    T = result.steps
+    dropped: dict[str, BoolArray] = {}
+    if config.dropout > 0.0:
+        from contactlog.io.writers import foot_topic
+
+        rng = np.random.default_rng(seeds[13])
+        topics = ["/joint_states"]
+        if result.imu_orientation is not None:
+            topics += ["/imu", "/odom"]
+        topics += [foot_topic(f) for f in result.feet]
+        for topic in topics:
+            dropped[topic] = rng.random(T) < config.dropout
+    delay = None
+    if config.jitter > 0.0:
+        rng = np.random.default_rng(seeds[14])
+        arrival = result.t + 0.0005 + np.abs(rng.normal(0.0, config.jitter, T))
+        delay = np.maximum.accumulate(arrival) - result.t  # FIFO: no message overtakes
+    return replace(result, dropped=dropped, receive_delay=delay)
 
 
 def _fallen(robot: RobotModel, q: FloatArray, height: float, quadruped: bool) -> bool:
@@ -296,7 +333,14 @@ def _measure(  # noqa: PLR0917 (internal helper of simulate)
         config=config, robot=robot, t=t, q=q, v=v, tau=tau, joint_names=names,
         joint_position=pos, joint_velocity=vel, joint_effort=eff, contact=contact,
         normal_force=normal, contact_force=force, foot_force=foot_force, fell_at=fell_at,
-        terrain=terrain, added_mass=dict(added), **extra,
+        terrain=terrain, added_mass=dict(added),
+        imu_orientation=extra.get("imu_orientation"),
+        imu_angular_velocity=extra.get("imu_angular_velocity"),
+        imu_linear_acceleration=extra.get("imu_linear_acceleration"),
+        odom_position=extra.get("odom_position"),
+        odom_orientation=extra.get("odom_orientation"),
+        odom_linear_velocity=extra.get("odom_linear_velocity"),
+        odom_angular_velocity=extra.get("odom_angular_velocity"),
     )
 
 

@@ -191,6 +191,13 @@ class World:
                 self.body, link, lateralFriction=FRICTION, linearDamping=0.0,
                 angularDamping=0.0, jointDamping=0.0, physicsClientId=cid,
             )
+        if robot.base_kind == "rail":  # Table I: joint speed at most the URDF limit (25 rad/s)
+            for name, j in names.items():
+                jid = model.getJointId(name) if model.existJointName(name) else 0
+                if jid > 0 and name in robot.joint_names:
+                    limit = float(model.velocityLimit[model.joints[jid].idx_v])
+                    pybullet.changeDynamics(self.body, j, maxJointVelocity=limit,
+                                            physicsClientId=cid)
         for link in self.foot_link:
             pybullet.changeDynamics(
                 self.body, link, contactStiffness=FOOT_STIFFNESS, contactDamping=FOOT_DAMPING,

@@ -197,3 +197,31 @@ def test_measured_channels_have_sensor_resolution(trot: SimResult) -> None:
     np.testing.assert_array_equal(steps, np.round(steps))
     exact = simulate(SimConfig(scenario="rail-leg", duration=0.05, noise="none"))
     np.testing.assert_array_equal(exact.joint_position[:, 1:], exact.q[:, 1:])  # none: exact
+
+
+def test_dropped_messages_and_jitter(tmp_path: Path) -> None:
+    from contactlog.io import read_recording
+
+    lossy = simulate(SimConfig(scenario="trot", duration=0.5, dropout=0.1, jitter=0.004))
+    assert set(lossy.dropped) == {"/joint_states", "/imu", "/odom", "/foot_force/LF",
+                                  "/foot_force/RF", "/foot_force/LH", "/foot_force/RH"}
+    lost = lossy.dropped["/foot_force/LH"]
+    assert 0.03 < lost.mean() < 0.2
+    msgs = _messages(write_log(lossy, tmp_path / "lossy.mcap"))
+    for topic, mask in lossy.dropped.items():
+        assert len(msgs[topic]) == lossy.steps - int(mask.sum()), topic
+    assert len(msgs["/ground_truth/contact"]) == lossy.steps  # truth is never lost
+    kept = np.flatnonzero(~lost)
+    forces = [[m.wrench.force.x, m.wrench.force.y, m.wrench.force.z]
+              for _, m in msgs["/foot_force/LH"]]
+    np.testing.assert_array_equal(forces, lossy.foot_force[kept, 2])
+    log_ns = np.array([t for t, _ in msgs["/ground_truth/contact"]])
+    stamp_ns = STAMP_EPOCH_NS + np.round(lossy.t * 1e9).astype(np.int64)
+    assert np.all(np.diff(log_ns) >= 0)  # FIFO: receive times never go backwards
+    assert np.all(log_ns - stamp_ns >= 500_000)
+    assert (log_ns - stamp_ns).max() > 2_000_000
+    table = pd.read_csv(write_log(lossy, tmp_path / "lossy.csv"))
+    assert table["force/LH_FOOT/z"].isna().to_numpy().tolist() == lost.tolist()
+    assert not table["truth/LH_FOOT/contact"].isna().any()
+    rec = read_recording(tmp_path / "lossy.mcap")
+    assert rec.steps == lossy.steps - int(lossy.dropped["/joint_states"].sum())
