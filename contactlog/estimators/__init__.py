@@ -12,6 +12,7 @@ from contactlog.estimators.params import (
     ProbParams,
     TerrainParams,
     estimator_params,
+    params_from_config,
 )
 from contactlog.estimators.registry import (
     ESTIMATORS,
@@ -35,5 +36,6 @@ __all__ = [
     "TerrainParams",
     "estimator_params",
     "estimator_unavailable",
+    "params_from_config",
     "run_estimator",
 ]

@@ -140,12 +140,15 @@ def steps_last(A: FloatArray) -> FloatArray:
 
 def sl_matmul(A: FloatArray, B: FloatArray) -> FloatArray:
     """`(n, m, T) @ (m, p, T) -> (n, p, T)`."""
-    return np.asarray((A[:, :, None, :] * B[None, :, :, :]).sum(axis=1), dtype=np.float64)
+    return np.asarray(np.einsum("ikt,kjt->ijt", A, B), dtype=np.float64)
 
 
 def sl_matvec(A: FloatArray, x: FloatArray) -> FloatArray:
     """`(n, m, T) @ (m, T) -> (n, T)`."""
-    return np.asarray((A * x[None, :, :]).sum(axis=1), dtype=np.float64)
+    out = A[:, 0] * x[0]
+    for k in range(1, A.shape[1]):
+        out += A[:, k] * x[k]
+    return np.asarray(out, dtype=np.float64)
 
 
 def sl_transpose(A: FloatArray) -> FloatArray:

@@ -22,6 +22,7 @@ __all__ = [
     "TerrainParams",
     "estimator_params",
     "flatten_params",
+    "params_from_config",
 ]
 
 Profile = Literal["sim", "real"]
@@ -288,6 +289,28 @@ def estimator_params(
         msg = f"estimator {name!r} has no parameter class"
         raise UsageError(msg)
     return params
+
+
+def params_from_config(name: str, estimators: Mapping[str, Any] | None) -> EstimatorParams:
+    """Parameters of estimator `name` from the config's whole `estimators:` section.
+
+    The section maps estimator names to their parameters, plus an optional `profile`
+    (`sim`, the default, or `real`). Any other key is a `ConfigError` listing the valid ones.
+    """
+    section = dict(estimators or {})
+    profile = section.pop("profile", "sim")
+    if not isinstance(profile, str):
+        msg = f"estimators.profile: expected sim or real, got {profile!r}"
+        raise ConfigError(msg)
+    for key, value in section.items():
+        if key not in _CLASSES:
+            valid = ", ".join(("profile", *_CLASSES))
+            msg = f"estimators.{key}: unknown estimator; valid keys: {valid}"
+            raise ConfigError(msg)
+        if value is not None and not isinstance(value, Mapping):
+            msg = f"estimators.{key}: expected a mapping of parameters, got {value!r}"
+            raise ConfigError(msg)
+    return estimator_params(name, section.get(name), profile)
 
 
 def flatten_params(params: BaseModel, prefix: str = "") -> dict[str, float | str | bool]:

@@ -74,26 +74,24 @@ def free_acceleration(
 
 
 def contact_force(
-    M_l_inv: FloatArray, J_fl: FloatArray, drift: FloatArray, a_free: FloatArray
+    J_fl: FloatArray, B: FloatArray, drift: FloatArray, a_free: FloatArray
 ) -> FloatArray:
     """`lambda_hat = -Lambda (J_fb a_b + J_fl a_free + Jdot_f v)`: method.md 2.1, paper eq. 6.
 
-    `drift (3, T)` is `J_fb a_b + Jdot_f v`, `J_fl (3, n, T)`. `Lambda = (J_fl M_l^-1
-    J_fl^T + mu I)^-1` with a tiny damping `mu = 1e-9 tr / 3`, so that a planar leg
-    (rank-2 `J_fl`) or a stretched leg gives a finite force. Returns `(3, T)`.
+    `B = M_l^-1 J_fl^T (n, 3, T)`, `J_fl (3, n, T)`, `drift = J_fb a_b + Jdot_f v (3, T)`.
+    `Lambda = (J_fl B + mu I)^-1` with a tiny damping `mu = 1e-9 tr / 3`, so that a planar
+    leg (rank-2 `J_fl`) or a stretched leg gives a finite force. Returns `(3, T)`.
     """
-    A = sl_matmul(sl_matmul(J_fl, M_l_inv), sl_transpose(J_fl))
+    A = sl_matmul(J_fl, B)
     mu = 1e-9 * (A[0, 0] + A[1, 1] + A[2, 2]) / 3.0 + 1e-12
     for i in range(3):
         A[i, i] += mu
     return -sl_matvec(sl_spd_inverse(A), drift + sl_matvec(J_fl, a_free))
 
 
-def contact_acceleration(
-    a_free: FloatArray, M_l_inv: FloatArray, J_fl: FloatArray, force: FloatArray
-) -> FloatArray:
+def contact_acceleration(a_free: FloatArray, B: FloatArray, force: FloatArray) -> FloatArray:
     """`a_contact = a_free + M_l^-1 J_fl^T lambda_hat`: method.md 2.1, paper eq. 5."""
-    return a_free + sl_matvec(M_l_inv, sl_matvec(sl_transpose(J_fl), force))
+    return a_free + sl_matvec(B, force)
 
 
 def dynamics_term(  # noqa: PLR0917
@@ -122,20 +120,15 @@ def dynamics_term(  # noqa: PLR0917
         J_fl[:2] = 0.0
         drift = drift.copy()
         drift[:2] = 0.0
-    force = contact_force(M_inv, J_fl, drift, a_free)
-    a_contact = contact_acceleration(a_free, M_inv, J_fl, force)
+    B = sl_matmul(M_inv, sl_transpose(J_fl))
+    force = contact_force(J_fl, B, drift, a_free)
+    a_contact = contact_acceleration(a_free, B, force)
     S_lam = (params.force_noise_scale * force) ** 2 + params.force_noise_floor**2
-    J_t = sl_transpose(J_fl)
-    inner_N = sl_matmul(J_t * S_lam[None, :, :], J_fl)
-    inner_F = np.zeros_like(inner_N)
-    for i in range(n):
-        inner_N[i, i] += params.sigma_d**2
-        inner_F[i, i] += params.sigma_d**2
+    # M^-1 S_d M^-T with S_d = sigma_d^2 I (+ extra), and M^-1 J^T S_lambda J M^-T = B S B^T.
+    cov_F = sl_matmul(M_inv, M_inv) * params.sigma_d**2
     if extra_torque_cov is not None:
-        inner_N += extra_torque_cov
-        inner_F += extra_torque_cov
-    cov_F = sl_matmul(sl_matmul(M_inv, inner_F), M_inv)
-    cov_N = sl_matmul(sl_matmul(M_inv, inner_N), M_inv)
+        cov_F += sl_matmul(sl_matmul(M_inv, extra_torque_cov), M_inv)
+    cov_N = cov_F + sl_matmul(B * S_lam[None, :, :], sl_transpose(B))
     for i in range(n):
         cov_F[i, i] += params.sigma_qdd**2
         cov_N[i, i] += params.sigma_qdd**2

@@ -102,3 +102,20 @@ def test_flatten_params_for_the_report() -> None:
     assert flat["terrain.model"] == "flat"
     assert flat["terrain.path"] == "none"
     assert flat["use_dynamics"] is True
+
+
+def test_params_from_the_config_section_and_set_overrides() -> None:
+    from contactlog.config import Config, apply_overrides
+    from contactlog.estimators import params_from_config
+
+    config = Config.model_validate({"estimators": {"profile": "real", "prob": {"sigma_d": 4}}})
+    config = apply_overrides(config, ["estimators.prob.terrain.model=footholds"])
+    p = params_from_config("prob", config.estimators)
+    assert isinstance(p, ProbParams)
+    assert (p.sigma_d, p.clamp_differential, p.terrain.model) == (4.0, 0.9, "footholds")
+    bad = apply_overrides(config, ["estimators.prob.sigma_dd=3"])
+    with pytest.raises(ConfigError, match=r"estimators\.prob\.sigma_dd: unknown parameter"):
+        params_from_config("prob", bad.estimators)
+    with pytest.raises(ConfigError, match=r"estimators\.porb: unknown estimator; valid keys"):
+        params_from_config("prob", {"porb": {}})
+    assert isinstance(params_from_config("gm", None), GMParams)
