@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import subprocess
@@ -157,7 +158,8 @@ def screenshot(path: Path, out: Path, *, viewer: Path, at_s: float | None) -> No
     finally:
         tmp.unlink(missing_ok=True)
         if client is not None:
-            client.quit(timeout=5.0)
+            with contextlib.suppress(Exception):  # a viewer that already died
+                client.quit(timeout=5.0)
 
 
 def _seek(client: ViewerClient, at_s: float) -> None:
