@@ -91,6 +91,7 @@ def write_analysis(
             estimates=analysis.estimates,
             labels=labels,
             foot_forces=prepared.recording.foot_forces,
+            foot_world=prepared.terms.oMf_translation,
             recording_name=prepared.path.name,
         )
         rrd = rerun
