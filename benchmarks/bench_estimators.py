@@ -2,6 +2,9 @@
 >= 1 million on one core), and the speed ratio of the deterministic impact probability
 against the paper's seeded 500-sample Monte Carlo.
 
+Times are the best CPU time (time.process_time) of several runs, with BLAS/OpenMP
+threads pinned to 1, so that a shared machine's other jobs count as little as possible.
+
 Run: .venv/bin/python benchmarks/bench_estimators.py [--steps 50000] [--repeat 3]
 """
 
@@ -56,11 +59,12 @@ def _trajectory(robot: RobotModel, n: int, dt: float) -> RobotState:
 
 
 def _best(fn: Callable[[], object], repeat: int) -> float:
+    """Best CPU time of this (single-threaded) process over `repeat` runs, s."""
     best = np.inf
     for _ in range(repeat):
-        start = time.perf_counter()
+        start = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return float(best)
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -51,6 +53,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 _LLR_LIMIT = 700.0
+_CHUNK = 8192
 
 
 @dataclass(frozen=True)
@@ -394,6 +397,50 @@ def _prepare(
     )
 
 
+def _rowwise(fn: Callable[..., FloatArray], *arrays: FloatArray) -> FloatArray:
+    """`fn` applied to blocks of `_CHUNK` steps (rows) of its arrays: same result, in cache."""
+    T = arrays[0].shape[0]
+    if T <= _CHUNK:
+        return fn(*arrays)
+    return np.concatenate(
+        [fn(*(a[i : i + _CHUNK] for a in arrays)) for i in range(0, T, _CHUNK)], axis=0
+    )
+
+
+def _prepare_chunked(
+    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: ProbParams
+) -> _Prepared:
+    """`_prepare` on blocks of `_CHUNK` steps, so that the temporaries stay in cache."""
+    T = terms.steps
+    if T <= _CHUNK:
+        return _prepare(robot, terms, state, params)
+    parts = []
+    for i in range(0, T, _CHUNK):
+        sl = slice(i, min(i + _CHUNK, T))
+        sub_terms = dataclasses.replace(
+            terms, M=terms.M[sl], h=terms.h[sl], g=terms.g[sl], CTv=terms.CTv[sl],
+            oMf_translation=terms.oMf_translation[sl], J_f=terms.J_f[sl],
+            dJv_f=terms.dJv_f[sl], v_f=terms.v_f[sl],
+            a_f=None if terms.a_f is None else terms.a_f[sl],
+        )
+        sub_state = dataclasses.replace(
+            state, t=state.t[sl], q=state.q[sl], v=state.v[sl], a=state.a[sl],
+            tau=None if state.tau is None else state.tau[sl], valid=state.valid[sl],
+        )
+        parts.append(_prepare(robot, sub_terms, sub_state, params))
+
+    def cat(name: str) -> FloatArray:
+        return np.concatenate([getattr(part, name) for part in parts], axis=0)
+
+    first = parts[0]
+    return _Prepared(
+        llr={k: np.concatenate([part.llr[k] for part in parts]) for k in first.llr},
+        force=None if first.force is None else cat("force"),
+        contact_point=cat("contact_point"), sigma_pf=cat("sigma_pf"), v_e=cat("v_e"),
+        sigma_v=cat("sigma_v"), Je2=cat("Je2"), notes=first.notes,
+    )
+
+
 def _support(robot: RobotModel, frame_id: int) -> NDArray[np.intp]:
     """Velocity coordinates that move a frame: the only non-zero columns of its Jacobian."""
     model = robot.model
@@ -407,6 +454,9 @@ def _support(robot: RobotModel, frame_id: int) -> NDArray[np.intp]:
 
 def _axis_jacobian(J_f: FloatArray, e: FloatArray) -> FloatArray:
     """`e^T J_f` per step and foot: (T, F, 3, nv) -> (T, F, nv)."""
+    axis = np.flatnonzero(e)
+    if axis.size == 1:
+        return np.asarray(e[axis[0]] * J_f[:, :, axis[0], :], dtype=np.float64)
     out = np.zeros(J_f.shape[:2] + J_f.shape[3:])
     for i in range(3):
         if e[i] != 0.0:
@@ -442,7 +492,7 @@ def estimate_prob(
     """Run the probabilistic estimator (method.md 1-3) on one log: p, terms, transitions, force."""
     T, F = terms.steps, len(robot.legs)
     e = unit_axis(params.impact_axis)
-    prep = _prepare(robot, terms, state, params)
+    prep = _prepare_chunked(robot, terms, state, params)
     notes = list(prep.notes)
     sig_q = coordinate_sigmas(
         robot, params.sigma_q_joint, params.sigma_q_base_linear, params.sigma_q_base_angular
@@ -456,8 +506,9 @@ def estimate_prob(
     if switch is not None:
         t_leave = np.full((T, F), switch)
     else:
-        t_leave = transition_from_contact(
-            _previous(prep.v_e), _previous(prep.sigma_v), dt, params
+        t_leave = _rowwise(
+            lambda v, s, d: transition_from_contact(v, s, d, params),
+            _previous(prep.v_e), _previous(prep.sigma_v), dt,
         )
         if not (state.has_base_velocity or robot.base_kind != "floating"):
             t_leave = np.clip(dt / params.stance_duration, 0.0, 1.0)
@@ -476,9 +527,10 @@ def estimate_prob(
         if switch is not None:
             t_land = np.full((T, F), switch)
         else:
-            t_land = transition_from_air(
+            t_land = _rowwise(
+                lambda m, sp, g, sg, v, sv, d: transition_from_air(m, sp, g, sg, v, sv, d, params),
                 _previous(prep.contact_point @ e), _previous(prep.sigma_pf), _previous(ground_e),
-                _previous(spread), _previous(prep.v_e), _previous(prep.sigma_v), dt, params,
+                _previous(spread), _previous(prep.v_e), _previous(prep.sigma_v), dt,
             )
         t_leave = np.clip(t_leave, floor, 1.0 - floor)
         t_land = np.clip(t_land, floor, 1.0 - floor)

@@ -281,3 +281,21 @@ def test_deterministic_and_montecarlo_impact_modes_agree(sim: ModuleType, rail: 
     again = run_estimator("prob", rail, log.terms, log.state, mc_params)
     assert again.transition_from_air is not None
     np.testing.assert_array_equal(again.transition_from_air, mc.transition_from_air)
+
+
+def test_blocked_evaluation_gives_the_same_estimate(
+    sim: ModuleType, anymal: RobotModel, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import contactlog.estimators.probabilistic as prob
+
+    log = sim.takeoff_log(anymal, stance=20, steps=45, lift=150.0)
+    whole = run_estimator("prob", anymal, log.terms, log.state)
+    monkeypatch.setattr(prob, "_CHUNK", 7)
+    blocks = run_estimator("prob", anymal, log.terms, log.state)
+    np.testing.assert_allclose(blocks.probability, whole.probability, rtol=1e-12, atol=1e-15)
+    for key in whole.terms:
+        np.testing.assert_allclose(blocks.terms[key], whole.terms[key], rtol=1e-12)
+    assert blocks.force is not None and whole.force is not None
+    np.testing.assert_allclose(blocks.force, whole.force, rtol=1e-12, atol=1e-9)
+    assert blocks.transition_from_air is not None and whole.transition_from_air is not None
+    np.testing.assert_allclose(blocks.transition_from_air, whole.transition_from_air, rtol=1e-12)
