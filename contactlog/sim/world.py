@@ -24,20 +24,22 @@ __all__ = ["BodyState", "Contacts", "Terrain", "World", "make_terrain", "quiet_n
 
 @contextlib.contextmanager
 def quiet_native_output() -> Iterator[None]:
-    """Silence what PyBullet's C++ code prints on stdout (build time, link merging)."""
+    """Silence what PyBullet's C++ code prints on stdout and stderr (build time, link merging)."""
     try:
-        fd = os.dup(1)
-    except OSError:  # no real stdout (embedded use): nothing to silence
+        saved = [os.dup(1), os.dup(2)]
+    except OSError:  # no real standard streams (embedded use): nothing to silence
         yield
         return
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
             yield
     finally:
         _flush_c_stdio()
-        os.dup2(fd, 1)
-        os.close(fd)
+        for fd, copy in ((1, saved[0]), (2, saved[1])):
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
 def _flush_c_stdio() -> None:

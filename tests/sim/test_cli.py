@@ -58,3 +58,18 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path: Path, args: list[str], mess
     assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
     assert message in lines[0]
     assert [p.name for p in tmp_path.iterdir()] == ["file.txt"]
+
+
+def test_console_output_is_only_ours(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    out = tmp_path / "hop.csv"
+    proc = subprocess.run(
+        [str(Path(sys.executable).with_name("contactlog")), "simulate", "rail-leg",
+         "--out", str(out), "--duration", "0.05"],
+        capture_output=True, text=True, check=False, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == f"wrote {out} (20 samples, 0.05 s at 400 Hz)\n"
+    assert proc.stderr == ""  # PyBullet's own prints (build time, link merging) are silenced
