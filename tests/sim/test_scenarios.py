@@ -141,3 +141,37 @@ def test_added_mass_changes_the_physics_not_the_model() -> None:
     weight = (heavy.robot.total_mass + 3.2) * 9.81
     np.testing.assert_allclose(heavy.normal_force[still].sum(axis=1), weight, rtol=0.02)
     assert heavy.robot.total_mass == pytest.approx(30.475, abs=1e-3)  # nominal model
+
+
+def test_twenty_seconds_of_trot_give_thirty_touchdowns_per_foot() -> None:
+    # The criterion, on the full 20 s (about 15 s here; the benchmark times it).
+    result = simulate(SimConfig(scenario="trot", duration=20.0))
+    assert result.fell_at is None
+    assert np.all(result.touchdowns() >= 30), result.touchdowns()
+
+
+def test_rough_walk_with_added_mass_stays_up() -> None:
+    from contactlog.sim import parse_added_mass
+
+    result = simulate(SimConfig(scenario="walk", duration=3.0, terrain="rough", noise="none",
+                                added_mass=parse_added_mass("base=3.0,LF_shank=0.2")))
+    assert result.fell_at is None
+    heights = result.terrain.heights
+    assert heights is not None and np.ptp(heights) > 0.04
+    assert result.contact[result.t > 0.3].sum(axis=1).min() >= 3
+
+
+@pytest.mark.parametrize(("rate", "steps"), [(400.0, 3), (500.0, 2), (1000.0, 1), (250.0, 4)])
+def test_physics_runs_at_a_multiple_of_the_log_rate_of_at_least_1khz(
+    rate: float, steps: int
+) -> None:
+    from contactlog.sim.simulate import _physics_steps
+
+    assert _physics_steps(rate) == steps
+    assert rate * steps >= 1000.0
+
+
+def test_other_log_rates() -> None:
+    result = simulate(SimConfig(scenario="rail-leg", duration=0.5, rate=250.0, noise="none"))
+    assert result.steps == 125
+    np.testing.assert_allclose(np.diff(result.t), 1 / 250.0)

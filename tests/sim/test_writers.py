@@ -225,3 +225,22 @@ def test_dropped_messages_and_jitter(tmp_path: Path) -> None:
     assert not table["truth/LH_FOOT/contact"].isna().any()
     rec = read_recording(tmp_path / "lossy.mcap")
     assert rec.steps == lossy.steps - int(lossy.dropped["/joint_states"].sum())
+
+
+def test_mcap_decodes_with_the_mcap_ros2_decoder(trot: SimResult, tmp_path: Path) -> None:
+    from mcap_ros2.decoder import DecoderFactory
+
+    path = write_log(trot, tmp_path / "trot.mcap")
+    contacts, normals = [], []
+    with path.open("rb") as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        profile = reader.get_header().profile
+        for schema, channel, _, msg in reader.iter_decoded_messages(
+            topics=["/ground_truth/contact"]
+        ):
+            assert (schema.encoding, channel.message_encoding) == ("ros2msg", "cdr")
+            contacts.append(msg.contact)
+            normals.append(msg.normal_force)
+    assert profile == "ros2"
+    np.testing.assert_array_equal(contacts, trot.contact)
+    np.testing.assert_array_equal(normals, trot.normal_force)
