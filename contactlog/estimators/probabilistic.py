@@ -54,6 +54,7 @@ FloatArray = NDArray[np.float64]
 
 _LLR_LIMIT = 700.0
 _CHUNK = 8192
+_FILTER_BLOCK = 128
 
 
 @dataclass(frozen=True)
@@ -248,36 +249,58 @@ def forward_filter(
     """The forward algorithm of method.md 1, paper eq. 1-2, for all steps at once.
 
     `alpha_t = diag(L_t) T_t alpha_{t-1}` is linear, so `alpha_t = A_t ... A_0 alpha_{-1}`:
-    a prefix product of 2 x 2 matrices, done by doubling (log2 T vectorized passes). The
+    prefix products of 2 x 2 matrices, done by doubling inside blocks of `_FILTER_BLOCK`
+    steps (log2 of the block vectorized passes), then carried from block to block. The
     likelihoods enter as `exp(log L - max log L)` (the log-sum-exp shift: the larger is 1),
-    and every partial product is renormalised, so nothing under- or overflows.
-    Inputs (T, ...) : log L(N) - log L(F), T(F | N), T(N | F). Returns p_t = P(X_t = N).
+    and every partial product and carried `alpha` is renormalised, so nothing under- or
+    overflows. Inputs (T, ...): log L(N) - log L(F), T(F | N), T(N | F). Returns
+    `p_t = P(X_t = N)`.
     """
     llr = np.clip(log_ratio, -_LLR_LIMIT, _LLR_LIMIT)
+    T = llr.shape[0]
+    rest = llr.shape[1:]
+    Bk = _FILTER_BLOCK
+    nb = -(-T // Bk)
+    pad = nb * Bk - T
     LN = np.exp(np.minimum(llr, 0.0))
     LF = np.exp(np.minimum(-llr, 0.0))
-    # A = [[a, b], [c, d]] maps (alpha(N), alpha(F)) of t-1 to t.
-    a = LN * (1.0 - t_leave)
-    b = LN * t_land
-    c = LF * t_leave
-    d = LF * (1.0 - t_land)
-    T = llr.shape[0]
+    # A = [[a, b], [c, d]] maps (alpha(N), alpha(F)) of t-1 to t; padding is the identity.
+    mats = [
+        LN * (1.0 - t_leave), LN * t_land, LF * t_leave, LF * (1.0 - t_land)
+    ]
+    a, b, c, d = (
+        np.concatenate((m, np.full((pad, *rest), float(i in (0, 3)))), axis=0).reshape(
+            (nb, Bk, *rest)
+        )
+        for i, m in enumerate(mats)
+    )
     shift = 1
-    while shift < T:
-        a2, b2, c2, d2 = a[:-shift], b[:-shift], c[:-shift], d[:-shift]
-        a1, b1, c1, d1 = a[shift:], b[shift:], c[shift:], d[shift:]
+    while shift < Bk:
+        a2, b2, c2, d2 = a[:, :-shift], b[:, :-shift], c[:, :-shift], d[:, :-shift]
+        a1, b1, c1, d1 = a[:, shift:], b[:, shift:], c[:, shift:], d[:, shift:]
         na = a1 * a2 + b1 * c2
-        nb = a1 * b2 + b1 * d2
+        nb_ = a1 * b2 + b1 * d2
         nc = c1 * a2 + d1 * c2
         nd = c1 * b2 + d1 * d2
-        scale = np.maximum(np.maximum(na, nb), np.maximum(nc, nd))
+        scale = np.maximum(np.maximum(na, nb_), np.maximum(nc, nd))
         np.divide(1.0, scale, out=scale, where=scale > 0.0)
         # Every new product is computed from the old values before any is written back.
-        a[shift:], b[shift:], c[shift:], d[shift:] = na * scale, nb * scale, nc * scale, nd * scale
+        a[:, shift:], b[:, shift:] = na * scale, nb_ * scale
+        c[:, shift:], d[:, shift:] = nc * scale, nd * scale
         shift *= 2
-    alpha_n = a * p0 + b * (1.0 - p0)
-    alpha_f = c * p0 + d * (1.0 - p0)
-    return np.asarray(alpha_n / (alpha_n + alpha_f), dtype=np.float64)
+    start_n = np.empty((nb, *rest))
+    start_f = np.empty((nb, *rest))
+    al_n = np.full(rest, p0)
+    al_f = np.full(rest, 1.0 - p0)
+    for j in range(nb):
+        start_n[j], start_f[j] = al_n, al_f
+        al_n, al_f = (a[j, -1] * al_n + b[j, -1] * al_f, c[j, -1] * al_n + d[j, -1] * al_f)
+        norm = al_n + al_f
+        al_n, al_f = al_n / norm, al_f / norm
+    alpha_n = a * start_n[:, None] + b * start_f[:, None]
+    alpha_f = c * start_n[:, None] + d * start_f[:, None]
+    p = (alpha_n / (alpha_n + alpha_f)).reshape((nb * Bk, *rest))[:T]
+    return np.asarray(p, dtype=np.float64)
 
 
 def forward_filter_reference(
@@ -470,7 +493,7 @@ def _previous(x: FloatArray) -> FloatArray:
 
 
 def _static_kinematics(
-    prep: _Prepared, terrain: Terrain, e: FloatArray, sig_q: FloatArray
+    prep: _Prepared, terrain: Terrain, e: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Ground height along e under each foot, its spread, and the kinematics log ratio."""
     pts = prep.contact_point
@@ -478,7 +501,7 @@ def _static_kinematics(
     ground_pt = pts.copy()
     ground_pt[..., 2] = ground
     phi = (pts - ground_pt) @ e
-    sigma_phi = np.sqrt(prep.Je2 @ sig_q**2 + spread**2)
+    sigma_phi = np.sqrt(prep.sigma_pf**2 + spread**2)
     return ground_pt @ e, spread, kinematics_log_ratio(phi, sigma_phi)
 
 
@@ -518,7 +541,7 @@ def estimate_prob(
         t_leave = np.clip(t_leave, floor, 1.0 - floor)
     else:
         terrain = make_terrain(params.terrain)
-        ground_e, spread, llr_kin = _static_kinematics(prep, terrain, e, sig_q)
+        ground_e, spread, llr_kin = _static_kinematics(prep, terrain, e)
         llr_total = llr_static
         if params.use_kinematics:
             llr_kin = clamp_log_ratio(llr_kin, params.clamp_kinematics)
