@@ -149,6 +149,9 @@ def _check(config: SimConfig) -> None:
     if not (10.0 <= config.rate <= 10000.0):
         msg = f"--rate must be between 10 and 10000 Hz, got {config.rate}"
         raise UsageError(msg)
+    if round(config.duration * config.rate) < 1:
+        msg = f"--duration {config.duration} s is shorter than one sample at {config.rate} Hz"
+        raise UsageError(msg)
     if config.noise not in NOISE_LEVELS:
         msg = f"unknown noise level {config.noise!r}; choose one of: {', '.join(NOISE_LEVELS)}"
         raise UsageError(msg)

@@ -48,6 +48,9 @@ def test_format_option_overrides_suffix(tmp_path: Path) -> None:
         (["simulate", "trot", "--noise", "loud", "--out", "{d}/x.csv"], "unknown noise level"),
         (["simulate", "trot", "--terrain", "ice", "--out", "{d}/x.csv"], "--terrain 'ice'"),
         (["simulate", "trot", "--duration", "-1", "--out", "{d}/x.csv"], "--duration"),
+        (["simulate", "trot", "--duration", "0.001", "--out", "{d}/x.csv"], "one sample"),
+        (["simulate", "trot", "--rate", "5", "--out", "{d}/x.csv"], "--rate"),
+        (["simulate", "trot", "--dropout", "1.5", "--out", "{d}/x.csv"], "--dropout"),
     ],
 )
 def test_bad_input_one_line_exit_2_no_file(tmp_path: Path, args: list[str], message: str) -> None:
