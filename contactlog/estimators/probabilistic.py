@@ -372,33 +372,40 @@ def _prepare(
     force = np.zeros((T, F, 3)) if use_dyn else None
     base_set = set(robot.base_v_idx.tolist())
     supports = [_support(robot, leg.frame_id) for leg in robot.legs]
-    Ma = np.matmul(terms.M, state.a[:, :, None])[:, :, 0] if use_dyn else None
     a_f = terms.a_f
     if a_f is None:
         a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
+    # Steps-last copies, made once: rows of these are the per-leg blocks.
+    J_all = steps_last(terms.J_f)  # (F, 3, nv, T)
+    v_all = steps_last(terms.v_f)  # (F, 3, T)
+    if use_dyn and tau_gen is not None:
+        a_all = np.ascontiguousarray(state.a.T)
+        Ma_all = np.ascontiguousarray(np.matmul(terms.M, state.a[:, :, None])[:, :, 0].T)
+        h_all = np.ascontiguousarray(terms.h.T)
+        tau_all = np.ascontiguousarray(tau_gen.T)
+        af_all = steps_last(a_f)  # (F, 3, T)
     for k, leg in enumerate(robot.legs):
-        J_fl = steps_last(terms.J_fl(k))
-        if use_dyn and tau_gen is not None and force is not None and Ma is not None:
+        J_fl = np.ascontiguousarray(J_all[k][:, leg.v_idx])
+        if use_dyn and tau_gen is not None and force is not None:
             M_l = steps_last(terms.M_l(k))
-            a_l = np.ascontiguousarray(state.a[:, leg.v_idx].T)
-            Mlb_ab = np.ascontiguousarray(Ma[:, leg.v_idx].T) - sl_matvec(M_l, a_l)
-            drift = np.ascontiguousarray(a_f[:, k].T) - sl_matvec(J_fl, a_l)
+            a_l = a_all[leg.v_idx]
+            Mlb_ab = Ma_all[leg.v_idx] - sl_matvec(M_l, a_l)
+            drift = af_all[k] - sl_matvec(J_fl, a_l)
             extra = None
             if no_imu:
                 base_cols = np.array([j for j in leg.other_v_idx.tolist() if j in base_set])
                 Mb = steps_last(terms.M[:, leg.v_idx[:, None], base_cols[None, :]])
                 extra = params.base_acceleration_sigma**2 * sl_matmul(Mb, sl_transpose(Mb))
             dyn = dynamics_term(
-                M_l, np.ascontiguousarray(terms.h_l(k).T), J_fl, Mlb_ab, drift, a_l,
-                np.ascontiguousarray(tau_gen[:, leg.v_idx].T), params, extra,
+                M_l, h_all[leg.v_idx], J_fl, Mlb_ab, drift, a_l, tau_all[leg.v_idx], params, extra
             )
             llr_dyn[:, k] = dyn.log_ratio
             force[:, k] = dyn.force
         if use_diff:
             sup = supports[k]
             llr_diff[:, k] = differential_log_ratio(
-                np.ascontiguousarray(terms.v_f[:, k].T), steps_last(terms.J_f[:, k][:, :, sup]),
-                J_fl, sig_v[sup], params.sigma_jacobian, params.joint_speed_limit,
+                v_all[k], np.ascontiguousarray(J_all[k][:, sup]), J_fl, sig_v[sup],
+                params.sigma_jacobian, params.joint_speed_limit,
             )
     Je2 = _axis_jacobian(terms.J_f, e) ** 2
     sigma_pf = np.sqrt(Je2 @ sig_q**2)
