@@ -55,6 +55,7 @@ FloatArray = NDArray[np.float64]
 _LLR_LIMIT = 700.0
 _CHUNK = 8192
 _FILTER_BLOCK = 128
+_FILTER_CHUNK = 2048
 
 
 @dataclass(frozen=True)
@@ -244,7 +245,10 @@ def transition_from_air(  # noqa: PLR0917
 
 
 def forward_filter(
-    log_ratio: FloatArray, t_leave: FloatArray, t_land: FloatArray, p0: float = 0.5
+    log_ratio: FloatArray,
+    t_leave: FloatArray,
+    t_land: FloatArray,
+    p0: float | FloatArray = 0.5,
 ) -> FloatArray:
     """The forward algorithm of method.md 1, paper eq. 1-2, for all steps at once.
 
@@ -253,11 +257,21 @@ def forward_filter(
     steps (log2 of the block vectorized passes), then carried from block to block. The
     likelihoods enter as `exp(log L - max log L)` (the log-sum-exp shift: the larger is 1),
     and every partial product and carried `alpha` is renormalised, so nothing under- or
-    overflows. Inputs (T, ...): log L(N) - log L(F), T(F | N), T(N | F). Returns
-    `p_t = P(X_t = N)`.
+    overflows. Inputs (T, ...): log L(N) - log L(F), T(F | N), T(N | F); `p0` is p before
+    the first step. Returns `p_t = P(X_t = N)`. Long inputs run in blocks of
+    `_FILTER_CHUNK` steps (in cache), each starting from the last p of the one before
+    (exact: p is the filter's whole state).
     """
+    T = log_ratio.shape[0]
+    if T > _FILTER_CHUNK:
+        out = np.empty(log_ratio.shape)
+        start: float | FloatArray = p0
+        for i in range(0, T, _FILTER_CHUNK):
+            sl = slice(i, i + _FILTER_CHUNK)
+            out[sl] = forward_filter(log_ratio[sl], t_leave[sl], t_land[sl], start)
+            start = out[min(i + _FILTER_CHUNK, T) - 1]
+        return out
     llr = np.clip(log_ratio, -_LLR_LIMIT, _LLR_LIMIT)
-    T = llr.shape[0]
     rest = llr.shape[1:]
     Bk = _FILTER_BLOCK
     nb = -(-T // Bk)
@@ -290,8 +304,8 @@ def forward_filter(
         shift *= 2
     start_n = np.empty((nb, *rest))
     start_f = np.empty((nb, *rest))
-    al_n = np.full(rest, p0)
-    al_f = np.full(rest, 1.0 - p0)
+    al_n = np.broadcast_to(np.asarray(p0, dtype=np.float64), rest).copy()
+    al_f = 1.0 - al_n
     for j in range(nb):
         start_n[j], start_f[j] = al_n, al_f
         al_n, al_f = (a[j, -1] * al_n + b[j, -1] * al_f, c[j, -1] * al_n + d[j, -1] * al_f)

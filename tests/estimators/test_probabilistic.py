@@ -190,6 +190,14 @@ def test_scan_filter_matches_log_space_reference() -> None:
     fast = forward_filter(llr, leave, land, 0.3)
     ref = forward_filter_reference(llr, leave, land, 0.3)
     np.testing.assert_allclose(fast, ref, atol=1e-12)
+    import contactlog.estimators.probabilistic as prob
+
+    saved = prob._FILTER_CHUNK
+    try:
+        prob._FILTER_CHUNK = 300  # several chunks, each carried into the next
+        np.testing.assert_allclose(forward_filter(llr, leave, land, 0.3), ref, atol=1e-12)
+    finally:
+        prob._FILTER_CHUNK = saved
 
 
 def test_filter_known_two_steps() -> None:
