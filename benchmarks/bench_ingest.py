@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from contactlog.config import parse_config
 from contactlog.io import read_recording
 from contactlog.io.fixtures import (
     make_typestore,
@@ -120,21 +119,30 @@ def write_bench_log(path: Path, fmt: str, minutes: float) -> int:
 
 
 def measure(path: Path) -> dict[str, float]:
-    """Seconds for read_recording and reconstruct (robot loaded beforehand)."""
+    """Seconds for read_recording and reconstruct (robot loaded beforehand), cold and warm."""
     robot = load_robot(RobotSpec(preset="anymal_b"))
-    t = time.perf_counter()
-    rec = read_recording(path)
-    t_read = time.perf_counter() - t
-    t = time.perf_counter()
-    state = reconstruct(rec, robot)
-    t_rec = time.perf_counter() - t
-    if state.steps != rec.steps:
-        raise RuntimeError("reconstruct returned a different number of steps")
+    base_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    runs = []
+    duration = 0.0
+    for _ in range(2):  # the first call also pays the lazy imports (rerun, zstd, scipy.signal)
+        t = time.perf_counter()
+        rec = read_recording(path)
+        t_read = time.perf_counter() - t
+        t = time.perf_counter()
+        state = reconstruct(rec, robot)
+        t_rec = time.perf_counter() - t
+        if state.steps != rec.steps:
+            raise RuntimeError("reconstruct returned a different number of steps")
+        runs.append((t_read, t_rec))
+        duration = rec.duration
+        del rec, state
     return {
-        "steps": float(rec.steps),
-        "duration_s": rec.duration,
-        "read_s": t_read,
-        "reconstruct_s": t_rec,
+        "duration_s": duration,
+        "cold_read_s": runs[0][0],
+        "cold_reconstruct_s": runs[0][1],
+        "read_s": runs[1][0],
+        "reconstruct_s": runs[1][1],
+        "base_rss_mb": base_rss,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
 
@@ -155,7 +163,7 @@ def main() -> None:
         _child(args.child)
         return
     with tempfile.TemporaryDirectory() as tmp:
-        runs = [(fmt, args.minutes) for fmt in args.formats.split(",")]
+        runs = [(fmt, args.minutes) for fmt in args.formats.split(",") if fmt]
         if args.memory:
             runs.append(("mcap", args.memory))
         for fmt, minutes in runs:
@@ -173,15 +181,16 @@ def main() -> None:
             )
             res = json.loads(out.stdout.strip().splitlines()[-1])
             total = res["read_s"] + res["reconstruct_s"]
+            cold = res["cold_read_s"] + res["cold_reconstruct_s"]
             print(
                 f"{fmt:9s} {minutes:g} min, {count} messages, {size / 1e6:.0f} MB "
                 f"(written in {t_gen:.1f} s): read_recording {res['read_s']:.2f} s, "
                 f"reconstruct {res['reconstruct_s']:.2f} s, total {total:.2f} s = "
-                f"{res['duration_s'] / total:.0f}x real time; peak RSS "
-                f"{res['peak_rss_mb']:.0f} MB"
+                f"{res['duration_s'] / total:.0f}x real time (first call in the process "
+                f"{cold:.2f} s); peak RSS {res['peak_rss_mb']:.0f} MB (after imports "
+                f"{res['base_rss_mb']:.0f} MB)"
             )
             path.unlink() if path.is_file() else None
-    _ = parse_config
 
 
 if __name__ == "__main__":

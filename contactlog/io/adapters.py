@@ -57,8 +57,24 @@ def _vec(prefix: str, name: str, axes: str = "xyz") -> list[FieldSpec]:
 
 
 def _stack(cols: Mapping[str, Column], name: str, axes: str = "xyz") -> FloatArray:
-    parts = [cols[f"{name}.{a}"] for a in axes]
-    return np.stack([np.asarray(p, dtype=np.float64) for p in parts], axis=1)
+    """Columns `name.x`, `name.y`, ... as (N, k); a view when they are adjacent columns."""
+    parts = [np.asarray(cols[f"{name}.{a}"], dtype=np.float64) for a in axes]
+    view = _adjacent_view(parts)
+    return view if view is not None else np.stack(parts, axis=1)
+
+
+def _adjacent_view(parts: list[FloatArray]) -> FloatArray | None:
+    """The (N, k) view of a 2-D block whose consecutive columns are `parts`, if they are."""
+    base = parts[0].base
+    if not isinstance(base, np.ndarray) or base.ndim != 2 or base.dtype != np.float64:
+        return None
+    if any(p.base is not base or p.shape != (base.shape[0],) for p in parts):
+        return None
+    origin = base.__array_interface__["data"][0]
+    cols = [(p.__array_interface__["data"][0] - origin) // base.itemsize for p in parts]
+    if cols != list(range(cols[0], cols[0] + len(parts))) or cols[-1] >= base.shape[1]:
+        return None
+    return np.asarray(base[:, cols[0] : cols[0] + len(parts)])
 
 
 def _floats(cols: Mapping[str, Column], name: str) -> FloatArray:

@@ -237,5 +237,5 @@ def decode_fixed(rows: U8, layout: Layout) -> dict[str, Column] | None:
             joined = np.concatenate(parts, axis=1) if len(parts) > 1 else parts[0]
             out[name] = joined.astype(np.float64)
     for name, const in layout.constants.items():
-        out[name] = Strings(np.repeat(const.codes, n, axis=0), const.vocab)
+        out[name] = Strings(np.broadcast_to(const.codes, (n, *const.codes.shape[1:])), const.vocab)
     return out

@@ -27,7 +27,7 @@ __all__ = ["McapIndex", "extract_fixed", "read_index"]
 U8 = NDArray[np.uint8]
 _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8
 """Opcode, record length, channel id, sequence, log time, publish time."""
-_BATCH_BYTES = 32 * 1024 * 1024
+_BATCH_BYTES = 16 * 1024 * 1024
 
 
 @dataclass(frozen=True)
@@ -115,14 +115,18 @@ class _Topic:
 
     def alloc(self, layout: Layout) -> None:
         self.out["log_time"] = np.zeros(self.total, dtype=np.int64)
+        scalars = [n for n, s in layout.slots.items() if layout.kinds[n] == "f" and len(s) == 1]
+        # Scalar fields share one (N, k) block: x, y, z columns can then be used as an (N, 3)
+        # view without a copy (see adapters._stack).
+        block = np.zeros((self.total, len(scalars)))
+        for j, name in enumerate(scalars):
+            self.out[name] = block[:, j]
         for name, slots in layout.slots.items():
             width = sum(s.count for s in slots)
             kind = layout.kinds[name]
             if kind == "t":
                 self.out[name] = np.zeros(self.total, dtype=np.int64)
-            elif kind == "f" and len(slots) == 1:
-                self.out[name] = np.zeros(self.total)
-            else:
+            elif name not in scalars:
                 self.out[name] = np.zeros((self.total, width))
 
 
@@ -271,7 +275,9 @@ def extract_fixed(
             continue
         cols: dict[str, Column] = dict(state.out)
         for name, const in state.layout.constants.items():
-            cols[name] = Strings(np.repeat(const.codes, state.total, axis=0), const.vocab)
+            cols[name] = Strings(
+                np.broadcast_to(const.codes, (state.total, *const.codes.shape[1:])), const.vocab
+            )
         fast[topic] = cols
     return fast, {t: a for t, a in requests.items() if t not in fast}
 

@@ -116,7 +116,7 @@ def read_series(path: Path, config: Config) -> tuple[list[Series], list[str]]:
     }
     out: list[Series] = []
     for topic, adapter in requests.items():
-        cols = columns.get(topic)
+        cols = columns.pop(topic, None)  # dropped as soon as converted: bounds peak memory
         if cols is None:
             raise DataError(f"{path}: topic {topic} has no readable messages")
         if config.clock == "log" or not adapter.has_header:
@@ -293,13 +293,17 @@ def read_recording(
     for w in warnings:
         log.warning(w)
     pos = jv["position"]
+    if act == list(range(pos.shape[1])):
+        act_idx: slice | list[int] = slice(None)
+    else:
+        act_idx = act
     return Recording(
         path=path,
         t=t_ref,
         joint_names=tuple(joints.names[i] for i in act),
-        joint_position=pos[:, act],
-        joint_velocity=vel[:, act] if vel is not None else None,
-        joint_torque=eff[:, act] if eff is not None else None,
+        joint_position=pos[:, act_idx],
+        joint_velocity=vel[:, act_idx] if vel is not None else None,
+        joint_torque=eff[:, act_idx] if eff is not None else None,
         imu=imu_samples,
         base=base,
         base_joint_position=pos[:, bj] if bj else None,

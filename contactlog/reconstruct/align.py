@@ -146,7 +146,8 @@ def align_signal(
     if clean.duplicates:
         warnings.append(f"{label}: {clean.duplicates} duplicated stamps were dropped")
     identity = clean.order.size == stamp_ns.size and bool(
-        np.all(clean.order == np.arange(stamp_ns.size)))
+        np.all(clean.order == np.arange(stamp_ns.size))
+    )
     vals = {
         k: np.asarray(v, dtype=np.float64) if identity else np.asarray(v, np.float64)[clean.order]
         for k, v in values.items()
@@ -168,7 +169,7 @@ def align_signal(
     out: dict[str, FloatArray] = {}
     same_clock = t_good.size == t_ref.size and np.array_equal(t_good, t_ref)
     for key, raw in vals.items():
-        arr = raw[good]
+        arr = raw[good] if n_bad else raw
         if same_clock:
             out[key] = arr
         elif key in quaternions:

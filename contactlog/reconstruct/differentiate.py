@@ -57,11 +57,28 @@ def lowpass(x: FloatArray, dt: float, cutoff_hz: float, causal: bool) -> FloatAr
     return np.asarray(y, dtype=np.float64)
 
 
-def differentiate(t: FloatArray, x: FloatArray, diff: Differentiator) -> FloatArray:
-    """d x / d t along axis 0 on (possibly uneven) stamps `t`."""
+def differentiate(
+    t: FloatArray, x: FloatArray, diff: Differentiator, out: FloatArray | None = None
+) -> FloatArray:
+    """d x / d t along axis 0 on (possibly uneven) stamps `t`; column by column for 2-D `x`.
+
+    `out` (same shape as `x`, e.g. a view into a larger array) receives the result.
+    """
     n = x.shape[0]
     if n < 2:
-        return np.zeros_like(x, dtype=np.float64)
+        res = np.zeros_like(x, dtype=np.float64)
+        if out is not None:
+            out[...] = res
+        return res
+    if x.ndim == 2 and (x.shape[1] > 1 or out is not None):
+        out = np.empty(x.shape, dtype=np.float64) if out is None else out
+        for j in range(x.shape[1]):  # bounds the temporaries to one column
+            out[:, j] = _differentiate(t, x[:, j], diff)
+        return out
+    return _differentiate(t, x, diff)
+
+
+def _differentiate(t: FloatArray, x: FloatArray, diff: Differentiator) -> FloatArray:
     dt = float(np.median(np.diff(t)))
     shape = (-1,) + (1,) * (x.ndim - 1)
     if diff.causal:

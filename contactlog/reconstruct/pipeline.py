@@ -14,7 +14,14 @@ from contactlog.errors import DataError, RobotModelError
 from contactlog.io.recording import Recording
 from contactlog.reconstruct.base import kinematic_inertial_velocity, leg_kinematics
 from contactlog.reconstruct.differentiate import Differentiator, differentiate
-from contactlog.reconstruct.quat import normalize, quat_mul, rotate, rotate_inverse, unflip
+from contactlog.reconstruct.quat import (
+    gravity_in_body,
+    normalize,
+    quat_mul,
+    rotate,
+    rotate_inverse,
+    unflip,
+)
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState
 from contactlog.robot.model import RobotModel
 
@@ -107,7 +114,10 @@ def reconstruct(
         raise DataError(f"{recording.path}: only {steps} joint-state samples; need at least 3")
     dt = float(np.median(np.diff(t)))
     diff = Differentiator(opts.causal, opts.cutoff_hz)
-    cols = joint_columns(recording, robot)
+    index = joint_columns(recording, robot)
+    cols: NDArray[np.intp] | slice = (
+        slice(None) if np.array_equal(index, np.arange(len(recording.joint_names))) else index
+    )
     qj = recording.joint_position[:, cols]
     if recording.joint_velocity is not None and np.isfinite(recording.joint_velocity).all():
         vj = recording.joint_velocity[:, cols]
@@ -115,13 +125,16 @@ def reconstruct(
     else:
         vj = differentiate(t, qj, diff)
         jv_info = f"differentiated from positions ({diff.describe(dt)})"
-    aj = differentiate(t, vj, diff)
     q = np.zeros((steps, robot.nq))
     v = np.zeros((steps, robot.nv))
     a = np.zeros((steps, robot.nv))
     _set_joint_q(robot, q, qj, robot.joint_names)
     v[:, robot.joint_v_idx] = vj
-    a[:, robot.joint_v_idx] = aj
+    idx = robot.joint_v_idx
+    if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
+        differentiate(t, vj, diff, out=a[:, idx[0] : idx[0] + idx.size])  # in place, no copy
+    else:
+        a[:, idx] = differentiate(t, vj, diff)
     has_vel, has_imu = True, recording.imu is not None
     warmup = 0 if not opts.causal else min(steps, int(np.ceil(4 * diff.delay_s(dt) / dt)))
     if robot.base_kind == "floating":
@@ -201,17 +214,25 @@ def _floating_base(
     mount_q, mount_r = _imu_mount(robot, opts.imu_frame)
     imu = rec.imu
     gyro_b = accel_imu_b = None
+    mounted = opts.imu_frame is not None
     if imu is not None:
-        gyro_b = rotate(mount_q[None, :], imu.angular_velocity)
-        accel_imu_b = rotate(mount_q[None, :], imu.linear_acceleration)
+        # Views when the IMU is the base frame: no (T, 3) copies of a long log.
+        gyro_b = (
+            rotate(mount_q[None, :], imu.angular_velocity) if mounted else (imu.angular_velocity)
+        )
+        accel_imu_b = (
+            rotate(mount_q[None, :], imu.linear_acceleration)
+            if mounted
+            else (imu.linear_acceleration)
+        )
     odom = rec.base
     if odom is not None:
-        quat = unflip(normalize(odom.orientation))
+        quat = unflip(normalize(odom.orientation), inplace=True)
         pos = odom.position
         pose_info = f"odometry {rec.sources.get('base_pose', '')}".strip()
     elif imu is not None:
         inv_mount = mount_q * np.array([-1.0, -1.0, -1.0, 1.0])
-        quat = unflip(normalize(quat_mul(imu.orientation, inv_mount[None, :])))
+        quat = unflip(normalize(quat_mul(imu.orientation, inv_mount[None, :])), inplace=True)
         pos = np.zeros((steps, 3))
         pose_info = "imu orientation; position from leg kinematics and the velocity filter"
     else:
@@ -224,13 +245,17 @@ def _floating_base(
         omega = gyro_b
     else:
         omega = rotate_inverse(quat, _world_rate(t, quat, diff))
-    alpha = differentiate(t, omega, diff)
-    g_b = rotate_inverse(quat, np.broadcast_to(GRAVITY, (steps, 3)))
+    # Results go straight into views of q, v, a: no extra (T, 3) copies of a long log.
+    alpha = a[:, 3:6]
+    differentiate(t, omega, diff, out=alpha)
     acc_cl = None
     if accel_imu_b is not None:
         # Specific force at the IMU -> classical acceleration of the base origin, base frame.
-        acc_imu = accel_imu_b - g_b
-        acc_cl = acc_imu - np.cross(alpha, mount_r) - np.cross(omega, np.cross(omega, mount_r))
+        acc_cl = a[:, 0:3]
+        acc_cl[...] = accel_imu_b
+        acc_cl -= gravity_in_body(quat, float(GRAVITY[2]))
+        if np.any(mount_r):
+            acc_cl -= np.cross(alpha, mount_r) + np.cross(omega, np.cross(omega, mount_r))
     if odom is not None and odom.linear_velocity is not None:
         lin = odom.linear_velocity
         vel_info = f"odometry {rec.sources.get('base_twist', '')}".strip()
@@ -263,11 +288,10 @@ def _floating_base(
     v[:, 3:6] = omega
     if acc_cl is not None:
         # pinocchio's free-flyer acceleration is spatial: a_lin = a_classical - omega x v.
-        a[:, 0:3] = acc_cl - np.cross(omega, lin)
+        a[:, 0:3] -= np.cross(omega, lin)
     else:
         # The time derivative of the body twist is the spatial acceleration.
-        a[:, 0:3] = differentiate(t, lin, diff)
-    a[:, 3:6] = alpha
+        differentiate(t, lin, diff, out=a[:, 0:3])
     return pose_info, vel_info
 
 

@@ -5,7 +5,16 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["normalize", "quat_conj", "quat_mul", "rotate", "rotate_inverse", "slerp", "unflip"]
+__all__ = [
+    "gravity_in_body",
+    "normalize",
+    "quat_conj",
+    "quat_mul",
+    "rotate",
+    "rotate_inverse",
+    "slerp",
+    "unflip",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -13,19 +22,32 @@ FloatArray = NDArray[np.float64]
 def normalize(q: FloatArray) -> FloatArray:
     """Unit quaternions (rows of zero norm become identity)."""
     norm = np.linalg.norm(q, axis=-1, keepdims=True)
-    out = np.where(norm > 0, q / np.where(norm > 0, norm, 1.0), np.array([0.0, 0.0, 0.0, 1.0]))
-    return np.asarray(out, dtype=np.float64)
+    zero = norm[..., 0] == 0
+    norm[zero] = 1.0
+    out = np.asarray(q / norm, dtype=np.float64)
+    out[zero] = (0.0, 0.0, 0.0, 1.0)
+    return out
 
 
-def unflip(q: FloatArray) -> FloatArray:
+def unflip(q: FloatArray, inplace: bool = False) -> FloatArray:
     """Make consecutive quaternions lie in the same hemisphere (q and -q are one rotation)."""
-    q = np.array(q, dtype=np.float64)
+    q = q if inplace else np.array(q, dtype=np.float64)
     if q.shape[0] < 2:
         return q
-    dots = np.einsum("ij,ij->i", q[1:], q[:-1])
-    flips = np.concatenate([[False], dots < 0])
-    sign = np.where(np.cumsum(flips) % 2 == 1, -1.0, 1.0)
-    return np.asarray(q * sign[:, None], dtype=np.float64)
+    flips = np.concatenate([[False], np.einsum("ij,ij->i", q[1:], q[:-1]) < 0])
+    odd = np.cumsum(flips) % 2 == 1
+    q[odd] *= -1.0
+    return q
+
+
+def gravity_in_body(q: FloatArray, g: float = 9.81) -> FloatArray:
+    """R(q)^T (0, 0, g): the world's up vector times g, in the body frame (row 3 of R)."""
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    out = np.empty((q.shape[0], 3))
+    out[:, 0] = 2.0 * g * (x * z - w * y)
+    out[:, 1] = 2.0 * g * (y * z + w * x)
+    out[:, 2] = g * (1.0 - 2.0 * (x * x + y * y))
+    return out
 
 
 def quat_conj(q: FloatArray) -> FloatArray:
@@ -66,7 +88,7 @@ def slerp(t_src: FloatArray, q_src: FloatArray, t_ref: FloatArray) -> FloatArray
 
     `t_src` must be strictly increasing; outside its range the end values are held.
     """
-    q = unflip(normalize(q_src))
+    q = unflip(normalize(q_src), inplace=True)
     n = t_src.shape[0]
     if n == 1:
         return np.repeat(q, t_ref.shape[0], axis=0)
