@@ -35,6 +35,9 @@ def _broadcast(*args: ArrayLike) -> list[FloatArray]:
 
 
 _SERIES_ORDER = 8
+# (rho_low, rho_high, terms): the remainder rho^(N+1) / (N+1)! is below 1e-7 in the first
+# two classes and below 3e-6 in the last. Per element, so blocks of a log do not matter.
+_SERIES_CLASSES = ((-1.0, 0.1, 4), (0.1, 0.3, 6), (0.3, 1.0, _SERIES_ORDER))
 _FACTORIALS = np.cumprod(np.arange(1, _SERIES_ORDER + 1, dtype=np.float64))
 
 
@@ -64,7 +67,8 @@ def impact_probability(  # noqa: PLR0917
     one is a Taylor series in `delta = W / sigma_pi` whose terms are the truncated
     moments of `W` (closed form): `1 - Phi(h + d) / Phi(h) = -lambda(h)
     sum_n (-1)^(n-1) He_(n-1)(h) d^n / n!` with `lambda = phi / Phi`; it is used where
-    `|delta| (1 + |h|) <= 1` (error below 3e-6 with 8 terms). Elsewhere (a step's travel
+    `|delta| (1 + |h|) <= 1` (as many terms as make the remainder below 1e-7, at most 8:
+    then below 3e-6). Elsewhere (a step's travel
     comparable with the terrain spread) a Gauss-Legendre rule over the quantile of
     `W < 0` takes over. Broadcasts over its array arguments.
     """
@@ -91,10 +95,13 @@ def impact_probability(  # noqa: PLR0917
         h_j = (mu[sel, None] + sf[sel, None] * xg[None, :] - pi[sel, None]) / si[sel, None]
         cc, ss, ii, zz = c[sel], s[sel], si[sel], z0[sel]
         reach = (np.abs(cc) + 8.0 * ss) / ii
-        series = np.all(reach[:, None] * (1.0 + np.abs(h_j)) <= 1.0, axis=1)
+        rho = np.max(reach[:, None] * (1.0 + np.abs(h_j)), axis=1)
+        series = rho <= 1.0
         part = np.empty(h_j.shape[0])
-        if np.any(series):
-            part[series] = _series(h_j[series], cc[series], ss[series], ii[series], zz[series]) @ wg
+        for lo, hi, order in _SERIES_CLASSES:
+            cls = series & (rho > lo) & (rho <= hi)
+            if np.any(cls):
+                part[cls] = _series(h_j[cls], cc[cls], ss[cls], ii[cls], zz[cls], order) @ wg
         rest = ~series
         if np.any(rest):
             part[rest] = _quadrature(
@@ -105,13 +112,12 @@ def impact_probability(  # noqa: PLR0917
     return out.reshape(shape)
 
 
-def _series(
-    h: FloatArray, c: FloatArray, s: FloatArray, si: FloatArray, z0: FloatArray
+def _series(  # noqa: PLR0917
+    h: FloatArray, c: FloatArray, s: FloatArray, si: FloatArray, z0: FloatArray, N: int
 ) -> FloatArray:
     """P(impact | p_f) at the nodes `h (n, J)` by the Taylor series in `delta = W / sigma_pi`."""
     # Truncated moments E_n = E[W^n 1{W < 0}] by Stein's identity:
     # E_n = c E_(n-1) + (n-1) s^2 E_(n-2), with E_0 = Phi(z0), E_1 = c Phi(z0) - s phi(z0).
-    N = _SERIES_ORDER
     pdf = np.exp(-0.5 * z0 * z0) / np.sqrt(2.0 * np.pi)
     e0 = ndtr(z0)
     e1 = c * e0 - s * pdf
