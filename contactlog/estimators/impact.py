@@ -78,38 +78,66 @@ def impact_probability(  # noqa: PLR0917
     c = h * mv
     s = np.maximum(h * sv, 1e-300)
     z0 = -c / s
-    out = np.zeros(mu.shape)
     live = z0 > -37.0  # P(W < 0) > 1e-300
-    if not np.any(live):
-        return out.reshape(shape)
-    mu, sf, pi, si, c, s, z0 = (a[live] for a in (mu, sf, pi, si, c, s, z0))
+    every = bool(np.all(live))
+    if not every:
+        if not np.any(live):
+            return np.zeros(shape)
+        mu, sf, pi, si, c, s, z0 = (a[live] for a in (mu, sf, pi, si, c, s, z0))
     # Gauss-Hermite over p_f: half the nodes where p_f is much narrower than the terrain
     # spread, `nodes_position * ceil(sigma_pf / sigma_pi)` (up to 8x) where it is wider.
     ratio = sf / si
-    group = np.where(ratio <= 0.25, 0, np.clip(np.ceil(ratio), 1, 8)).astype(np.intp)
+    group = np.where(ratio <= 0.25, 0, np.minimum(np.ceil(ratio), 8)).astype(np.intp)
+    groups = [int(group[0])] if np.all(group == group[0]) else np.unique(group).tolist()
     value = np.empty(mu.shape)
-    for m in np.unique(group):
-        sel = slice(None) if m == group[0] and np.all(group == m) else group == m
+    for m in groups:
+        sel = _Select(group == m) if len(groups) > 1 else _ALL
         n_x = max(2, nodes_position // 2) if m == 0 else int(nodes_position * m)
         xg, wg = _hermite(n_x)
-        h_j = (mu[sel, None] + sf[sel, None] * xg[None, :] - pi[sel, None]) / si[sel, None]
-        cc, ss, ii, zz = c[sel], s[sel], si[sel], z0[sel]
+        cc, ss, ii, zz = sel(c), sel(s), sel(si), sel(z0)
+        h_j = (sel(mu)[:, None] + sel(sf)[:, None] * xg[None, :] - sel(pi)[:, None]) / ii[
+            :, None
+        ]
         reach = (np.abs(cc) + 8.0 * ss) / ii
         rho = np.max(reach[:, None] * (1.0 + np.abs(h_j)), axis=1)
-        series = rho <= 1.0
         part = np.empty(h_j.shape[0])
         for lo, hi, order in _SERIES_CLASSES:
-            cls = series & (rho > lo) & (rho <= hi)
-            if np.any(cls):
+            cls = (rho > lo) & (rho <= hi)
+            if np.all(cls):
+                part = _series(h_j, cc, ss, ii, zz, order) @ wg
+            elif np.any(cls):
                 part[cls] = _series(h_j[cls], cc[cls], ss[cls], ii[cls], zz[cls], order) @ wg
-        rest = ~series
+        rest = rho > 1.0
         if np.any(rest):
             part[rest] = _quadrature(
                 h_j[rest], cc[rest], ss[rest], ii[rest], zz[rest], nodes_velocity
             ) @ wg
-        value[sel] = part
-    out[live] = np.clip(value, 0.0, ndtr(z0))
+        sel.put(value, part)
+    value = np.clip(value, 0.0, ndtr(z0))
+    if every:
+        return np.asarray(value.reshape(shape), dtype=np.float64)
+    out = np.zeros(live.shape)
+    out[live] = value
     return out.reshape(shape)
+
+
+class _Select:
+    """Take and put back the elements of a boolean mask (or all of them)."""
+
+    def __init__(self, mask: NDArray[np.bool_] | None) -> None:
+        self.mask = mask
+
+    def __call__(self, a: FloatArray) -> FloatArray:
+        return a if self.mask is None else a[self.mask]
+
+    def put(self, out: FloatArray, values: FloatArray) -> None:
+        if self.mask is None:
+            out[...] = values
+        else:
+            out[self.mask] = values
+
+
+_ALL = _Select(None)
 
 
 def _series(  # noqa: PLR0917
