@@ -22,7 +22,7 @@ from contactlog.io.adapters import Adapter
 from contactlog.io.bulk import Layout, Slot, probe_layout
 from contactlog.io.columns import Column, Strings
 
-__all__ = ["McapIndex", "extract_fixed", "read_index"]
+__all__ = ["McapIndex", "extract_fixed", "index_log_times", "read_index"]
 
 U8 = NDArray[np.uint8]
 _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8
@@ -98,6 +98,17 @@ def _index_offsets(fh: BinaryIO, offset: int) -> tuple[NDArray[np.int64], NDArra
     (length,) = struct.unpack_from("<I", head, 11)
     pairs = np.frombuffer(fh.read(length), dtype="<u8").reshape(-1, 2)
     return pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
+
+
+def index_log_times(path: Path, index: McapIndex) -> dict[str, NDArray[np.int64]]:
+    """Topic -> sorted receive times, from the message indexes alone (nothing decompressed)."""
+    parts: dict[str, list[NDArray[np.int64]]] = {}
+    with path.open("rb") as fh:
+        for chunk in index.chunks:
+            for cid, offset in chunk.message_index_offsets.items():
+                times, _ = _index_offsets(fh, offset)
+                parts.setdefault(index.channels[cid].topic, []).append(times)
+    return {t: np.sort(np.concatenate(p)) for t, p in parts.items()}
 
 
 @dataclass

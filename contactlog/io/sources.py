@@ -87,6 +87,7 @@ class McapSource(LogSource):
         self.warnings = []
         self.recover: dict[Path, bool] = {}
         self._topics: dict[str, TopicInfo] = {}
+        self._index: dict[Path, Any] = {}
         for file in self.files:
             self._open_info(file)
 
@@ -102,6 +103,23 @@ class McapSource(LogSource):
         )
 
     def _open_info(self, file: Path) -> None:
+        from contactlog.io.mcapfast import read_index
+
+        index = read_index(file)
+        if index is not None and index.counts:
+            # A complete file: its summary lists everything, no need to load rerun.
+            self.recover[file] = False
+            self._index[file] = index
+            for cid, ch in index.channels.items():
+                schema = index.schemas.get(ch.schema_id)
+                count = index.counts.get(cid, -1)
+                old = self._topics.get(ch.topic)
+                if old is not None and old.count >= 0 and count >= 0:
+                    count += old.count
+                self._topics[ch.topic] = TopicInfo(
+                    ch.topic, schema.name if schema is not None else "?", count
+                )
+            return
         import rerun.chunk as rrc
 
         try:
@@ -140,7 +158,7 @@ class McapSource(LogSource):
         for file in self.files:
             slow = dict(requests)
             if not self.recover.get(file, False):
-                fast, slow = _extract_fast(file, requests)
+                fast, slow = _extract_fast(file, requests, self._index.get(file))
                 for topic, got in fast.items():
                     blocks[topic].extend(got)
             if not slow:
@@ -193,9 +211,16 @@ class McapSource(LogSource):
         return block
 
     def log_times(self) -> dict[str, NDArray[np.int64]]:
-        """Receive times per topic (raw decoder: nothing is deserialized)."""
+        """Receive times per topic (message indexes, or rerun's raw decoder: no decoding)."""
+        from contactlog.io.mcapfast import index_log_times
+
         parts: dict[str, list[NDArray[np.int64]]] = {}
         for file in self.files:
+            index = self._index.get(file)
+            if index is not None:
+                for topic, times in index_log_times(file, index).items():
+                    parts.setdefault(topic, []).append(times)
+                continue
             for chunk in self._reader(file, ["raw"]).stream():
                 batch = chunk.to_record_batch()
                 if "message_log_time" not in batch.schema.names:
@@ -208,14 +233,14 @@ class McapSource(LogSource):
 
 
 def _extract_fast(
-    file: Path, requests: Mapping[str, Adapter]
+    file: Path, requests: Mapping[str, Adapter], index: Any = None
 ) -> tuple[dict[str, list[dict[str, Column]]], dict[str, Adapter]]:
     """Bulk-decode the topics whose messages share one layout; returns them and the others."""
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     from contactlog.io.mcapfast import extract_fixed, read_index
 
-    index = read_index(file)
+    index = index if index is not None else read_index(file)
     if index is None:
         return {}, dict(requests)
     ts = get_typestore(Stores.ROS2_HUMBLE)
