@@ -385,12 +385,13 @@ def _prepare(
     llr_diff = np.zeros((T, F))
     force = np.zeros((T, F, 3)) if use_dyn else None
     base_set = set(robot.base_v_idx.tolist())
-    supports = [_support(robot, leg.frame_id) for leg in robot.legs]
+    # Each foot's Jacobian columns that can be non-zero (its support, plus its leg joints
+    # should a user's leg override name joints off the chain).
+    supports = [np.union1d(_support(robot, leg.frame_id), leg.v_idx) for leg in robot.legs]
     a_f = terms.a_f
     if a_f is None:
         a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
     # Steps-last copies, made once: rows of these are the per-leg blocks.
-    J_all = steps_last(terms.J_f)  # (F, 3, nv, T)
     v_all = steps_last(terms.v_f)  # (F, 3, T)
     if use_dyn and tau_gen is not None:
         a_all = np.ascontiguousarray(state.a.T)
@@ -399,7 +400,9 @@ def _prepare(
         tau_all = np.ascontiguousarray(tau_gen.T)
         af_all = steps_last(a_f)  # (F, 3, T)
     for k, leg in enumerate(robot.legs):
-        J_fl = np.ascontiguousarray(J_all[k][:, leg.v_idx])
+        sup = supports[k]
+        J_sup = _columns_steps_last(terms.J_f, k, sup)  # (3, m, T): the non-zero columns
+        J_fl = np.ascontiguousarray(J_sup[:, np.searchsorted(sup, leg.v_idx)])
         if use_dyn and tau_gen is not None and force is not None:
             M_l = steps_last(terms.M_l(k))
             a_l = a_all[leg.v_idx]
@@ -416,10 +419,9 @@ def _prepare(
             llr_dyn[:, k] = dyn.log_ratio
             force[:, k] = dyn.force
         if use_diff:
-            sup = supports[k]
             llr_diff[:, k] = differential_log_ratio(
-                v_all[k], np.ascontiguousarray(J_all[k][:, sup]), J_fl, sig_v[sup],
-                params.sigma_jacobian, params.joint_speed_limit,
+                v_all[k], J_sup, J_fl, sig_v[sup], params.sigma_jacobian,
+                params.joint_speed_limit,
             )
     Je2 = _axis_jacobian(terms.J_f, e) ** 2
     sigma_pf = np.sqrt(Je2 @ sig_q**2)
@@ -483,6 +485,19 @@ def _prepare_chunked(
         contact_point=cat("contact_point"), sigma_pf=cat("sigma_pf"), v_e=cat("v_e"),
         sigma_v=cat("sigma_v"), Je2=cat("Je2"), notes=first.notes,
     )
+
+
+def _columns_steps_last(J_f: FloatArray, k: int, cols: NDArray[np.intp]) -> FloatArray:
+    """Columns `cols` (ascending) of foot k's Jacobian, steps last `(3, m, T)`, copied by
+    contiguous runs (a fancy index plus a transpose costs twice as much)."""
+    out = np.empty((3, cols.size, J_f.shape[0]))
+    breaks = np.flatnonzero(np.diff(cols) != 1) + 1
+    start = 0
+    for stop in [*breaks.tolist(), cols.size]:
+        lo, hi = int(cols[start]), int(cols[stop - 1]) + 1
+        out[:, start:stop] = np.moveaxis(J_f[:, k, :, lo:hi], 0, -1)
+        start = stop
+    return out
 
 
 def _support(robot: RobotModel, frame_id: int) -> NDArray[np.intp]:
