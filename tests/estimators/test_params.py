@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import pytest
 
 from contactlog.errors import ConfigError, UsageError
@@ -14,6 +16,7 @@ from contactlog.estimators import (
     run_estimator,
 )
 from contactlog.estimators.params import flatten_params
+from contactlog.robot import RobotModel
 
 
 def test_defaults_are_table_ii() -> None:
@@ -119,3 +122,19 @@ def test_params_from_the_config_section_and_set_overrides() -> None:
     with pytest.raises(ConfigError, match=r"estimators\.porb: unknown estimator; valid keys"):
         params_from_config("prob", {"porb": {}})
     assert isinstance(params_from_config("gm", None), GMParams)
+
+
+def test_estimator_unavailable_names_the_missing_torques(
+    sim: ModuleType, rail: RobotModel
+) -> None:
+    import dataclasses
+
+    from contactlog.estimators import estimator_unavailable
+
+    log = sim.static_log(rail, sim.standing_q(rail), 3, [0])
+    no_tau = dataclasses.replace(log.state, tau=None)
+    assert estimator_unavailable("prob", no_tau) is None
+    assert estimator_unavailable("gm", log.state) is None
+    for name in ("gm", "force-threshold", "dynamics-only"):
+        reason = estimator_unavailable(name, no_tau)
+        assert reason is not None and "torques" in reason
