@@ -574,7 +574,8 @@ def estimate_prob(
     if params.use_kinematics and params.terrain.model == "footholds":
         p, llr_kin, t_land = _footholds_filter(prep, params, e, sig_q, dt, llr_static, constant)
         terms_out["kinematics"] = expit(llr_kin)
-        t_leave = np.clip(t_leave, floor, 1.0 - floor)
+        prior = dt / params.stance_duration
+        t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
     else:
         terrain = make_terrain(params.terrain)
         ground_e, spread, llr_kin = _static_kinematics(prep, terrain, e)
@@ -591,8 +592,9 @@ def estimate_prob(
                 _previous(prep.contact_point @ e), _previous(prep.sigma_pf), _previous(ground_e),
                 _previous(spread), _previous(prep.v_e), _previous(prep.sigma_v), dt,
             )
-        t_leave = np.clip(t_leave, floor, 1.0 - floor)
-        t_land = np.clip(t_land, floor, 1.0 - floor)
+        prior = dt / params.stance_duration
+        t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
+        t_land = np.clip(np.where(np.isfinite(t_land), t_land, prior), floor, 1.0 - floor)
         bad = ~np.isfinite(llr_total)
         if np.any(bad):
             notes.append(f"{int(bad.sum())} foot-steps with non-finite inputs treated as no data")
@@ -669,8 +671,10 @@ def _footholds_filter(  # noqa: PLR0917
             land = transition_from_air(
                 height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k], params
             )
-        land = np.clip(land, floor, 1.0 - floor)
-        leave = np.clip(t_leave_all[k], floor, 1.0 - floor)
+        prior = dt[k] / params.stance_duration
+        land = np.clip(np.where(np.isfinite(land), land, prior), floor, 1.0 - floor)
+        leave = t_leave_all[k]
+        leave = np.clip(np.where(np.isfinite(leave), leave, prior), floor, 1.0 - floor)
         t_land[k] = land
         pn = np.logaddexp(np.log1p(-leave) + log_n, np.log(land) + log_f)
         pf = np.logaddexp(np.log(leave) + log_n, np.log1p(-land) + log_f)

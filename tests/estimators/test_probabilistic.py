@@ -307,3 +307,19 @@ def test_blocked_evaluation_gives_the_same_estimate(
     np.testing.assert_allclose(blocks.force, whole.force, rtol=1e-12, atol=1e-9)
     assert blocks.transition_from_air is not None and whole.transition_from_air is not None
     np.testing.assert_allclose(blocks.transition_from_air, whole.transition_from_air, rtol=1e-12)
+
+
+@pytest.mark.parametrize("terrain", ["flat", "footholds"])
+def test_nan_runs_are_no_data_not_nan(sim: ModuleType, rail: RobotModel, terrain: str) -> None:
+    log = sim.static_log(rail, sim.standing_q(rail), 30, [0])
+    bad = np.zeros(30, dtype=bool)
+    bad[10:13] = True
+    state = dataclasses.replace(
+        log.state, a=np.where(bad[:, None], np.nan, log.state.a),
+        v=np.where(bad[:, None], np.nan, log.state.v),
+    )
+    terms = sim.compute_terms(rail, state.q, state.v, state.a, t=state.t)
+    params = estimator_params("prob", {"terrain": {"model": terrain}})
+    est = run_estimator("prob", rail, terms, state, params)
+    assert np.all(np.isfinite(est.probability))
+    assert np.all(est.probability[14:] > 0.95)
