@@ -13,49 +13,21 @@ from contactlog.robot.model import RobotModel
 __all__ = [
     "LOG_2PI",
     "coordinate_sigmas",
-    "gaussian_logpdf",
     "generalized_torque",
     "schmitt_trigger",
-    "spd_inverse",
+    "sl_cholesky",
+    "sl_gaussian_logpdf",
+    "sl_matmul",
+    "sl_matvec",
+    "sl_spd_inverse",
+    "sl_transpose",
     "step_durations",
+    "steps_last",
     "unit_axis",
 ]
 
 FloatArray = NDArray[np.float64]
 LOG_2PI = math.log(2.0 * math.pi)
-
-
-def spd_inverse(A: FloatArray) -> FloatArray:
-    """Inverse of a stack `(..., n, n)` of symmetric positive definite matrices (Cholesky)."""
-    L = np.linalg.cholesky(A)
-    n = A.shape[-1]
-    X = np.zeros_like(A)
-    for i in range(n):
-        X[..., i, i] = 1.0 / L[..., i, i]
-        for j in range(i):
-            acc = L[..., i, j] * X[..., j, j]
-            for k in range(j + 1, i):
-                acc = acc + L[..., i, k] * X[..., k, j]
-            X[..., i, j] = -acc * X[..., i, i]
-    return np.asarray(np.swapaxes(X, -1, -2) @ X, dtype=np.float64)
-
-
-def gaussian_logpdf(r: FloatArray, S: FloatArray) -> FloatArray:
-    """`log Normal(r; 0, S)` for stacks `r (..., n)` and SPD `S (..., n, n)`, via Cholesky."""
-    L = np.linalg.cholesky(S)
-    n = r.shape[-1]
-    quad = np.zeros(r.shape[:-1])
-    logdet = np.zeros(r.shape[:-1])
-    y: list[FloatArray] = []
-    for i in range(n):
-        acc = r[..., i]
-        for k in range(i):
-            acc = acc - L[..., i, k] * y[k]
-        yi = acc / L[..., i, i]
-        y.append(yi)
-        quad = quad + yi * yi
-        logdet = logdet + np.log(L[..., i, i])
-    return np.asarray(-0.5 * quad - logdet - 0.5 * n * LOG_2PI, dtype=np.float64)
 
 
 def coordinate_sigmas(

@@ -166,22 +166,20 @@ def differential_log_ratio(  # noqa: PLR0917
     return sl_gaussian_logpdf(v_f, S_vN) - sl_gaussian_logpdf(v_f, S_F)
 
 
-def gap_function(  # noqa: PLR0917
+def gap_function(
     p_contact: FloatArray,
     p_ground: FloatArray,
     e: FloatArray,
-    J_f: FloatArray,
-    sigma_q: FloatArray,
+    sigma_pf: FloatArray,
     sigma_ground: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     """`phi = e . (p_f - p_i)` and `sigma_phi`, method.md 2.3, paper eq. 10.
 
-    `sigma_phi^2 = e^T J_f S_q J_f^T e + sigma_pi^2`; `p_ground (T, 3)` is the terrain point.
+    `sigma_phi^2 = e^T J_f S_q J_f^T e + sigma_pi^2`, where `sigma_pf^2 = e^T J_f S_q J_f^T e`
+    (computed once per log); points `(..., 3)`, spreads `(...)`.
     """
     phi = (p_contact - p_ground) @ e
-    Je = np.einsum("i,tij->tj", e, J_f)
-    var = (Je**2) @ (sigma_q**2) + sigma_ground**2
-    return np.asarray(phi, dtype=np.float64), np.sqrt(var)
+    return np.asarray(phi, dtype=np.float64), np.sqrt(sigma_pf**2 + sigma_ground**2)
 
 
 def kinematics_log_ratio(phi: FloatArray, sigma_phi: FloatArray) -> FloatArray:
@@ -536,8 +534,7 @@ def _static_kinematics(
     ground, spread = terrain.query(pts[..., :2])
     ground_pt = pts.copy()
     ground_pt[..., 2] = ground
-    phi = (pts - ground_pt) @ e
-    sigma_phi = np.sqrt(prep.sigma_pf**2 + spread**2)
+    phi, sigma_phi = gap_function(pts, ground_pt, e, prep.sigma_pf, spread)
     return ground_pt @ e, spread, kinematics_log_ratio(phi, sigma_phi)
 
 
@@ -661,8 +658,8 @@ def _footholds_filter(  # noqa: PLR0917
             g_h, g_s = hold_h[near], hold_s[near]
         else:
             g_h, g_s = hold_h, hold_s
-        z = (height[k] - g_h) / np.sqrt(var_q[k] + g_s**2)
-        lk = clamp_log_ratio(log_ndtr(-z) - log_ndtr(z), params.clamp_kinematics)
+        phi, sigma_phi = height[k] - g_h, np.sqrt(var_q[k] + g_s**2)  # gap_function along e
+        lk = clamp_log_ratio(kinematics_log_ratio(phi, sigma_phi), params.clamp_kinematics)
         llr_kin[k] = lk
         j = max(k - 1, 0)
         if switch is not None:

@@ -9,10 +9,13 @@ from scipy.stats import multivariate_normal
 from contactlog.errors import DataError
 from contactlog.estimators._common import (
     coordinate_sigmas,
-    gaussian_logpdf,
     schmitt_trigger,
-    spd_inverse,
+    sl_gaussian_logpdf,
+    sl_matmul,
+    sl_matvec,
+    sl_spd_inverse,
     step_durations,
+    steps_last,
 )
 from contactlog.robot import RobotModel
 
@@ -22,10 +25,18 @@ def test_spd_inverse_and_logpdf_match_numpy_and_scipy() -> None:
     for n in (1, 2, 3, 5):
         B = rng.normal(size=(20, n, n))
         A = B @ np.swapaxes(B, -1, -2) + 0.1 * np.eye(n)
-        np.testing.assert_allclose(spd_inverse(A), np.linalg.inv(A), rtol=1e-9, atol=1e-9)
+        A_sl = steps_last(A)
+        np.testing.assert_allclose(
+            sl_spd_inverse(A_sl), steps_last(np.linalg.inv(A)), rtol=1e-9, atol=1e-9
+        )
         r = rng.normal(size=(20, n))
         expected = [multivariate_normal(np.zeros(n), A[i]).logpdf(r[i]) for i in range(20)]
-        np.testing.assert_allclose(gaussian_logpdf(r, A), expected, rtol=1e-10)
+        np.testing.assert_allclose(sl_gaussian_logpdf(steps_last(r), A_sl), expected, rtol=1e-10)
+        C = rng.normal(size=(20, n, 2))
+        np.testing.assert_allclose(sl_matmul(A_sl, steps_last(C)), steps_last(A @ C), rtol=1e-12)
+        np.testing.assert_allclose(
+            sl_matvec(A_sl, steps_last(r)), steps_last((A @ r[..., None])[..., 0]), rtol=1e-12
+        )
 
 
 def test_schmitt_trigger() -> None:
