@@ -368,8 +368,8 @@ def _prepare(
     use_diff = params.use_differential and (state.has_base_velocity or not floating)
     if params.use_differential and not use_diff:
         notes.append(
-            "no base velocity: differential term off; transitions use foot velocities with "
-            f"a base velocity spread of {params.base_velocity_sigma} m/s"
+            "no base velocity: differential term off; T(F|N) is the prior dt/T_s and "
+            f"T(N|F) widens the foot velocity by {params.base_velocity_sigma} m/s"
         )
     extra_v = 0.0 if (state.has_base_velocity or not floating) else params.base_velocity_sigma
     no_imu = floating and not state.has_imu
@@ -386,9 +386,6 @@ def _prepare(
     # Each foot's Jacobian columns that can be non-zero (its support, plus its leg joints
     # should a user's leg override name joints off the chain).
     supports = [np.union1d(_support(robot, leg.frame_id), leg.v_idx) for leg in robot.legs]
-    a_f = terms.a_f
-    if a_f is None:
-        a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
     # Steps-last copies, made once: rows of these are the per-leg blocks.
     v_all = steps_last(terms.v_f)  # (F, 3, T)
     if use_dyn and tau_gen is not None:
@@ -396,6 +393,9 @@ def _prepare(
         Ma_all = np.ascontiguousarray(np.matmul(terms.M, state.a[:, :, None])[:, :, 0].T)
         h_all = np.ascontiguousarray(terms.h.T)
         tau_all = np.ascontiguousarray(tau_gen.T)
+        a_f = terms.a_f
+        if a_f is None:
+            a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
         af_all = steps_last(a_f)  # (F, 3, T)
     for k, leg in enumerate(robot.legs):
         sup = supports[k]

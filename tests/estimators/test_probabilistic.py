@@ -323,3 +323,14 @@ def test_nan_runs_are_no_data_not_nan(sim: ModuleType, rail: RobotModel, terrain
     est = run_estimator("prob", rail, terms, state, params)
     assert np.all(np.isfinite(est.probability))
     assert np.all(est.probability[14:] > 0.95)
+
+
+def test_terms_without_foot_accelerations_give_the_same_estimate(
+    sim: ModuleType, anymal: RobotModel
+) -> None:
+    log = sim.takeoff_log(anymal, stance=10, steps=20, lift=150.0)
+    bare = sim.compute_terms(anymal, log.state.q, log.state.v, t=log.state.t)
+    assert bare.a_f is None
+    a = run_estimator("prob", anymal, log.terms, log.state)
+    b = run_estimator("prob", anymal, bare, log.state)
+    np.testing.assert_allclose(b.probability, a.probability, rtol=1e-9, atol=1e-12)
