@@ -6,7 +6,7 @@
 
 Topics: /joint_states (12 joints), /imu, /odom, four /foot_force/<LEG> WrenchStamped: seven
 messages per 2.5 ms step. The log is written by repeating two seconds of serialized messages
-with patched header stamps (CDR bytes 4..12; ROS 1 bytes 8..16), so generating a long log is
+with patched header stamps (bytes 4..12 in CDR and in ROS 1), so generating a long log is
 fast; the reader sees ordinary messages.
 """
 
@@ -50,7 +50,7 @@ def _period(ros1: bool) -> tuple[Any, list[tuple[str, str, int, bytes]]]:
 
 
 def _stamped(raw: bytes, ns: int, ros1: bool) -> bytes:
-    off = 8 if ros1 else 4  # ROS 1: after header.seq; CDR: after the encapsulation header
+    off = 4  # ROS 1: after header.seq (uint32); CDR: after the 4-byte encapsulation header
     return raw[:off] + struct.pack("<iI", ns // 10**9, ns % 10**9) + raw[off + 8 :]
 
 

@@ -7,17 +7,20 @@ not fit switches its topic to per-message deserialization for the rest of the lo
 
 from __future__ import annotations
 
+import sqlite3
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from contactlog.io.adapters import Adapter
 from contactlog.io.bulk import Layout, decode_fixed, probe_layout
 from contactlog.io.columns import Column, ObjectExtractor
 
-__all__ = ["TopicDecoder", "decoders_for"]
+__all__ = ["TopicDecoder", "decoders_for", "feed_sqlite", "sqlite_files"]
 
 BATCH = 8192
 
@@ -48,6 +51,17 @@ class TopicDecoder:
             return
         self.raws.append(raw)
         self.times.append(stamp)
+        if len(self.raws) >= BATCH:
+            self.flush()
+
+    def add_many(self, raws: list[bytes], stamps: list[int]) -> None:
+        """Take a batch of raw messages."""
+        if self.slow:
+            for raw, stamp in zip(raws, stamps, strict=True):
+                self._deserialize(raw, stamp)
+            return
+        self.raws.extend(raws)
+        self.times.extend(stamps)
         if len(self.raws) >= BATCH:
             self.flush()
 
@@ -96,6 +110,38 @@ class TopicDecoder:
             cols["log_time"] = np.asarray(self.slow_times, dtype=np.int64)
             blocks.append(cols)
         return blocks
+
+
+def sqlite_files(bag: Path) -> list[Path] | None:
+    """The .db3 files of an uncompressed sqlite3 ROS 2 bag, or None (read it with rosbags)."""
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))
+        info = meta["rosbag2_bagfile_information"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return None
+    if info.get("storage_identifier") != "sqlite3" or info.get("compression_mode"):
+        return None
+    files = [bag / str(p) for p in info.get("relative_file_paths", [])]
+    return files if files and all(f.is_file() for f in files) else None
+
+
+def feed_sqlite(files: list[Path], decoders: Mapping[str, TopicDecoder]) -> None:
+    """Stream each requested topic's raw rows from the databases into its decoder."""
+    for file in files:
+        db = sqlite3.connect(f"file:{file}?mode=ro", uri=True)
+        try:
+            ids = {name: tid for tid, name in db.execute("SELECT id, name FROM topics")}
+            for topic, decoder in decoders.items():
+                if topic not in ids:
+                    continue
+                cur = db.execute(
+                    "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp",
+                    (ids[topic],),
+                )
+                while rows := cur.fetchmany(BATCH):
+                    decoder.add_many([r[1] for r in rows], [r[0] for r in rows])
+        finally:
+            db.close()
 
 
 def decoders_for(

@@ -122,6 +122,8 @@ class _Topic:
     filled: int = 0
     out: dict[str, NDArray[Any]] = field(default_factory=dict)
     starts: list[NDArray[np.int64]] = field(default_factory=list)
+    """Start of each message's serialized bytes in the current batch buffer."""
+    lengths: list[NDArray[np.int64]] = field(default_factory=list)
     times: list[NDArray[np.int64]] = field(default_factory=list)
 
     def alloc(self, layout: Layout) -> None:
@@ -163,18 +165,14 @@ def _decode_batch(big: U8, state: _Topic) -> None:
     layout = state.layout
     if layout is None or not state.starts:
         return
-    starts = np.concatenate(state.starts)
+    data0 = np.concatenate(state.starts)
     times = np.concatenate(state.times)
-    state.starts, state.times = [], []
-    n = starts.size
-    if state.filled + n > state.total:
+    length = np.concatenate(state.lengths)
+    state.starts, state.times, state.lengths = [], [], []
+    n = data0.size
+    if state.filled + n > state.total or np.any(length != layout.length):
         state.failed = True
         return
-    length = _gather(big, starts, 1, 8).view("<u8")[:, 0].astype(np.int64) - (_MSG_HEADER - 9)
-    if np.any(length != layout.length):
-        state.failed = True
-        return
-    data0 = starts + _MSG_HEADER
     inv = layout.invariant
     if inv.size:
         # Invariant bytes come in a few runs (strings, sequence lengths): compare run by run.
@@ -273,7 +271,9 @@ def extract_fixed(
                     )
                     if state.failed:
                         continue
-                state.starts.append(offs + size)
+                lens = _gather(data, offs, 1, 8).view("<u8")[:, 0].astype(np.int64)
+                state.starts.append(offs + _MSG_HEADER + size)
+                state.lengths.append(lens - (_MSG_HEADER - 9))
                 state.times.append(times)
             datas.append(data)
             size += data.size
@@ -302,11 +302,31 @@ def _probe_topic(
     typestore: Any,
     serializer: Callable[[Any, str], bytes],
 ) -> None:
-    """Find the layout from the topic's first message (at `offset` in `data`)."""
+    """Find the layout from the topic's first MCAP message record (at `offset` in `data`)."""
     (reclen,) = struct.unpack_from("<Q", data[offset + 1 : offset + 9].tobytes())
     first = data[offset + _MSG_HEADER : offset + 9 + int(reclen)].tobytes()
+    probe_first(
+        state,
+        first,
+        adapter=adapter,
+        typestore=typestore,
+        serializer=serializer,
+        deserializer=typestore.deserialize_cdr,
+    )
+
+
+def probe_first(
+    state: _Topic,
+    first: bytes,
+    *,
+    adapter: Adapter,
+    typestore: Any,
+    serializer: Callable[[Any, str], bytes],
+    deserializer: Callable[[bytes, str], Any],
+) -> None:
+    """Find the topic's layout from its first serialized message."""
     try:
-        msg = typestore.deserialize_cdr(first, state.msgtype)
+        msg = deserializer(first, state.msgtype)
         layout = probe_layout(
             first, msg, adapter.fields, lambda m: bytes(serializer(m, state.msgtype))
         )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import struct
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -266,39 +267,79 @@ class RosbagsSource(LogSource):
     """ROS 1 bags and ROS 2 db3 bags through rosbags' AnyReader (raw bytes, bulk decoded)."""
 
     def __init__(self, path: Path, fmt: LogFormat) -> None:
-        from rosbags.highlevel import AnyReader
-        from rosbags.typesys import Stores, get_typestore
+        from contactlog.io.ros1fast import read_bag_index
 
         self.path = path
         self.format = fmt
         self.warnings = []
-        store = Stores.ROS1_NOETIC if fmt == "ros1" else Stores.ROS2_HUMBLE
+        self._reader: Any = None
+        self.bag_index = read_bag_index(path) if fmt == "ros1" else None
+        if self.bag_index is None:
+            self._open()
+
+    def _open(self) -> Any:
+        """rosbags' AnyReader, opened on first use (it reads every index entry)."""
+        if self._reader is not None:
+            return self._reader
+        from rosbags.highlevel import AnyReader
+        from rosbags.typesys import Stores, get_typestore
+
+        store = Stores.ROS1_NOETIC if self.format == "ros1" else Stores.ROS2_HUMBLE
         try:
-            self.reader = AnyReader([path], default_typestore=get_typestore(store))
-            self.reader.open()
+            self._reader = AnyReader([self.path], default_typestore=get_typestore(store))
+            self._reader.open()
         except Exception as err:
             first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
             raise DataError(
-                f"{path}: cannot open this bag ({first}); it is corrupt or truncated"
+                f"{self.path}: cannot open this bag ({first}); it is corrupt or truncated"
             ) from None
+        return self._reader
+
+    @property
+    def reader(self) -> Any:
+        """The opened AnyReader."""
+        return self._open()
 
     def topics(self) -> dict[str, TopicInfo]:
         """Topic name -> info."""
+        if self.bag_index is not None:
+            out: dict[str, TopicInfo] = {}
+            for c in self.bag_index.conns.values():
+                n = sum(ch.counts.get(c.id, 0) for ch in self.bag_index.chunks)
+                old = out.get(c.topic)
+                out[c.topic] = TopicInfo(c.topic, c.msgtype, n + (old.count if old else 0))
+            return out
         return {
             name: TopicInfo(name, info.msgtype or "?", int(info.msgcount))
             for name, info in self.reader.topics.items()
         }
 
     def extract(self, requests: Mapping[str, Adapter]) -> dict[str, dict[str, Column]]:
-        """One pass over the bag: raw bytes batched per topic, bulk-decoded where they fit."""
-        from contactlog.io.bagbulk import decoders_for
+        """Chunk-index bulk decoding (ROS 1), else raw bytes batched per topic via rosbags."""
+        from contactlog.io.bagbulk import decoders_for, feed_sqlite, sqlite_files
 
+        fast: dict[str, dict[str, Column]] = {}
+        if self.bag_index is not None:
+            from contactlog.io.ros1fast import extract_fixed_ros1
+
+            try:
+                fast, rest = extract_fixed_ros1(self.path, self.bag_index, requests)
+            except (OSError, ValueError, KeyError, struct.error):
+                fast, rest = {}, dict(requests)
+            fast = {t: _sort_rows(c) for t, c in fast.items()}
+            requests = rest
+            if not requests:
+                return fast
         conns = [c for c in self.reader.connections if c.topic in requests]
         msgtypes = {c.topic: c.msgtype for c in conns}
         decoders = decoders_for(requests, msgtypes, self.reader, self.format == "ros1")
+        files = sqlite_files(self.path) if self.format == "ros2" else None
         try:
-            for conn, stamp, raw in self.reader.messages(connections=conns):
-                decoders[conn.topic].add(raw, stamp)
+            if files is not None:
+                feed_sqlite(files, decoders)  # plain sqlite rows: much cheaper than rosbags'
+            else:
+                for conn, stamp, raw in self.reader.messages(connections=conns):
+                    decoders[conn.topic].add(raw, stamp)
             results = {t: d.result() for t, d in decoders.items()}
         except KeyError as err:
             raise DataError(
@@ -310,7 +351,8 @@ class RosbagsSource(LogSource):
             raise DataError(
                 f"{self.path}: reading failed ({first}); the bag may be corrupt"
             ) from None
-        return {t: _sort_rows(concat_columns(b)) for t, b in results.items() if b}
+        fast.update({t: _sort_rows(concat_columns(b)) for t, b in results.items() if b})
+        return fast
 
     def log_times(self) -> dict[str, NDArray[np.int64]]:
         """Receive times per topic (no deserialization)."""

@@ -96,3 +96,27 @@ def test_mcap_fast_route_is_taken_and_falls_back_per_topic(tmp_path: Path) -> No
     fast, slow = _extract_fast(path, requests)
     assert "/joint_states" in slow and "/odom" in fast and "/imu" in fast
     assert len(fast) == len(requests) - 1
+
+
+def test_ros1_chunk_index_route_and_sqlite_route(tmp_path: Path) -> None:
+    from contactlog.io.bagbulk import sqlite_files
+    from contactlog.io.ros1fast import extract_fixed_ros1, read_bag_index
+
+    ts1 = make_typestore(ros1=True)
+    bag = write_log(tmp_path / "a.bag", "ros1", synthetic_messages(SIG, ts1), ts1)
+    index = read_bag_index(bag)
+    assert index is not None and len(index.conns) == 8
+    from contactlog.config import parse_config
+    from contactlog.io.read import _requests
+    from contactlog.io.sources import open_log
+
+    cfg = parse_config(synthetic_config(), "test")
+    requests, _, _ = _requests(open_log(bag), cfg)
+    fast, slow = extract_fixed_ros1(bag, index, requests)
+    assert not slow and set(fast) == set(requests)
+    np.testing.assert_array_equal(np.asarray(fast["/joint_states"]["position"]), SIG.q)
+    assert read_bag_index(tmp_path / "nope.bag") is None
+    ts = make_typestore()
+    db = write_log(tmp_path / "db", "ros2-db3", synthetic_messages(SIG, ts), ts)
+    files = sqlite_files(db)
+    assert files is not None and files[0].suffix == ".db3"
