@@ -87,9 +87,12 @@ def unit_axis(axis: tuple[float, float, float]) -> FloatArray:
 
 
 def schmitt_trigger(
-    x: FloatArray, on: float, off: float, initial: bool = False
+    x: FloatArray, on: float, off: float, initial: bool | NDArray[np.bool_] = False
 ) -> NDArray[np.bool_]:
-    """Hysteresis along axis 0: True once `x > on`, False again once `x < off`."""
+    """Hysteresis along axis 0: True once `x > on`, False again once `x < off`.
+
+    `initial` is the state before the first row (a scalar, or one per column).
+    """
     T = x.shape[0]
     events = np.zeros(x.shape, dtype=np.int8)
     events[x > on] = 1

@@ -56,6 +56,7 @@ _LLR_LIMIT = 700.0
 _CHUNK = 8192
 _FILTER_BLOCK = 128
 _FILTER_CHUNK = 2048
+_FOOTHOLD_BLOCK = 64
 
 
 @dataclass(frozen=True)
@@ -627,13 +628,17 @@ def _footholds_filter(  # noqa: PLR0917
     Until a foot's first estimated touch-down its ground is the flat plane
     (`terrain.height`, `terrain.sigma`); afterwards the height of the last touch-down
     (of this foot, or of the nearest foot in xy) with spread `terrain.roughness`.
-    Sequential over steps, vectorized over feet, in log space.
+    The ground only changes at estimated touch-downs, so the steps are taken in blocks:
+    a block is evaluated with the current footholds (vectorized), accepted up to and
+    including its first touch-down, the footholds are updated there, and the next block
+    starts after it from the carried p and contact flag. This is exactly the step-by-step
+    recursion (tests/estimators/test_probabilistic.py compares the two).
     """
     T, F = llr_static.shape
     tp = params.terrain
     pts = prep.contact_point
     height = pts @ e
-    var_q = prep.Je2 @ sig_q**2
+    var_q = prep.sigma_pf**2
     hold_h = np.full(F, tp.height)
     hold_xy = np.full((F, 2), np.nan)
     hold_s = np.full(F, tp.sigma)
@@ -642,50 +647,54 @@ def _footholds_filter(  # noqa: PLR0917
     t_land = np.empty((T, F))
     floor = params.transition_floor
     switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
+    prior_all = dt / params.stance_duration
     t_leave_all = (
         np.full((T, F), switch)
         if switch is not None
         else transition_from_contact(_previous(prep.v_e), _previous(prep.sigma_v), dt, params)
     )
-    log_n = np.full(F, math.log(params.initial_probability))
-    log_f = np.full(F, math.log1p(-params.initial_probability))
+    t_leave_all = np.clip(
+        np.where(np.isfinite(t_leave_all), t_leave_all, prior_all), floor, 1.0 - floor
+    )
+    h_prev, spf_prev = _previous(height), _previous(prep.sigma_pf)
+    v_prev, sv_prev = _previous(prep.v_e), _previous(prep.sigma_v)
+    p_state = np.full(F, params.initial_probability)
     in_contact = np.zeros(F, dtype=bool)
-    for k in range(T):
+    k = 0
+    while k < T:
+        sl = slice(k, min(k + _FOOTHOLD_BLOCK, T))
         if tp.source == "nearest" and np.any(np.isfinite(hold_xy[:, 0])):
-            d = np.linalg.norm(pts[k, :, None, :2] - hold_xy[None, :, :], axis=-1)
-            d = np.where(np.isfinite(d), d, np.inf)
-            near = np.argmin(d, axis=1)
+            d = np.linalg.norm(pts[sl, :, None, :2] - hold_xy[None, None, :, :], axis=-1)
+            near = np.argmin(np.where(np.isfinite(d), d, np.inf), axis=2)
             g_h, g_s = hold_h[near], hold_s[near]
         else:
-            g_h, g_s = hold_h, hold_s
-        phi, sigma_phi = height[k] - g_h, np.sqrt(var_q[k] + g_s**2)  # gap_function along e
+            n_rows = sl.stop - sl.start
+            g_h = np.broadcast_to(hold_h, (n_rows, F))
+            g_s = np.broadcast_to(hold_s, (n_rows, F))
+        # gap_function along e: heights are already projected on e.
+        phi, sigma_phi = height[sl] - g_h, np.sqrt(var_q[sl] + g_s**2)
         lk = clamp_log_ratio(kinematics_log_ratio(phi, sigma_phi), params.clamp_kinematics)
-        llr_kin[k] = lk
-        j = max(k - 1, 0)
         if switch is not None:
-            land = np.full(F, switch)
+            land = np.full(g_h.shape, switch)
         else:
             land = transition_from_air(
-                height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k], params
+                h_prev[sl], spf_prev[sl], g_h, g_s, v_prev[sl], sv_prev[sl], dt[sl], params
             )
-        prior = dt[k] / params.stance_duration
-        land = np.clip(np.where(np.isfinite(land), land, prior), floor, 1.0 - floor)
-        leave = t_leave_all[k]
-        leave = np.clip(np.where(np.isfinite(leave), leave, prior), floor, 1.0 - floor)
-        t_land[k] = land
-        pn = np.logaddexp(np.log1p(-leave) + log_n, np.log(land) + log_f)
-        pf = np.logaddexp(np.log(leave) + log_n, np.log1p(-land) + log_f)
-        llr = np.nan_to_num(llr_static[k] + lk, nan=0.0)
-        an, af = pn + 0.5 * llr, pf - 0.5 * llr
-        norm = np.logaddexp(an, af)
-        log_n, log_f = an - norm, af - norm
-        p = np.exp(log_n)
-        p_out[k] = p
-        rising = (p > params.threshold_on) & ~in_contact
-        in_contact = np.where(p > params.threshold_on, True,
-                              np.where(p < params.threshold_off, False, in_contact))
-        if np.any(rising):
-            hold_h = np.where(rising, height[k], hold_h)
-            hold_s = np.where(rising, tp.roughness, hold_s)
-            hold_xy[rising] = pts[k, rising, :2]
+        land = np.clip(np.where(np.isfinite(land), land, prior_all[sl]), floor, 1.0 - floor)
+        llr = np.nan_to_num(llr_static[sl] + lk, nan=0.0)
+        p = forward_filter(llr, t_leave_all[sl], land, p_state)
+        flag = schmitt_trigger(p, params.threshold_on, params.threshold_off, in_contact)
+        before = np.concatenate((in_contact[None], flag[:-1]), axis=0)
+        rising = flag & ~before
+        rows = np.flatnonzero(rising.any(axis=1))
+        last = int(rows[0]) if rows.size else p.shape[0] - 1
+        n = last + 1
+        p_out[k : k + n], llr_kin[k : k + n], t_land[k : k + n] = p[:n], lk[:n], land[:n]
+        p_state, in_contact = p[last], flag[last]
+        if rows.size:
+            up = rising[last]
+            hold_h = np.where(up, height[k + last], hold_h)
+            hold_s = np.where(up, tp.roughness, hold_s)
+            hold_xy[up] = pts[k + last, up, :2]
+        k += n
     return p_out, llr_kin, t_land

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -12,6 +13,7 @@ import pinocchio as pin
 import pytest
 from scipy.stats import norm
 
+import contactlog.estimators.probabilistic as prob
 from contactlog.estimators import ProbParams, estimator_params, run_estimator
 from contactlog.estimators.probabilistic import (
     forward_filter,
@@ -190,8 +192,6 @@ def test_scan_filter_matches_log_space_reference() -> None:
     fast = forward_filter(llr, leave, land, 0.3)
     ref = forward_filter_reference(llr, leave, land, 0.3)
     np.testing.assert_allclose(fast, ref, atol=1e-12)
-    import contactlog.estimators.probabilistic as prob
-
     saved = prob._FILTER_CHUNK
     try:
         prob._FILTER_CHUNK = 300  # several chunks, each carried into the next
@@ -334,3 +334,112 @@ def test_terms_without_foot_accelerations_give_the_same_estimate(
     a = run_estimator("prob", anymal, log.terms, log.state)
     b = run_estimator("prob", anymal, bare, log.state)
     np.testing.assert_allclose(b.probability, a.probability, rtol=1e-9, atol=1e-12)
+
+
+def _reference_footholds(  # noqa: PLR0917
+    prep: Any,
+    params: ProbParams,
+    e: np.ndarray,
+    sig_q: np.ndarray,
+    dt: np.ndarray,
+    llr_static: np.ndarray,
+    constant: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The footholds recursion step by step in log space (the first implementation)."""
+    T, F = llr_static.shape
+    tp = params.terrain
+    pts = prep.contact_point
+    height = pts @ e
+    var_q = prep.Je2 @ sig_q**2
+    hold_h = np.full(F, tp.height)
+    hold_xy = np.full((F, 2), np.nan)
+    hold_s = np.full(F, tp.sigma)
+    p_out = np.empty((T, F))
+    llr_kin = np.empty((T, F))
+    t_land = np.empty((T, F))
+    floor = params.transition_floor
+    switch = (
+        params.switch_probability
+        if isinstance(params, prob.ConstantTransitionParams) else None
+    )
+    t_leave_all = (
+        np.full((T, F), switch)
+        if switch is not None
+        else prob.transition_from_contact(
+            prob._previous(prep.v_e), prob._previous(prep.sigma_v), dt, params
+        )
+    )
+    log_n = np.full(F, math.log(params.initial_probability))
+    log_f = np.full(F, math.log1p(-params.initial_probability))
+    in_contact = np.zeros(F, dtype=bool)
+    for k in range(T):
+        if tp.source == "nearest" and np.any(np.isfinite(hold_xy[:, 0])):
+            d = np.linalg.norm(pts[k, :, None, :2] - hold_xy[None, :, :], axis=-1)
+            d = np.where(np.isfinite(d), d, np.inf)
+            near = np.argmin(d, axis=1)
+            g_h, g_s = hold_h[near], hold_s[near]
+        else:
+            g_h, g_s = hold_h, hold_s
+        phi, sigma_phi = height[k] - g_h, np.sqrt(var_q[k] + g_s**2)  # gap_function along e
+        lk = prob.clamp_log_ratio(
+            prob.kinematics_log_ratio(phi, sigma_phi), params.clamp_kinematics
+        )
+        llr_kin[k] = lk
+        j = max(k - 1, 0)
+        if switch is not None:
+            land = np.full(F, switch)
+        else:
+            land = prob.transition_from_air(
+                height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k], params
+            )
+        prior = dt[k] / params.stance_duration
+        land = np.clip(np.where(np.isfinite(land), land, prior), floor, 1.0 - floor)
+        leave = t_leave_all[k]
+        leave = np.clip(np.where(np.isfinite(leave), leave, prior), floor, 1.0 - floor)
+        t_land[k] = land
+        pn = np.logaddexp(np.log1p(-leave) + log_n, np.log(land) + log_f)
+        pf = np.logaddexp(np.log(leave) + log_n, np.log1p(-land) + log_f)
+        llr = np.nan_to_num(llr_static[k] + lk, nan=0.0)
+        an, af = pn + 0.5 * llr, pf - 0.5 * llr
+        norm = np.logaddexp(an, af)
+        log_n, log_f = an - norm, af - norm
+        p = np.exp(log_n)
+        p_out[k] = p
+        rising = (p > params.threshold_on) & ~in_contact
+        in_contact = np.where(p > params.threshold_on, True,
+                              np.where(p < params.threshold_off, False, in_contact))
+        if np.any(rising):
+            hold_h = np.where(rising, height[k], hold_h)
+            hold_s = np.where(rising, tp.roughness, hold_s)
+            hold_xy[rising] = pts[k, rising, :2]
+    return p_out, llr_kin, t_land
+
+
+@pytest.mark.parametrize("source", ["same", "nearest"])
+def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) -> None:
+    T, F = 600, 4
+    t = np.arange(T) * 0.0025
+    phase = np.arange(F)[None, :] * 0.7
+    z = 0.03 + 0.05 * np.sin(2 * np.pi * 2.0 * t[:, None] + phase)
+    pts = np.zeros((T, F, 3))
+    pts[..., 0] = np.arange(F)[None, :] * 0.4 + 0.3 * t[:, None]
+    pts[..., 2] = z
+    vz = np.gradient(z, t, axis=0)
+    llr_static = np.where(z < 0.03, 8.0, -8.0)
+    prep = prob._Prepared(
+        llr={}, force=None, contact_point=pts, sigma_pf=np.full((T, F), 0.03), v_e=vz,
+        sigma_v=np.full((T, F), 0.3), Je2=np.full((T, F, 1), (0.03 / 0.02) ** 2), notes=(),
+    )
+    params = estimator_params(
+        "prob", {"terrain": {"model": "footholds", "source": source, "roughness": 0.02}}
+    )
+    assert isinstance(params, ProbParams)
+    e = np.array([0.0, 0.0, 1.0])
+    sig_q = np.array([0.02])
+    dt = np.full((T, F), 0.0025)
+    fast = prob._footholds_filter(prep, params, e, sig_q, dt, llr_static, False)
+    ref = _reference_footholds(prep, params, e, sig_q, dt, llr_static, False)
+    touchdowns = np.sum(np.diff((ref[0] > 0.5).astype(int), axis=0) == 1)
+    assert touchdowns >= 8  # the footholds really move
+    for a, b in zip(fast, ref, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
