@@ -74,6 +74,7 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=50_000)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--mc-steps", type=int, default=2_000)
+    parser.add_argument("--footholds-steps", type=int, default=4_000)
     args = parser.parse_args()
     robot = load_robot(RobotSpec(preset="anymal_b"))
     dt = 1 / 400
@@ -117,6 +118,15 @@ def main() -> None:
     small_terms = compute_terms(robot, small.q, small.v, small.a, t=small.t)
     prob_mc = _best(lambda: run_estimator("prob", robot, small_terms, small, mc_params), 1)
     prob_det = _best(lambda: run_estimator("prob", robot, small_terms, small), args.repeat)
+    n_fh = min(args.footholds_steps, args.steps)
+    fh_state = RobotState(t=state.t[:n_fh], q=state.q[:n_fh], v=state.v[:n_fh],
+                          a=state.a[:n_fh], tau=None if state.tau is None else state.tau[:n_fh],
+                          valid=state.valid[:n_fh], info=state.info)
+    fh_terms = compute_terms(robot, fh_state.q, fh_state.v, fh_state.a, t=fh_state.t)
+    fh_params = estimator_params("prob", {"terrain": {"model": "footholds"}})
+    fh_wall = _best(lambda: run_estimator("prob", robot, fh_terms, fh_state, fh_params), 1)
+    print(f"  prob with footholds terrain on {n_fh} steps: {fh_wall / n_fh * 1e6:.1f} us per"
+          f" step, {n_fh * F / fh_wall / 1e3:.1f} k foot-steps/s")
     print(f"  prob with MC impact on {m} steps: {m * F / prob_mc / 1e3:8.1f} k foot-steps/s;"
           f" deterministic {m * F / prob_det / 1e6:.2f} M foot-steps/s"
           f" ({prob_mc / prob_det:.0f}x)")
