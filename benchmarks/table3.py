@@ -19,14 +19,12 @@ from pathlib import Path
 
 from contactlog import __version__
 from contactlog.config import apply_overrides
-from contactlog.estimators.params import estimator_params
+from contactlog.estimators.params import params_from_config
 from contactlog.io.writers import write_log
 from contactlog.pipeline import (
     PreparedLog,
-    estimator_mapping,
     evaluate_estimates,
     prepare_log,
-    profile_of,
     reconstruction_notes,
     run_estimators,
 )
@@ -111,8 +109,7 @@ def main() -> None:
             sources.append(_report(log, column, f"tuned for {name}", _overrides(result), ("gm",)))
     touchdown = to_markdown(comparison_table(sources, metric="touchdown"))
     takeoff = to_markdown(comparison_table(sources, metric="takeoff"))
-    prob = estimator_params("prob", estimator_mapping(prepared["walking"].config, "prob"),
-                            profile_of(prepared["walking"].config))
+    prob = params_from_config("prob", prepared["walking"].config.estimators)
     command = "    .venv/bin/python benchmarks/table3.py " + " ".join(sys.argv[1:])
     lines = [
         "# Results: the paper's Table III on simulated logs",

@@ -7,11 +7,10 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from contactlog.config import Config, apply_overrides
-from contactlog.errors import ConfigError, UsageError
-from contactlog.estimators.params import EstimatorParams, estimator_params
+from contactlog.errors import UsageError
+from contactlog.estimators.params import EstimatorParams, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate_all
@@ -29,7 +28,6 @@ __all__ = [
     "analyze_log",
     "evaluate_estimates",
     "prepare_log",
-    "profile_of",
     "reconstruction_notes",
     "run_estimators",
 ]
@@ -108,33 +106,6 @@ def prepare_log(
     return PreparedLog(path, cfg, robot, recording, state, terms, time.perf_counter() - began)
 
 
-def profile_of(config: Config) -> str:
-    """The estimator parameter profile named by `estimators.profile` (default "sim")."""
-    profile = config.estimators.get("profile", "sim")
-    if not isinstance(profile, str):
-        msg = "estimators.profile must be a name: sim or real"
-        raise ConfigError(msg)
-    return profile
-
-
-def estimator_mapping(config: Config, name: str) -> Mapping[str, Any]:
-    """The `estimators.<name>` mapping of the configuration (empty if absent)."""
-    raw = config.estimators.get(name) or {}
-    if not isinstance(raw, Mapping):
-        msg = f"estimators.{name} must be a mapping of parameter names to values"
-        raise ConfigError(msg)
-    return raw
-
-
-def check_estimator_names(names: Sequence[str]) -> None:
-    """Raise a ConfigError for an unknown key of the `estimators` section."""
-    for key in names:
-        if key not in ESTIMATORS and key != "profile":
-            valid = ", ".join([*ESTIMATORS, "profile"])
-            msg = f"estimators.{key}: unknown estimator; valid keys: {valid}"
-            raise ConfigError(msg)
-
-
 def run_estimators(
     prepared: PreparedLog,
     names: Sequence[str],
@@ -143,14 +114,12 @@ def run_estimators(
 ) -> tuple[tuple[ContactEstimate, ...], tuple[str, ...]]:
     """Run each named estimator that the log supports; notes say which were skipped and why."""
     cfg = prepared.config
-    check_estimator_names(list(cfg.estimators))
-    profile = profile_of(cfg)
     estimates: list[ContactEstimate] = []
     notes: list[str] = []
     for name in names:
         chosen = (params or {}).get(name)
         if chosen is None:
-            chosen = estimator_params(name, estimator_mapping(cfg, name), profile)
+            chosen = params_from_config(name, cfg.estimators)
         why = estimator_unavailable(name, prepared.state)
         if why is not None:
             notes.append(f"{name} skipped: {why}")

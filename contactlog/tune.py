@@ -17,11 +17,11 @@ from typing import Any
 import yaml
 
 from contactlog.errors import DataError, UsageError
-from contactlog.estimators.params import estimator_params
+from contactlog.estimators.params import params_from_config
 from contactlog.estimators.registry import ESTIMATORS, run_estimator
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate
 from contactlog.groundtruth import GroundTruthParams, ground_truth
-from contactlog.pipeline import PreparedLog, estimator_mapping, profile_of
+from contactlog.pipeline import PreparedLog
 
 __all__ = [
     "DEFAULT_GRIDS",
@@ -154,8 +154,9 @@ def tune(
             progress(f"trial {i + 1}/{len(points)}: {values}")
         evaluations: list[Evaluation] = []
         for prepared, labels, eval_params in labelled:
-            mapping = _merge(estimator_mapping(prepared.config, estimator), _nested(values))
-            params = estimator_params(estimator, mapping, profile_of(prepared.config))
+            section = dict(prepared.config.estimators)
+            section[estimator] = _merge(section.get(estimator) or {}, _nested(values))
+            params = params_from_config(estimator, section)
             estimate = run_estimator(
                 estimator, prepared.robot, prepared.terms, prepared.state, params
             )
