@@ -130,16 +130,20 @@ def feed_sqlite(files: list[Path], decoders: Mapping[str, TopicDecoder]) -> None
     for file in files:
         db = sqlite3.connect(f"file:{file}?mode=ro", uri=True)
         try:
-            ids = {name: tid for tid, name in db.execute("SELECT id, name FROM topics")}
-            for topic, decoder in decoders.items():
-                if topic not in ids:
-                    continue
-                cur = db.execute(
-                    "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp",
-                    (ids[topic],),
-                )
-                while rows := cur.fetchmany(BATCH):
-                    decoder.add_many([r[1] for r in rows], [r[0] for r in rows])
+            ids = {tid: name for tid, name in db.execute("SELECT id, name FROM topics")}
+            wanted = {tid: decoders[name] for tid, name in ids.items() if name in decoders}
+            # One scan in storage order (rows are sorted by time afterwards): a per-topic
+            # query would scan and sort the whole table once per topic.
+            cur = db.execute("SELECT topic_id, timestamp, data FROM messages")
+            while rows := cur.fetchmany(BATCH):
+                groups: dict[int, tuple[list[bytes], list[int]]] = {}
+                for tid, stamp, data in rows:
+                    if tid in wanted:
+                        raws, stamps = groups.setdefault(tid, ([], []))
+                        raws.append(data)
+                        stamps.append(stamp)
+                for tid, (raws, stamps) in groups.items():
+                    wanted[tid].add_many(raws, stamps)
         finally:
             db.close()
 
