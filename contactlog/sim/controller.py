@@ -233,6 +233,9 @@ class QuadrupedController:
         m = self.mass
         force = m * (np.array([200.0, 200.0, 500.0]) * err
                      + np.array([30.0, 30.0, 45.0]) * (v_des - vcom))
+        horizontal = float(np.linalg.norm(force[:2]))
+        if horizontal > 0.3 * m * GRAVITY:  # what the feet can push without tipping the base
+            force[:2] *= 0.3 * m * GRAVITY / horizontal
         force[2] += m * GRAVITY
         R_des = heading
         e_R = pin.log3(R_des @ R.T)
@@ -254,7 +257,8 @@ class QuadrupedController:
                 stance.append(k)
         unload = [self._unload(k, tg) for k in stance]
         f_stance = self._distribute(
-            stance, [p_feet[k] - com for k in stance], force, torque, unload
+            stance, [p_feet[k] - com for k in stance], force, torque, unload=unload,
+            normals=[self.terrain.normal(p_feet[k][0], p_feet[k][1]) for k in stance],
         )
         h = np.asarray(data.nle)
         tau = np.zeros(len(robot.joint_names))
@@ -314,9 +318,10 @@ class QuadrupedController:
 
     def _distribute(
         self, stance: list[int], arms: list[FloatArray], force: FloatArray, torque: FloatArray,
-        unload: list[float],
+        *, unload: list[float], normals: list[FloatArray],
     ) -> list[FloatArray]:
-        """Least-squares split of the wrench over the stance feet, clipped to friction cones."""
+        """Least-squares split of the wrench over the stance feet, clipped to friction cones
+        about the terrain normals."""
         n = len(stance)
         if n == 0:
             return []
@@ -331,13 +336,13 @@ class QuadrupedController:
         f = np.linalg.solve(H, A.T @ Q @ W).reshape(n, 3)
         f_max = 2.0 * self.mass * GRAVITY
         out = []
-        for fk, u in zip(f, unload, strict=True):
+        for fk, u, up in zip(f, unload, normals, strict=True):
             f_min = (1.0 - u) * 0.1 * self.mass * GRAVITY + u * 5.0
-            fz = float(np.clip(fk[2], f_min, f_max))
-            fxy = fk[:2]
-            norm = float(np.linalg.norm(fxy))
-            lim = self.tuning.mu * fz
+            fn = float(np.clip(fk @ up, f_min, f_max))  # along the terrain normal
+            ft = fk - (fk @ up) * up
+            norm = float(np.linalg.norm(ft))
+            lim = self.tuning.mu * fn
             if norm > lim:
-                fxy = fxy * (lim / norm)
-            out.append(np.array([fxy[0], fxy[1], fz]))
+                ft = ft * (lim / norm)
+            out.append(fn * up + ft)
         return out

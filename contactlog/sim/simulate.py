@@ -220,6 +220,7 @@ def _run(  # noqa: PLR0917 (internal helper of simulate)
     state = world.state()
     step = 0
     for k in range(T):
+        touched = np.zeros(F, dtype=bool)
         for _ in range(n_sub):
             time = step * dt
             if quadruped:
@@ -233,12 +234,13 @@ def _run(  # noqa: PLR0917 (internal helper of simulate)
             state = world.state()
             contacts = world.contacts()
             contact_now = contacts.contact
+            touched |= contact_now
             sensed = sensor.update(contacts.force)
         q_log[k] = state.q
         v_log[k] = state.v
         tau_log[k] = tau
         acc_log[k] = (state.base_lin_vel_world - v_before) / dt
-        contact_log[k] = contacts.contact
+        contact_log[k] = touched  # force > 0 in any physics step since the last sample
         normal_log[k] = contacts.normal_force
         force_log[k] = contacts.force
         sensor_log[k] = sensed

@@ -88,6 +88,17 @@ class Terrain:
         )
 
 
+    def normal(self, x: float, y: float) -> FloatArray:
+        """Unit upward normal of the ground at (x, y) (z on flat ground)."""
+        if self.heights is None:
+            return np.array([0.0, 0.0, 1.0])
+        e = 0.5 * self.cell
+        gx = (self.height(x + e, y) - self.height(x - e, y)) / (2 * e)
+        gy = (self.height(x, y + e) - self.height(x, y - e)) / (2 * e)
+        n = np.array([-gx, -gy, 1.0])
+        return np.asarray(n / np.linalg.norm(n), dtype=np.float64)
+
+
 def make_terrain(
     roughness: float, length: float, width: float, rng: np.random.Generator, *,
     cell: float = 0.05, flat_radius: float = 0.8,
@@ -283,7 +294,11 @@ class World:
         pybullet.stepSimulation(physicsClientId=self.client)
 
     def contacts(self) -> Contacts:
-        """Exact foot contacts of the last step: flags, normal forces, world forces on the feet."""
+        """Exact foot contacts of the last step: flags, normal forces, world forces on the feet.
+
+        A foot is in contact when one of its contact points with the ground carries a
+        positive normal force.
+        """
         F = len(self.foot_link)
         contact = np.zeros(F, dtype=bool)
         normal = np.zeros(F)

@@ -84,7 +84,9 @@ def test_other_presets_trot(preset: str) -> None:
 
 
 def test_contact_truth_is_consistent(trot: SimResult) -> None:
-    assert np.array_equal(trot.contact, trot.normal_force > 0.0)
+    pushed = trot.normal_force > 0.0  # at the sample instant
+    assert np.all(trot.contact[pushed])  # the flag: a force in any physics step of the sample
+    assert np.mean(trot.contact != pushed) < 0.002
     np.testing.assert_allclose(trot.contact_force[..., 2], trot.normal_force, atol=1e-9)
     # Standing still (0.1-0.45 s): the ground carries the robot's weight.
     still = (trot.t > 0.1) & (trot.t < 0.45)
