@@ -177,3 +177,21 @@ def test_other_log_rates() -> None:
     result = simulate(SimConfig(scenario="rail-leg", duration=0.5, rate=250.0, noise="none"))
     assert result.steps == 125
     np.testing.assert_allclose(np.diff(result.t), 1 / 250.0)
+
+
+def test_ground_forces_obey_newton(trot: SimResult) -> None:
+    # Mean ground force over the speed-up = m (change of CoM velocity) / time + m g: checks
+    # the signs and frames of normal and friction parts of the exact contact forces.
+    model = trot.robot.model
+    data = model.createData()
+
+    def vcom(i: int) -> np.ndarray:
+        pin.centerOfMass(model, data, trot.q[i], trot.v[i])
+        return np.array(data.vcom[0])
+
+    i, j = 160, 640  # 0.4 s to 1.6 s: standing, then the ramp to 0.4 m/s
+    mass = trot.robot.total_mass
+    expected = mass * (vcom(j) - vcom(i)) / (trot.t[j] - trot.t[i]) + [0.0, 0.0, mass * 9.81]
+    measured = trot.contact_force[i:j].sum(axis=1).mean(axis=0)
+    assert expected[0] > 8.0  # the robot speeds up forwards
+    np.testing.assert_allclose(measured, expected, atol=2.0)
