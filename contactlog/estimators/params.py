@@ -107,7 +107,11 @@ class ProbParams(_Params):
         default="xyz", description="Contact force rows: all, or the z row only (slipping feet)."
     )
     sigma_jacobian: float = Field(default=0.05, gt=0.0, description="w_J (s_J), m/s.")
-    joint_speed_limit: float = Field(default=25.0, gt=0.0, description="vmax, rad/s (Table I).")
+    joint_speed_limit: float = Field(
+        default=3.0, gt=0.0,
+        description="vmax, rad/s: the prior spread of a free foot's joint speeds (not the "
+        "actuator limit, Table I's 25 rad/s; see docs/estimators.md).",
+    )
     stance_duration: float = Field(default=0.5, gt=0.0, description="T_s, mean stance duration, s.")
     takeoff_acceleration: float = Field(
         default=50.0, gt=0.0, description="a_F, largest take-off acceleration along e, m/s^2."
@@ -119,7 +123,7 @@ class ProbParams(_Params):
         default=1.0, ge=0.5, le=1.0, description="c of the dynamics term."
     )
     clamp_differential: float = Field(
-        default=1.0, ge=0.5, le=1.0, description="c of the differential-kinematics term."
+        default=0.9, ge=0.5, le=1.0, description="c of the differential-kinematics term."
     )
     clamp_kinematics: float = Field(
         default=1.0, ge=0.5, le=1.0, description="c of the kinematics term."
@@ -135,10 +139,10 @@ class ProbParams(_Params):
     )
     initial_probability: float = Field(default=0.5, gt=0.0, lt=1.0, description="p before step 0.")
     threshold_on: float = Field(
-        default=0.5, gt=0.0, lt=1.0, description="Contact when p rises above."
+        default=0.8, gt=0.0, lt=1.0, description="Contact when p rises above."
     )
     threshold_off: float = Field(
-        default=0.5, gt=0.0, lt=1.0, description="Air when p falls below (<= threshold_on)."
+        default=0.2, gt=0.0, lt=1.0, description="Air when p falls below (<= threshold_on)."
     )
     base_acceleration_sigma: float = Field(
         default=5.0, gt=0.0,

@@ -28,8 +28,11 @@ def test_defaults_are_table_ii() -> None:
     assert p.sigma_d == 2.0  # w_d, joints
     assert p.force_noise_scale == 1.0  # w_f = F_f
     assert p.terrain.sigma == 0.2  # w_pi
-    assert p.joint_speed_limit == 25.0  # Table I
-    assert p.clamp_differential == 1.0
+    # Not Table II: the free-foot speed prior (Table I's 25 rad/s actuator limit made a slow
+    # swing foot look like contact) and the paper's 90 % clamp; see docs/estimators.md.
+    assert p.joint_speed_limit == 3.0
+    assert p.clamp_differential == 0.9
+    assert (p.threshold_on, p.threshold_off) == (0.8, 0.2)
     assert p.impact.method == "deterministic"
     assert p.impact.samples == 500
 

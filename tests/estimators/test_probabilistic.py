@@ -48,7 +48,7 @@ def test_free_fall_is_air(sim: ModuleType, request: pytest.FixtureRequest, name:
     # Dropped from rest, a foot at zero speed looks like a foot on the ground to the
     # differential term; once it falls faster than ~1 m/s (0.12 s) the estimate is air.
     assert np.all(est.probability[48:] < 0.05)
-    assert est.probability[-1].max() < 1e-6
+    assert est.probability[-1].max() < 1e-4  # the 90 % clamp bounds each step's evidence
     assert not est.contact[48:].any()
 
 
@@ -106,8 +106,11 @@ def test_fast_foot_in_air_differential_says_air(sim: ModuleType,
     log = _free_fall(sim, robot, steps=10, height=0.4, v0=v0)
     speed = np.linalg.norm(log.terms.v_f[0, 0])
     assert speed > 2.0
-    est = run_estimator("prob", robot, log.terms, log.state)
+    unclamped = estimator_params("prob", {"clamp_differential": 1.0})
+    est = run_estimator("prob", robot, log.terms, log.state, unclamped)
     assert est.terms["differential"][0, 0] < 0.05
+    clamped = run_estimator("prob", robot, log.terms, log.state)
+    assert clamped.terms["differential"][0, 0] == pytest.approx(0.1)  # at the 90 % clamp
 
 
 @pytest.mark.parametrize("name", ROBOTS)
