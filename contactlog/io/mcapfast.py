@@ -28,6 +28,7 @@ U8 = NDArray[np.uint8]
 _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8
 """Opcode, record length, channel id, sequence, log time, publish time."""
 _BATCH_BYTES = 16 * 1024 * 1024
+_ARANGE = np.arange(16)
 
 
 @dataclass(frozen=True)
@@ -145,6 +146,8 @@ class _Topic:
 
 def _gather(big: U8, starts: NDArray[np.int64], offset: int, nbytes: int) -> U8:
     """(n, nbytes) bytes at `starts + offset` of `big`."""
+    if nbytes <= 16:  # narrow: a plain fancy index is cheaper than building a window view
+        return np.asarray(big[(starts + offset)[:, None] + _ARANGE[:nbytes]])
     windows = np.lib.stride_tricks.sliding_window_view(big, nbytes)
     return np.ascontiguousarray(windows[starts + offset])
 
