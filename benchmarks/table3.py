@@ -18,18 +18,11 @@ import time
 from pathlib import Path
 
 from contactlog import __version__
-from contactlog.config import apply_overrides
 from contactlog.estimators.params import params_from_config
 from contactlog.io.writers import write_log
-from contactlog.pipeline import (
-    PreparedLog,
-    evaluate_estimates,
-    prepare_log,
-    reconstruction_notes,
-    run_estimators,
-)
-from contactlog.report.json import build_report
+from contactlog.pipeline import PreparedLog, analyze_prepared, prepare_log
 from contactlog.report.model import Report
+from contactlog.report.outputs import build_analysis_report
 from contactlog.report.tables import TableSource, comparison_table, to_markdown
 from contactlog.sim import SimConfig, parse_added_mass, simulate
 from contactlog.tune import DEFAULT_GRIDS, OBJECTIVE, TuneResult, tune
@@ -53,19 +46,8 @@ LOGS = {
 def _report(prepared: PreparedLog, column: str, label: str | None, overrides: list[str],
             names: tuple[str, ...]) -> TableSource:
     """Run `names` with `overrides` on one log and wrap the report for the table."""
-    run = prepared
-    if overrides:
-        run = dataclasses.replace(prepared, config=apply_overrides(prepared.config, overrides))
-    estimates, notes = run_estimators(run, names)
-    truth, tp, ep, evaluations = evaluate_estimates(run, estimates)
-    rec = run.recording
-    report: Report = build_report(
-        log_path=run.path, duration_s=rec.duration, rate_hz=rec.rate, steps=rec.steps,
-        wall_s=run.prepare_s, estimates=estimates, evaluations=evaluations, truth=truth,
-        truth_params=tp, eval_params=ep, config=run.config.model_dump(mode="json"),
-        notes=[*notes, *reconstruction_notes(run.state)], label=label,
-    )
-    return TableSource(report=report, column=column)
+    analysis = analyze_prepared(prepared, names, overrides)
+    return TableSource(report=build_analysis_report(analysis, label), column=column)
 
 
 def _overrides(result: TuneResult) -> list[str]:

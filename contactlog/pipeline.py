@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -26,6 +27,7 @@ __all__ = [
     "Analysis",
     "PreparedLog",
     "analyze_log",
+    "analyze_prepared",
     "evaluate_estimates",
     "prepare_log",
     "reconstruction_notes",
@@ -147,6 +149,44 @@ def evaluate_estimates(
     return truth, truth_params, eval_params, evaluations
 
 
+def _check_names(estimators: Sequence[str]) -> None:
+    """UsageError for an estimator name that is not registered."""
+    for name in estimators:
+        if name not in ESTIMATORS:
+            msg = f"--estimator {name!r}: unknown; valid names: {', '.join(ESTIMATORS)}"
+            raise UsageError(msg)
+
+
+def analyze_prepared(
+    prepared: PreparedLog,
+    estimators: Sequence[str] = DEFAULT_ESTIMATORS,
+    overrides: Sequence[str] = (),
+    *,
+    progress: Progress = _noop,
+) -> Analysis:
+    """Estimate and evaluate on an already prepared log; `overrides` change only the
+    estimator and ground-truth parts (the state is not reconstructed again)."""
+    began = time.perf_counter()
+    _check_names(estimators)
+    if overrides:
+        prepared = dataclasses.replace(
+            prepared, config=apply_overrides(prepared.config, list(overrides))
+        )
+    estimates, notes = run_estimators(prepared, estimators, progress=progress)
+    progress("evaluating")
+    truth, truth_params, eval_params, evaluations = evaluate_estimates(prepared, estimates)
+    return Analysis(
+        prepared=prepared,
+        estimates=estimates,
+        truth=truth,
+        truth_params=truth_params,
+        eval_params=eval_params,
+        evaluations=evaluations,
+        notes=(*notes, *reconstruction_notes(prepared.state)),
+        wall_s=prepared.prepare_s + time.perf_counter() - began,
+    )
+
+
 def analyze_log(
     path: Path | str,
     config: Config | None = None,
@@ -158,23 +198,6 @@ def analyze_log(
     progress: Progress = _noop,
 ) -> Analysis:
     """The whole analysis of one log, as `contactlog analyze` runs it."""
-    began = time.perf_counter()
-    for name in estimators:
-        if name not in ESTIMATORS:
-            msg = f"--estimator {name!r}: unknown; valid names: {', '.join(ESTIMATORS)}"
-            raise UsageError(msg)
+    _check_names(estimators)
     prepared = prepare_log(path, config, overrides, start=start, end=end, progress=progress)
-    estimates, notes = run_estimators(prepared, estimators, progress=progress)
-    progress("evaluating")
-    truth, truth_params, eval_params, evaluations = evaluate_estimates(prepared, estimates)
-    notes_all = [*notes, *reconstruction_notes(prepared.state)]
-    return Analysis(
-        prepared=prepared,
-        estimates=estimates,
-        truth=truth,
-        truth_params=truth_params,
-        eval_params=eval_params,
-        evaluations=evaluations,
-        notes=tuple(notes_all),
-        wall_s=time.perf_counter() - began,
-    )
+    return analyze_prepared(prepared, estimators, progress=progress)

@@ -17,7 +17,7 @@ from typing import Any
 import yaml
 
 from contactlog.errors import DataError, UsageError
-from contactlog.estimators.params import params_from_config
+from contactlog.estimators.params import deep_merge, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, run_estimator
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate
 from contactlog.groundtruth import GroundTruthParams, ground_truth
@@ -117,16 +117,6 @@ def _nested(values: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for key, value in top.items():
-        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = _merge(out[key], value)
-        else:
-            out[key] = value
-    return out
-
-
 def tune(
     logs: Sequence[PreparedLog],
     estimator: str,
@@ -155,7 +145,7 @@ def tune(
         evaluations: list[Evaluation] = []
         for prepared, labels, eval_params in labelled:
             section = dict(prepared.config.estimators)
-            section[estimator] = _merge(section.get(estimator) or {}, _nested(values))
+            section[estimator] = deep_merge(section.get(estimator) or {}, _nested(values))
             params = params_from_config(estimator, section)
             estimate = run_estimator(
                 estimator, prepared.robot, prepared.terms, prepared.state, params

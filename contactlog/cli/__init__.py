@@ -8,9 +8,9 @@ import typer
 
 from contactlog import __version__
 from contactlog.cli._common import configure_logging
-from contactlog.cli.inspect import inspect_log
 from contactlog.cli.analyze import analyze
 from contactlog.cli.compare import compare
+from contactlog.cli.inspect import inspect_log
 from contactlog.cli.robots import robots
 from contactlog.cli.simulate import simulate
 from contactlog.cli.tune import tune_command

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -10,18 +9,13 @@ import typer
 
 from contactlog.cli._common import echo, guarded
 from contactlog.cli.analyze import progress_printer
-from contactlog.config import apply_overrides, load_config
+from contactlog.config import load_config
 from contactlog.errors import UsageError
-from contactlog.pipeline import (
-    DEFAULT_ESTIMATORS,
-    evaluate_estimates,
-    prepare_log,
-    reconstruction_notes,
-    run_estimators,
-)
+from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_prepared, prepare_log
 from contactlog.report.atomic import atomic_write_text
-from contactlog.report.json import build_report, load_report
+from contactlog.report.json import load_report
 from contactlog.report.model import Report
+from contactlog.report.outputs import build_analysis_report
 from contactlog.report.tables import TableSource, comparison_table, to_csv, to_latex, to_markdown
 
 __all__ = ["compare", "parse_variant"]
@@ -109,31 +103,8 @@ def compare(
             raise UsageError(msg)
         prepared = prepare_log(item, cfg, set_ or (), progress=show)
         for label, overrides in variants:
-            run = prepared
-            if overrides:
-                run = dataclasses.replace(
-                    prepared, config=apply_overrides(prepared.config, overrides)
-                )
-            estimates, notes = run_estimators(run, names, progress=show)
-            truth, truth_params, eval_params, evaluations = evaluate_estimates(run, estimates)
-            rec = run.recording
-            sources.append(
-                build_report(
-                    log_path=item,
-                    duration_s=rec.duration,
-                    rate_hz=rec.rate,
-                    steps=rec.steps,
-                    wall_s=run.prepare_s,
-                    estimates=estimates,
-                    evaluations=evaluations,
-                    truth=truth,
-                    truth_params=truth_params,
-                    eval_params=eval_params,
-                    config=run.config.model_dump(mode="json"),
-                    notes=[*notes, *reconstruction_notes(run.state)],
-                    label=label,
-                )
-            )
+            analysis = analyze_prepared(prepared, names, overrides, progress=show)
+            sources.append(build_analysis_report(analysis, label))
     table = comparison_table(sources, metric=metric)  # type: ignore[arg-type]
     render = {"md": to_markdown, "csv": to_csv, "latex": to_latex}
     echo(render[fmt](table).rstrip("\n"))

@@ -20,6 +20,7 @@ __all__ = [
     "ProbParams",
     "Profile",
     "TerrainParams",
+    "deep_merge",
     "estimator_params",
     "flatten_params",
     "params_from_config",
@@ -248,12 +249,12 @@ _REAL: dict[str, dict[str, Any]] = {
 }
 
 
-def _merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
+def deep_merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
     """`top` over `base`, recursing into nested mappings."""
     out = dict(base)
     for key, value in top.items():
         if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
-            out[key] = _merge(out[key], value)
+            out[key] = deep_merge(out[key], value)
         else:
             out[key] = value
     return out
@@ -271,7 +272,7 @@ def estimator_params(
         msg = f"unknown parameter profile {profile!r}; valid profiles: {', '.join(PROFILES)}"
         raise ConfigError(msg)
     data = dict(_REAL.get(name, {})) if profile == "real" else {}
-    data = _merge(data, dict(mapping or {}))
+    data = deep_merge(data, dict(mapping or {}))
     try:
         params = cls.model_validate(data)
     except ValidationError as err:

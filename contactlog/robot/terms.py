@@ -155,8 +155,8 @@ def compute_terms(
                 c_t[...] = v_t @ C_buf
         n = stop - start
         _feet_from_world_jacobians(
-            J6[:n], dJ6[:n], p_f[start:stop], vc[start:stop], supports,
-            J_f[start:stop], dJv_f[start:stop], v_f[start:stop],
+            J6=J6[:n], dJ6=dJ6[:n], p_f=p_f[start:stop], v=vc[start:stop], supports=supports,
+            J_f=J_f[start:stop], dJv_f=dJv_f[start:stop], v_f=v_f[start:stop],
         )
     # crba fills the upper triangle only in some pinocchio versions: mirror it.
     iu = np.triu_indices(nv, 1)
@@ -217,6 +217,7 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def _feet_from_world_jacobians(
+    *,
     J6: FloatArray,
     dJ6: FloatArray,
     p_f: FloatArray,

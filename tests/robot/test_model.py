@@ -13,14 +13,17 @@ from contactlog.robot import PRESETS, RobotSpec, load_robot
 ARM_URDF = """<?xml version="1.0"?>
 <robot name="arm">
   <link name="base"/>
-  <link name="l1"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
-  <link name="l2"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
   <link name="tip"/>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
     <limit lower="-3" upper="3" effort="10" velocity="10"/></joint>
   <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0 0 0.3"/>
     <axis xyz="0 1 0"/><limit lower="-3" upper="3" effort="10" velocity="10"/></joint>
-  <joint name="tip_fixed" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0 0 0.3"/></joint>
+  <joint name="tip_fixed" type="fixed"><parent link="l2"/><child link="tip"/>
+    <origin xyz="0 0 0.3"/></joint>
 </robot>
 """
 
@@ -80,7 +83,7 @@ def test_unknown_preset_lists_the_valid_ones() -> None:
 
 
 def test_missing_urdf_names_the_path(tmp_path: Path) -> None:
-    with pytest.raises(RobotModelError, match="nope.urdf: URDF file not found"):
+    with pytest.raises(RobotModelError, match=r"nope\.urdf: URDF file not found"):
         load_robot(RobotSpec(urdf=tmp_path / "nope.urdf", feet=("foot",)))
 
 
