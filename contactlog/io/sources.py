@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import logging
+import os
 import struct
+import sys
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -78,6 +80,23 @@ def _sort_rows(cols: dict[str, Column]) -> dict[str, Column]:
     return out
 
 
+def _rerun_chunk() -> Any:
+    """`rerun.chunk`, imported with rerun's Rust log at `error` unless asked otherwise.
+
+    rerun logs its own multi-line warnings for a truncated file; contactlog already says it in
+    one line. RUST_LOG set by the user, or contactlog's debug level, keeps rerun's output.
+    """
+    if (
+        "rerun_bindings" not in sys.modules
+        and "RUST_LOG" not in os.environ
+        and log.getEffectiveLevel() > logging.DEBUG
+    ):
+        os.environ["RUST_LOG"] = "error"
+    import rerun.chunk as rrc
+
+    return rrc
+
+
 class McapSource(LogSource):
     """MCAP files read with `rerun.chunk.McapReader` (ros2_reflection decoder, Arrow columns)."""
 
@@ -93,7 +112,7 @@ class McapSource(LogSource):
             self._open_info(file)
 
     def _reader(self, file: Path, decoders: list[str], topics: list[str] | None = None) -> Any:
-        import rerun.chunk as rrc
+        rrc = _rerun_chunk()
 
         include = [_anchored(t) for t in topics] if topics is not None else None
         return rrc.McapReader(
@@ -121,7 +140,7 @@ class McapSource(LogSource):
                     ch.topic, schema.name if schema is not None else "?", count
                 )
             return
-        import rerun.chunk as rrc
+        rrc = _rerun_chunk()
 
         try:
             info = rrc.McapReader(file).info()
