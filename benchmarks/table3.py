@@ -123,6 +123,9 @@ def main() -> None:
         *_tune_lines("trotting", tuned["trotting"]),
         f"- GM grid: {grid}; tuning objective: {OBJECTIVE}.",
         "",
+        "What these numbers mean, and where they differ from the paper: "
+        "docs/results-discussion.md.",
+        "",
         "## The paper's numbers (ANYmal hardware), for reference",
         "",
         PAPER,
