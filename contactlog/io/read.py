@@ -259,6 +259,11 @@ def read_recording(
     imu = _first(series, "imu")
     imu_samples = None
     if imu is not None:
+        if float(np.nanmedian(np.linalg.norm(imu.values["orientation"], axis=1))) < 0.5:
+            warnings.append(
+                f"{imu.topic}: the IMU gives no orientation (zero quaternions, REP 145); the "
+                "base orientation must come from odometry, pose or tf"
+            )
         iv = aligned(imu, quats=("orientation",))
         imu_samples = ImuSamples(
             iv["orientation"], iv["angular_velocity"], iv["linear_acceleration"]

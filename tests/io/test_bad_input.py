@@ -217,3 +217,14 @@ def test_no_config_and_bad_time_range(tmp_path: Path) -> None:
     with pytest.raises(UsageError) as err2:
         read_recording(_log(tmp_path), start=10.0)
     assert "--start" in _one_line(err2)
+
+
+def test_imu_without_orientation_is_reported(tmp_path: Path) -> None:
+    ts = make_typestore()
+    msgs = list(synthetic_messages(SIG, ts))
+    for m in msgs:
+        if m.topic == "/imu":
+            q = m.msg.orientation
+            q.x = q.y = q.z = q.w = 0.0
+    rec = read_recording(_log(tmp_path, msgs))
+    assert any("gives no orientation" in w for w in rec.warnings)
