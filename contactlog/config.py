@@ -29,6 +29,7 @@ __all__ = [
     "config_to_yaml",
     "load_config",
     "parse_config",
+    "parse_config_text",
     "write_schema",
 ]
 
