@@ -32,13 +32,18 @@ def main() -> None:
     for i in range(1, n):
         q[i] = pin.integrate(robot.model, q[i - 1], v[i - 1] * dt)
     print(f"{args.preset}: nq {robot.nq}, nv {robot.nv}, {len(robot.legs)} feet, {n} steps")
-    compute_terms(robot, q[:1000], v[:1000], t=t[:1000])  # warm-up
-    for exact in (False, True):
+    compute_terms(robot, q[:1000], v[:1000], t=t[:1000])  # imports and caches
+    runs = (
+        ("default, cold (first touch of ~5 kB/step of output)", False),
+        ("default, warm (memory reused)", False),
+        ("exact C^T v (computeCoriolisMatrix), warm", True),
+    )
+    for label, exact in runs:
         start = time.perf_counter()
-        compute_terms(robot, q, v, t=t, exact_coriolis=exact)
+        terms = compute_terms(robot, q, v, t=t, exact_coriolis=exact)
         wall = time.perf_counter() - start
-        label = "exact C^T v (computeCoriolisMatrix)" if exact else "default (Mdot v by difference)"
-        print(f"  {label:40s} {wall / n * 1e6:6.2f} us/step  ({wall:.2f} s)")
+        print(f"  {label:52s} {wall / n * 1e6:6.2f} us/step  ({wall:.2f} s)")
+        del terms
 
 
 if __name__ == "__main__":
