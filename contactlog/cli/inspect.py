@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from contactlog.cli._common import echo, guarded
+from contactlog.cli._common import echo, guarded, print_table
 from contactlog.errors import UsageError
 from contactlog.io.summary import LogSummary, starter_config, summarize_log
 
@@ -22,12 +21,6 @@ def _stamp(ns: int) -> str:
     if ns < 10**15:  # before 1970-01-12: a clock that starts near zero
         return f"{ns / 1e9:.6f} s"
     return datetime.fromtimestamp(ns / 1e9, tz=UTC).isoformat(timespec="milliseconds")
-
-
-def _table(rows: Sequence[tuple[str, ...]]) -> None:
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    for row in rows:
-        echo("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)).rstrip())
 
 
 def _print(summary: LogSummary) -> None:
@@ -57,7 +50,7 @@ def _print(summary: LogSummary) -> None:
                 f"{s.max_gap_s:.4f}",
             )
         )
-    _table(rows)
+    print_table(rows)
     for s in summary.topics:
         if s.gaps:
             echo(
