@@ -86,10 +86,10 @@ def compute_terms(
 ) -> RigidBodyTerms:
     """One pass of pinocchio over all steps of `q (T x nq)`, `v (T x nv)` and optionally `a`.
 
-    Per step it calls `crba`, `nonLinearEffects`, `computeGeneralizedGravity`,
-    `computeJointJacobiansTimeVariation` and `updateFramePlacements`, copying from
-    pinocchio's own buffers; foot Jacobians and drifts follow in bulk from the world
-    joint Jacobians. `C^T v` is exact with `exact_coriolis` (one more
+    `h` and `g` come from pinocchio's batched `rneaInParallel` (one thread) per chunk of
+    steps; per step it calls `crba`, `computeJointJacobiansTimeVariation` and
+    `updateFramePlacements`, copying from pinocchio's own buffers; foot Jacobians and
+    drifts follow in bulk from the world joint Jacobians. `C^T v` is exact with `exact_coriolis` (one more
     `computeCoriolisMatrix` per step); otherwise it is `Mdot v - C v` with `Mdot` the
     causal backward difference of `M` over the log's time stamps `t` (needed then).
     """
@@ -108,7 +108,7 @@ def compute_terms(
     pin.computeCoriolisMatrix(model, data, q0, v0)
     pin.updateFramePlacements(model, data)
     # Views into pinocchio's buffers: read once per step without new Python objects.
-    M_buf, h_buf, g_buf, J_buf, dJ_buf, C_buf = data.M, data.nle, data.g, data.J, data.dJ, data.C
+    M_buf, J_buf, dJ_buf, C_buf = data.M, data.J, data.dJ, data.C
     foot_buf = [data.oMf[leg.frame_id].translation for leg in robot.legs]
     supports = _support_masks(robot)
 
@@ -123,7 +123,7 @@ def compute_terms(
     J6 = np.empty((_CHUNK, 6, nv))
     dJ6 = np.empty((_CHUNK, 6, nv))
 
-    crba, nle, grav = pin.crba, pin.nonLinearEffects, pin.computeGeneralizedGravity
+    crba = pin.crba
     jac_dot, frames, coriolis = (
         pin.computeJointJacobiansTimeVariation,
         pin.updateFramePlacements,
@@ -131,21 +131,28 @@ def compute_terms(
     )
     qc = np.ascontiguousarray(q, dtype=np.float64)
     vc = np.ascontiguousarray(v, dtype=np.float64)
+    pool = pin.ModelPool(model, 1)
+    zeros = np.zeros((nv, _CHUNK), order="F")
+    out = np.empty((nv, _CHUNK), order="F")
     for start in range(0, T, _CHUNK):
         stop = min(start + _CHUNK, T)
+        n = stop - start
+        # h = rnea(q, v, 0) and g = rnea(q, 0, 0), batched in C++ (one thread).
+        q_cols = np.asfortranarray(qc[start:stop].T)
+        pin.rneaInParallel(1, pool, q_cols, np.asfortranarray(vc[start:stop].T),
+                           zeros[:, :n], out[:, :n])
+        h[start:stop] = out[:, :n].T
+        pin.rneaInParallel(1, pool, q_cols, zeros[:, :n], zeros[:, :n], out[:, :n])
+        g[start:stop] = out[:, :n].T
         rows = zip(
-            qc[start:stop], vc[start:stop], M[start:stop], h[start:stop], g[start:stop],
+            qc[start:stop], vc[start:stop], M[start:stop],
             J6, dJ6, p_f[start:stop], CTv[start:stop], strict=False,
         )
-        for q_t, v_t, M_t, h_t, g_t, J_t, dJ_t, p_t, c_t in rows:
+        for q_t, v_t, M_t, J_t, dJ_t, p_t, c_t in rows:
             crba(model, data, q_t)
-            nle(model, data, q_t, v_t)
-            grav(model, data, q_t)
             jac_dot(model, data, q_t, v_t)
             frames(model, data)
             M_t[...] = M_buf
-            h_t[...] = h_buf
-            g_t[...] = g_buf
             J_t[...] = J_buf
             dJ_t[...] = dJ_buf
             for k in range(F):
@@ -153,7 +160,6 @@ def compute_terms(
             if exact_coriolis:
                 coriolis(model, data, q_t, v_t)
                 c_t[...] = v_t @ C_buf
-        n = stop - start
         _feet_from_world_jacobians(
             J6=J6[:n], dJ6=dJ6[:n], p_f=p_f[start:stop], v=vc[start:stop], supports=supports,
             J_f=J_f[start:stop], dJv_f=dJv_f[start:stop], v_f=v_f[start:stop],
