@@ -53,13 +53,13 @@ def _global(
     configure_logging(verbose, quiet, debug)
 
 
-app.command("analyze")(analyze)
-app.command("robots")(robots)
-app.command("inspect")(inspect_log)
 app.command("simulate")(simulate)
-app.command("view")(view)
+app.command("inspect")(inspect_log)
+app.command("analyze")(analyze)
 app.command("compare")(compare)
 app.command("tune")(tune_command)
+app.command("view")(view)
+app.command("robots")(robots)
 
 
 def main() -> None:
