@@ -199,5 +199,11 @@ def analyze_log(
 ) -> Analysis:
     """The whole analysis of one log, as `contactlog analyze` runs it."""
     _check_names(estimators)
-    prepared = prepare_log(path, config, overrides, start=start, end=end, progress=progress)
+    cfg = resolve_config(Path(path), config)
+    if overrides:
+        cfg = apply_overrides(cfg, list(overrides))
+    for name in estimators:  # parameter errors before the log is read, not after
+        params_from_config(name, cfg.estimators)
+    GroundTruthParams.from_config(cfg.ground_truth)
+    prepared = prepare_log(path, cfg, start=start, end=end, progress=progress)
     return analyze_prepared(prepared, estimators, progress=progress)

@@ -54,7 +54,7 @@ def analyze(
     set_: Annotated[
         list[str] | None,
         typer.Option(
-            "--set", help="Override a configuration key, e.g. --set estimators.gm.threshold=40."
+            "--set", help="Override a configuration key, e.g. --set estimators.gm.threshold_on=40."
         ),
     ] = None,
     start: Annotated[
@@ -71,6 +71,9 @@ def analyze(
 
     if rerun is not None and rerun.suffix != ".rrd":
         msg = f"--rerun {rerun}: the recording file must end in .rrd"
+        raise UsageError(msg)
+    if rerun is not None and not rerun.resolve().parent.is_dir():
+        msg = f"--rerun {rerun}: the folder {rerun.parent} does not exist; create it first"
         raise UsageError(msg)
     if not log_path.exists():
         msg = f"{log_path}: no such log file or folder"

@@ -6,7 +6,7 @@ import contextlib
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from pathlib import Path
 
 from contactlog.errors import DataError, UsageError
@@ -58,19 +58,42 @@ def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def _check_replaceable(target: Path, owned: Collection[str]) -> None:
+    """UsageError unless the existing directory `target` holds only entries named in `owned`."""
+    resolved = target.resolve()
+    cwd = Path.cwd().resolve()
+    if resolved == cwd or resolved in cwd.parents:
+        raise UsageError(
+            f"{target}: is the current directory or one of its parents; choose a new --out"
+        )
+    foreign = sorted(p.name for p in target.iterdir() if p.name not in owned)
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (" ..." if len(foreign) > 3 else "")
+        raise UsageError(
+            f"{target}: exists and holds files that are not contactlog output ({shown}); "
+            "nothing was changed; choose another --out"
+        )
+
+
 @contextlib.contextmanager
-def atomic_output_dir(path: str | Path, *, overwrite: bool = True) -> Iterator[Path]:
+def atomic_output_dir(
+    path: str | Path, *, overwrite: bool = True, owned: Collection[str] = ()
+) -> Iterator[Path]:
     """Yield an empty temporary directory that replaces `path` as a whole if the block succeeds.
 
-    An existing `path` is never mixed with new files: with `overwrite` it is swapped out and
-    deleted after the new one is in place; without it a UsageError is raised before any work.
-    On failure the temporary directory is removed and `path` is left as it was.
+    An existing `path` is never mixed with new files. With `overwrite` it is swapped out and
+    deleted after the new one is in place, but only if it is empty or holds nothing but
+    entries named in `owned` (what an earlier run wrote); anything else, the current
+    directory or a parent of it, is a UsageError raised before any work. On failure the
+    temporary directory is removed and `path` is left as it was.
     """
     target = Path(path)
     if target.exists() and not target.is_dir():
         raise UsageError(f"{target}: exists and is not a directory; choose another --out")
     if target.exists() and not overwrite:
         raise UsageError(f"{target}: output directory exists; remove it or choose another --out")
+    if target.exists():
+        _check_replaceable(target, owned)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
@@ -81,19 +104,25 @@ def atomic_output_dir(path: str | Path, *, overwrite: bool = True) -> Iterator[P
     try:
         yield tmp
         os.chmod(tmp, 0o777 & ~_umask())
-    except BaseException:
+        old: Path | None = None
+        if target.exists():
+            old = Path(
+                tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent)
+            )
+            old.rmdir()
+            os.replace(target, old)
+        try:
+            os.replace(tmp, target)
+        except OSError:
+            if old is not None:
+                os.replace(old, target)
+            raise
+    except OSError as err:
         shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old: Path | None = None
-    if target.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".old", dir=target.parent))
-        old.rmdir()
-        os.replace(target, old)
-    try:
-        os.replace(tmp, target)
-    except OSError:
-        if old is not None:
-            os.replace(old, target)
+        raise DataError(
+            f"{target}: cannot replace it ({err.strerror}); choose another --out"
+        ) from None
+    except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     if old is not None:

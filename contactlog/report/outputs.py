@@ -13,7 +13,16 @@ from contactlog.report.json import build_report, write_report
 from contactlog.report.markdown import write_markdown
 from contactlog.report.model import Report
 
-__all__ = ["AnalysisOutputs", "build_analysis_report", "default_out_dir", "write_analysis"]
+__all__ = [
+    "OUTPUT_NAMES",
+    "AnalysisOutputs",
+    "build_analysis_report",
+    "default_out_dir",
+    "write_analysis",
+]
+
+OUTPUT_NAMES = frozenset({"report.json", "report.md", "events.csv", "estimates.parquet", "figures"})
+"""What `write_analysis` puts in its directory: an existing one holding only these is replaced."""
 
 
 @dataclass(frozen=True)
@@ -67,7 +76,7 @@ def write_analysis(
 
     report = build_analysis_report(analysis, label)
     labels = analysis.truth.default if analysis.truth is not None else None
-    with atomic_output_dir(out_dir) as tmp:
+    with atomic_output_dir(out_dir, owned=OUTPUT_NAMES) as tmp:
         write_report(tmp / "report.json", report)
         write_markdown(tmp / "report.md", report)
         write_events_csv(tmp / "events.csv", analysis.estimates, analysis.evaluations)

@@ -89,9 +89,10 @@ def compute_terms(
     `h` and `g` come from pinocchio's batched `rneaInParallel` (one thread) per chunk of
     steps; per step it calls `crba`, `computeJointJacobiansTimeVariation` and
     `updateFramePlacements`, copying from pinocchio's own buffers; foot Jacobians and
-    drifts follow in bulk from the world joint Jacobians. `C^T v` is exact with `exact_coriolis` (one more
-    `computeCoriolisMatrix` per step); otherwise it is `Mdot v - C v` with `Mdot` the
-    causal backward difference of `M` over the log's time stamps `t` (needed then).
+    drifts follow in bulk from the world joint Jacobians. `C^T v` is exact with
+    `exact_coriolis` (one more `computeCoriolisMatrix` per step); otherwise it is
+    `Mdot v - C v` with `Mdot` the causal backward difference of `M` over the log's time
+    stamps `t` (needed then).
     """
     model = robot.model
     T = _check_shapes(robot, q, v, a)

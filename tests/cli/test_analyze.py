@@ -20,9 +20,7 @@ SCHEMA = Path(__file__).resolve().parents[2] / "schemas" / "report.schema.json"
 def analysed(trot_log: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("out") / "trot"
     rrd = out.parent / "trot.rrd"
-    result = runner.invoke(
-        app, ["analyze", str(trot_log), "--out", str(out), "--rerun", str(rrd)]
-    )
+    result = runner.invoke(app, ["analyze", str(trot_log), "--out", str(out), "--rerun", str(rrd)])
     assert result.exit_code == 0, result.output
     assert "prob" in result.output and "gm" in result.output
     assert "touch-down ms" in result.output
@@ -91,9 +89,7 @@ def test_missing_log_is_one_line(tmp_path: Path) -> None:
     assert result.output.strip() == f"error: {tmp_path / 'none.mcap'}: no such log file or folder"
 
 
-def test_failed_run_leaves_the_earlier_output_untouched(
-    analysed: Path, trot_log: Path
-) -> None:
+def test_failed_run_leaves_the_earlier_output_untouched(analysed: Path, trot_log: Path) -> None:
     before = (analysed / "report.json").read_bytes()
     result = runner.invoke(
         app, ["analyze", str(trot_log), "--out", str(analysed), "--set", "clock=nonsense"]
@@ -106,8 +102,17 @@ def test_without_ground_truth_it_still_writes_estimates(trot_log: Path, tmp_path
     out = tmp_path / "nogt"
     result = runner.invoke(
         app,
-        ["analyze", str(trot_log), "--out", str(out), "--no-figures",
-         "--set", "topics.foot_forces={}", "--set", "topics.contact_truth=null"],
+        [
+            "analyze",
+            str(trot_log),
+            "--out",
+            str(out),
+            "--no-figures",
+            "--set",
+            "topics.foot_forces={}",
+            "--set",
+            "topics.contact_truth=null",
+        ],
     )
     assert result.exit_code == 0, result.output
     assert "no evaluation" in result.output.lower()
@@ -127,3 +132,29 @@ def test_same_log_gives_the_same_report_bytes(trot_log: Path, tmp_path: Path) ->
         data.pop("timing")
         reports.append(json.dumps(data, sort_keys=True))
     assert reports[0] == reports[1]
+
+
+def test_out_onto_a_folder_with_other_files_changes_nothing(trot_log: Path, tmp_path: Path) -> None:
+    victim = tmp_path / "victim"
+    (victim / "mydata").mkdir(parents=True)
+    (victim / "mydata" / "thesis.tex").write_text("years of work")
+    log_copy = victim / "trot.mcap"
+    log_copy.write_bytes(trot_log.read_bytes())
+    result = runner.invoke(app, ["analyze", str(log_copy), "--out", str(victim), "--no-figures"])
+    assert result.exit_code == 2
+    assert "not contactlog output" in result.output
+    assert (victim / "mydata" / "thesis.tex").read_text() == "years of work"
+    assert log_copy.read_bytes() == trot_log.read_bytes()
+
+
+def test_rerun_into_a_missing_folder_fails_before_any_output(
+    trot_log: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "o"
+    result = runner.invoke(
+        app,
+        ["analyze", str(trot_log), "--out", str(out), "--rerun", str(tmp_path / "no" / "x.rrd")],
+    )
+    assert result.exit_code == 2
+    assert "does not exist" in result.output
+    assert not out.exists()
