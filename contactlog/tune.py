@@ -2,8 +2,10 @@
 
 Objective, in order: the fewest false contacts in the air (failures; zero wins), then the
 fewest labelled touch-downs with no estimated edge (an estimate stuck in contact through a
-swing makes no edge and would otherwise look fast), then the lowest mean touch-down delay,
-then the fewest missed contacts, then the highest F1.
+swing makes no edge and would otherwise look fast), then the lowest mean absolute
+touch-down delay (detections up to the window before a label are matched, so a signed mean
+would reward firing early and let early and late cancel), then the fewest missed contacts,
+then the highest F1.
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ __all__ = [
 
 OBJECTIVE = (
     "zero failures first, then the fewest unmatched touch-downs, then the lowest mean "
-    "touch-down delay, then the fewest missed contacts, then the highest F1 (all summed or "
-    "pooled over the logs)"
+    "absolute touch-down delay, then the fewest missed contacts, then the highest F1 (all "
+    "summed or pooled over the logs)"
 )
 
 DEFAULT_GRIDS: dict[str, dict[str, list[Any]]] = {
@@ -63,10 +65,16 @@ class Trial:
     touchdown_matched: int
     touchdown_labelled: int
     f1: float | None
+    touchdown_mean_abs_ms: float | None = None
+    """Mean of |delay| over matched touch-downs; the objective's delay (defaults to |mean|)."""
 
     def key(self) -> tuple[float, float, float, float, float]:
         """Sort key of the objective (smaller is better)."""
-        delay = math.inf if self.touchdown_mean_ms is None else self.touchdown_mean_ms
+        delay = self.touchdown_mean_abs_ms
+        if delay is None and self.touchdown_mean_ms is not None:
+            delay = abs(self.touchdown_mean_ms)
+        if delay is None:
+            delay = math.inf
         f1 = -1.0 if self.f1 is None else self.f1
         unmatched = self.touchdown_labelled - self.touchdown_matched
         return (float(self.failures), float(unmatched), delay, float(self.missed), -f1)
@@ -173,6 +181,12 @@ def _score(values: Mapping[str, Any], evaluations: Sequence[Evaluation]) -> Tria
         if e.touchdown.delay_ms.mean is not None
     )
     f1s = [e.samples.f1 for e in evaluations if e.samples.f1 is not None]
+    abs_delays = [
+        abs(m.delay_ms)
+        for e in evaluations
+        for m in e.events
+        if m.kind == "touchdown" and m.delay_ms is not None
+    ]
     return Trial(
         values=dict(values),
         failures=failures,
@@ -181,6 +195,7 @@ def _score(values: Mapping[str, Any], evaluations: Sequence[Evaluation]) -> Tria
         touchdown_matched=matched,
         touchdown_labelled=labelled,
         f1=sum(f1s) / len(f1s) if f1s else None,
+        touchdown_mean_abs_ms=sum(abs_delays) / len(abs_delays) if abs_delays else None,
     )
 
 

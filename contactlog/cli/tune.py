@@ -51,7 +51,7 @@ def tune_command(
     prepared = [prepare_log(p, cfg, set_ or (), progress=show) for p in logs]
     result = tune(prepared, estimator, values, progress=show)
     keys = list(values)
-    rows = [[*keys, "failures", "td mean ms", "matched", "missed", "F1"]]
+    rows = [[*keys, "failures", "td mean ms", "td mean |ms|", "matched", "missed", "F1"]]
     for trial in result.trials[:top]:
         delay = trial.touchdown_mean_ms
         rows.append(
@@ -59,6 +59,7 @@ def tune_command(
                 *(str(trial.values[k]) for k in keys),
                 str(trial.failures),
                 "-" if delay is None else f"{delay:.2f}",
+            "-" if trial.touchdown_mean_abs_ms is None else f"{trial.touchdown_mean_abs_ms:.2f}",
                 f"{trial.touchdown_matched}/{trial.touchdown_labelled}",
                 str(trial.missed),
                 "-" if trial.f1 is None else f"{trial.f1:.3f}",

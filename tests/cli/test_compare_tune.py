@@ -124,3 +124,9 @@ def test_objective_ranks_unmatched_touchdowns_before_delay() -> None:
     stuck = Trial({}, 0, 0, 1.0, 6, 10, 0.9)
     slower = Trial({}, 0, 0, 20.0, 10, 10, 0.9)
     assert sorted([stuck, slower], key=Trial.key) == [slower, stuck]
+
+
+def test_objective_does_not_reward_firing_early() -> None:
+    early = Trial({}, 0, 0, -20.0, 10, 10, 0.9, touchdown_mean_abs_ms=20.0)
+    prompt = Trial({}, 0, 0, 2.0, 10, 10, 0.9, touchdown_mean_abs_ms=2.5)
+    assert sorted([early, prompt], key=Trial.key) == [prompt, early]
