@@ -279,7 +279,9 @@ def sample_scores(
 
 
 def _edges(c: BoolArray) -> tuple[IntArray, IntArray]:
-    rise = (np.flatnonzero(c[1:] & ~c[:-1]) + 1).astype(np.int64)
+    """Rising and falling edge indices; an estimate in contact at sample 0 rises at 0."""
+    before = np.concatenate(([False], c[:-1]))
+    rise = np.flatnonzero(c & ~before).astype(np.int64)
     fall = (np.flatnonzero(~c[1:] & c[:-1]) + 1).astype(np.int64)
     return rise, fall
 
@@ -339,7 +341,7 @@ def _evaluate_foot(
         next_a = int(starts[j + 1]) if j + 1 < starts.size else n
         if a > 0 and valid[a]:
             td_labelled += 1
-            lo = max(prev_b + 1 if j > 0 else 1, int(np.searchsorted(t, t[a] - before - 1e-12)))
+            lo = max(prev_b, int(np.searchsorted(t, t[a] - before - 1e-12)))
             hi = b if after is None else min(b, int(np.searchsorted(t, t[a] + after + 1e-12)))
             r = _first_lasting(rise, lo, hi, fall, a)
             if r is not None:

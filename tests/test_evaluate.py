@@ -299,7 +299,8 @@ def test_invariants_on_random_sequences(
         if scores.count:
             assert scores.delay_ms.min is not None
             assert scores.delay_ms.min >= -50.0 - 1e-9
-    rises_in_air = int(np.count_nonzero(c[1:] & ~c[:-1] & ~y[1:]))
+    before = np.concatenate(([False], c[:-1]))  # contact at sample 0 is a rise at 0
+    rises_in_air = int(np.count_nonzero(c & ~before & ~y))
     assert ev.failures <= rises_in_air
     assert ev.missed <= ev.stance_phases
     assert ev.samples.count == n
@@ -312,3 +313,26 @@ def test_invariants_on_random_sequences(
     )
     assert same.samples.accuracy == 1.0
     assert same.touchdown.delay_ms.max in (None, 0.0)
+
+
+def test_contact_at_the_first_sample_in_an_air_phase_is_a_failure() -> None:
+    truth = np.zeros(100, dtype=bool)
+    truth[20:30] = True
+    est = np.zeros(100, dtype=bool)
+    est[:5] = True  # in contact from sample 0, while the label says air
+    est[20:30] = True
+    ev = evaluate(_estimate(est), _labels(truth))
+    assert ev.failures == 1
+    assert ev.failure_events[0].index == 0
+    assert ev.touchdown.count == 1 and ev.touchdown.delay_ms.mean == 0.0
+
+
+def test_a_rise_on_the_take_off_sample_can_match_the_next_touch_down() -> None:
+    truth = _gait(stances=((100, 250), (300, 450)))
+    est = truth.copy()
+    est[245:250] = False  # the estimate lifts off 5 samples early ...
+    est[250:300] = True  # ... and is back in contact from the labelled take-off sample
+    ev = evaluate(_estimate(est), _labels(truth), params=EvaluationParams(window_before_s=0.2))
+    assert ev.failures == 0
+    assert ev.touchdown.count == 2
+    assert ev.touchdown.delay_ms.min == pytest.approx(-50 * DT_MS)
