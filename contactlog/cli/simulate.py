@@ -40,6 +40,7 @@ def simulate(
                                           "stamp; FIFO order kept).")] = 0.0,
     compress: Annotated[bool, typer.Option(help="Compress a bag (ROS 1: bz2 chunks; db3: zstd "
                                            "file); MCAP is always zstd.")] = False,
+    force: Annotated[bool, typer.Option("--force", help="Replace an existing --out.")] = False,
 ) -> None:
     """Simulate SCENARIO in PyBullet and write a log with its configuration and exact truth."""
     from contactlog.io.writers import format_for, write_log
@@ -55,7 +56,10 @@ def simulate(
     if not out.parent.is_dir():
         msg = f"--out {out}: the directory {out.parent} does not exist; create it first"
         raise UsageError(msg)
-    format_for(out, fmt)
+    kind = format_for(out, fmt)
+    if not force and (out.exists() or (kind == "db3" and out.with_suffix("").exists())):
+        msg = f"--out {out}: exists; pass --force to replace it, or choose another name"
+        raise UsageError(msg)
     config = SimConfig(
         scenario=scenario,  # type: ignore[arg-type]
         robot=robot, duration=duration, rate=rate, seed=seed,

@@ -76,3 +76,16 @@ def test_console_output_is_only_ours(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == f"wrote {out} (20 samples, 0.05 s at 400 Hz)\n"
     assert proc.stderr == ""  # PyBullet's own prints (build time, link merging) are silenced
+
+
+def test_existing_out_is_kept_unless_forced(tmp_path: Path) -> None:
+    out = tmp_path / "mine.csv"
+    out.write_text("my own data\n")
+    args = ["simulate", "rail-leg", "--out", str(out), "--duration", "0.2"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert "exists; pass --force" in result.output
+    assert out.read_text() == "my own data\n"
+    forced = runner.invoke(app, [*args, "--force"])
+    assert forced.exit_code == 0, forced.output
+    assert out.read_text().startswith("time,")
