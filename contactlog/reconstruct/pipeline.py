@@ -279,6 +279,10 @@ def _floating_base(
                 ]
             )
             pos[:, 2] = robot.foot_radius - feet_w[..., 2].min(axis=1)
+    elif odom is not None:
+        # A measured pose without a twist (mocap PoseStamped, tf): differentiate the position.
+        lin = rotate_inverse(quat, differentiate(t, pos, diff))
+        vel_info = f"differentiated base position ({diff.describe(float(np.median(np.diff(t))))})"
     else:
         lin = np.zeros((steps, 3))
         vel_info = "none"

@@ -142,3 +142,20 @@ def test_rail_leg(tmp_path: Path) -> None:
         st.v[inner, 0], (0.2 * np.pi * np.cos(2 * np.pi * t))[inner], atol=2e-3
     )
     assert st.info.base_pose == "rail joint" and "differentiated" in st.info.base_velocity
+
+
+def test_pose_without_twist_or_imu_differentiates_the_position(recording: Recording) -> None:
+    """A mocap-style pose alone still gives a base velocity (body frame), not zero."""
+    assert recording.base is not None
+    pose_only = dataclasses.replace(
+        recording,
+        imu=None,
+        base=dataclasses.replace(recording.base, linear_velocity=None, angular_velocity=None),
+    )
+    st = reconstruct(pose_only, ROBOT, ReconstructOptions(causal=False))
+    assert st.has_base_velocity
+    assert "differentiated base position" in st.info.base_velocity
+    inner = slice(40, -40)  # away from the filter's edges
+    err = st.v[inner, :3] - SIG.base_linear_velocity[inner]
+    scale = np.abs(SIG.base_linear_velocity).max()
+    assert np.abs(err).max() < 0.05 * scale
