@@ -129,6 +129,12 @@ class ProbParams(_Params):
     clamp_kinematics: float = Field(
         default=1.0, ge=0.5, le=1.0, description="c of the kinematics term."
     )
+    clamp_differential_contact: float = Field(
+        default=0.75, ge=0.5, le=1.0,
+        description="Upper clamp of the differential term's alone-posterior (its 'contact' "
+        "side; the lower side is 1 - clamp_differential): a foot at rest in the world is "
+        "weak evidence of contact, e.g. at a hop's apex (see docs/estimators.md).",
+    )
     use_dynamics: bool = Field(default=True, description="Use the dynamics term.")
     use_differential: bool = Field(
         default=True, description="Use the differential-kinematics term."

@@ -189,12 +189,23 @@ def kinematics_log_ratio(phi: FloatArray, sigma_phi: FloatArray) -> FloatArray:
     return np.asarray(log_ndtr(-z) - log_ndtr(z), dtype=np.float64)
 
 
-def clamp_log_ratio(log_ratio: FloatArray, clamp: float) -> FloatArray:
-    """Clamp a term's alone-posterior to `[1 - c, c]` (method.md 2) on its log-odds."""
-    if clamp >= 1.0:
-        return np.clip(log_ratio, -_LLR_LIMIT, _LLR_LIMIT)
-    limit = math.log(clamp / (1.0 - clamp))
-    return np.clip(log_ratio, -limit, limit)
+def _clamp_limit(clamp: float) -> float:
+    """`log(c / (1 - c))`, or the global log-ratio limit for `c >= 1`."""
+    return _LLR_LIMIT if clamp >= 1.0 else min(math.log(clamp / (1.0 - clamp)), _LLR_LIMIT)
+
+
+def clamp_log_ratio(
+    log_ratio: FloatArray, clamp: float, clamp_contact: float | None = None
+) -> FloatArray:
+    """Clamp a term's alone-posterior to `[1 - c, c]` (method.md 2) on its log-odds.
+
+    `clamp_contact` (if given) replaces `c` on the upper ("contact") side only:
+    `[1 - c, min(c, clamp_contact)]`.
+    """
+    upper = _clamp_limit(clamp)
+    if clamp_contact is not None:
+        upper = min(upper, _clamp_limit(clamp_contact))
+    return np.clip(log_ratio, -_clamp_limit(clamp), upper)
 
 
 def _log_diff_ndtr(x1: FloatArray, x2: FloatArray) -> FloatArray:
@@ -429,7 +440,9 @@ def _prepare(
     if use_dyn:
         llr["dynamics"] = clamp_log_ratio(llr_dyn, params.clamp_dynamics)
     if use_diff:
-        llr["differential"] = clamp_log_ratio(llr_diff, params.clamp_differential)
+        llr["differential"] = clamp_log_ratio(
+            llr_diff, params.clamp_differential, params.clamp_differential_contact
+        )
     return _Prepared(
         llr=llr,
         force=force,

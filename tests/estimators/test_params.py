@@ -32,6 +32,7 @@ def test_defaults_are_table_ii() -> None:
     # swing foot look like contact) and the paper's 90 % clamp; see docs/estimators.md.
     assert p.joint_speed_limit == 3.0
     assert p.clamp_differential == 0.9
+    assert p.clamp_differential_contact == 0.75
     assert (p.threshold_on, p.threshold_off) == (0.8, 0.2)
     assert p.impact.method == "deterministic"
     assert p.impact.samples == 500

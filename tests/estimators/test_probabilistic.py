@@ -255,6 +255,41 @@ def test_clamp_limits_the_alone_posterior(sim: ModuleType, rail: RobotModel) -> 
     assert est.terms["differential"][0, 0] == pytest.approx(0.1, rel=1e-9)
 
 
+def test_clamp_contact_side_known_values() -> None:
+    llr = np.array([-50.0, -1.0, 0.0, 1.0, 50.0])
+    out = prob.clamp_log_ratio(llr, 0.9, 0.75)
+    np.testing.assert_allclose(out, [-math.log(9.0), -1.0, 0.0, 1.0, math.log(3.0)], rtol=1e-12)
+    # Without a contact-side value the clamp is symmetric, [1 - c, c].
+    np.testing.assert_allclose(prob.clamp_log_ratio(llr, 0.9)[[0, -1]], [-math.log(9.0),
+                                                                         math.log(9.0)])
+    # The stricter of the two bounds the upper side.
+    assert prob.clamp_log_ratio(llr, 0.7, 0.75)[-1] == pytest.approx(math.log(7.0 / 3.0))
+
+
+def test_hop_apex_is_air(sim: ModuleType, rail: RobotModel) -> None:
+    """The whole rail leg thrown up at 0.7 m/s, foot 5-11 cm above the ground, PD-held.
+
+    Around the apex the foot is at rest in the world for ~20 steps, and every step the
+    differential term says "contact" up to its clamp, while dynamics (a held leg in free
+    fall would carry only a few N on the ground) and kinematics (0.2 m terrain spread)
+    say "air" weakly. With the old symmetric 90 % clamp the flag went on for ~20 steps
+    (the rail_leg_hop.csv failures); the 75 % contact-side clamp keeps p below 0.15.
+    """
+    q = sim.lifted_q(rail, 0.08)
+    v0 = np.zeros(rail.nv)
+    v0[0] = 0.7
+    log = sim.simulate(rail, q, 70, sim.pd(rail, q, 100.0, 4.0), lambda i: [], v0=v0)
+    height = log.terms.oMf_translation[:, 0, 2] - rail.foot_radius
+    assert height.min() > 0.05  # the scenario: in the air throughout
+    assert np.abs(log.terms.v_f[:, 0, 2]).min() < 0.02  # and at rest at the apex
+    est = run_estimator("prob", rail, log.terms, log.state)
+    assert est.terms["differential"].max() == pytest.approx(0.75, rel=1e-9)
+    assert est.probability.max() < 0.15
+    assert not est.contact.any()
+    old = estimator_params("prob", {"clamp_differential_contact": 0.9})
+    assert run_estimator("prob", rail, log.terms, log.state, old).contact.sum() >= 15
+
+
 def test_heightmap_terrain(sim: ModuleType, rail: RobotModel, tmp_path: Path) -> None:
     # A step of 0.1 m under the foot: standing on it, the kinematics term is neutral.
     q = sim.lifted_q(rail, 0.1)
