@@ -570,7 +570,6 @@ def estimate_prob(
     dt = step_durations(state.t)[:, None] * np.ones((1, F))
     floor = params.transition_floor
     switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
-    constant = switch is not None
     llr_static = sum(prep.llr.values(), np.zeros((T, F)))
     terms_out: dict[str, FloatArray] = {k: expit(v) for k, v in prep.llr.items()}
     if switch is not None:
@@ -583,10 +582,14 @@ def estimate_prob(
         if not (state.has_base_velocity or robot.base_kind != "floating"):
             t_leave = np.clip(dt / params.stance_duration, 0.0, 1.0)
     if params.use_kinematics and params.terrain.model == "footholds":
-        p, llr_kin, t_land = _footholds_filter(prep, params, e, sig_q, dt, llr_static, constant)
-        terms_out["kinematics"] = expit(llr_kin)
         prior = dt / params.stance_duration
         t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
+        p, llr_kin, t_land, n_bad = _footholds_filter(
+            prep, params, e, sig_q, dt, llr_static, t_leave
+        )
+        terms_out["kinematics"] = expit(llr_kin)
+        if n_bad:
+            notes.append(f"{n_bad} foot-steps with non-finite inputs treated as no data")
     else:
         terrain = make_terrain(params.terrain)
         ground_e, spread, llr_kin = _static_kinematics(prep, terrain, e)
@@ -634,8 +637,8 @@ def _footholds_filter(  # noqa: PLR0917
     sig_q: FloatArray,
     dt: FloatArray,
     llr_static: FloatArray,
-    constant: bool,
-) -> tuple[FloatArray, FloatArray, FloatArray]:
+    t_leave_all: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, int]:
     """The recursion with the `footholds` terrain: the ground is where feet last touched down.
 
     Until a foot's first estimated touch-down its ground is the flat plane
@@ -661,14 +664,7 @@ def _footholds_filter(  # noqa: PLR0917
     floor = params.transition_floor
     switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
     prior_all = dt / params.stance_duration
-    t_leave_all = (
-        np.full((T, F), switch)
-        if switch is not None
-        else transition_from_contact(_previous(prep.v_e), _previous(prep.sigma_v), dt, params)
-    )
-    t_leave_all = np.clip(
-        np.where(np.isfinite(t_leave_all), t_leave_all, prior_all), floor, 1.0 - floor
-    )
+    n_bad = 0
     h_prev, spf_prev = _previous(height), _previous(prep.sigma_pf)
     v_prev, sv_prev = _previous(prep.v_e), _previous(prep.sigma_v)
     p_state = np.full(F, params.initial_probability)
@@ -694,7 +690,10 @@ def _footholds_filter(  # noqa: PLR0917
                 h_prev[sl], spf_prev[sl], g_h, g_s, v_prev[sl], sv_prev[sl], dt[sl], params
             )
         land = np.clip(np.where(np.isfinite(land), land, prior_all[sl]), floor, 1.0 - floor)
-        llr = np.nan_to_num(llr_static[sl] + lk, nan=0.0)
+        llr = llr_static[sl] + lk
+        bad = ~np.isfinite(llr)
+        if np.any(bad):  # as in the static branch: a non-finite input is no data, not certainty
+            llr = np.where(bad, 0.0, llr)
         p = forward_filter(llr, t_leave_all[sl], land, p_state)
         flag = schmitt_trigger(p, params.threshold_on, params.threshold_off, in_contact)
         before = np.concatenate((in_contact[None], flag[:-1]), axis=0)
@@ -703,6 +702,7 @@ def _footholds_filter(  # noqa: PLR0917
         last = int(rows[0]) if rows.size else p.shape[0] - 1
         n = last + 1
         p_out[k : k + n], llr_kin[k : k + n], t_land[k : k + n] = p[:n], lk[:n], land[:n]
+        n_bad += int(np.count_nonzero(bad[:n]))
         p_state, in_contact = p[last], flag[last]
         if rows.size:
             up = rising[last]
@@ -710,4 +710,4 @@ def _footholds_filter(  # noqa: PLR0917
             hold_s = np.where(up, tp.roughness, hold_s)
             hold_xy[up] = pts[k + last, up, :2]
         k += n
-    return p_out, llr_kin, t_land
+    return p_out, llr_kin, t_land, n_bad

@@ -475,7 +475,14 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
     e = np.array([0.0, 0.0, 1.0])
     sig_q = np.array([0.02])
     dt = np.full((T, F), 0.0025)
-    fast = prob._footholds_filter(prep, params, e, sig_q, dt, llr_static, False)
+    t_leave = prob.transition_from_contact(
+        prob._previous(prep.v_e), prob._previous(prep.sigma_v), dt, params
+    )
+    prior = dt / params.stance_duration
+    floor = params.transition_floor
+    t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
+    *fast, n_bad = prob._footholds_filter(prep, params, e, sig_q, dt, llr_static, t_leave)
+    assert n_bad == 0
     ref = _reference_footholds(prep, params, e, sig_q, dt, llr_static, False)
     touchdowns = np.sum(np.diff((ref[0] > 0.5).astype(int), axis=0) == 1)
     assert touchdowns >= 8  # the footholds really move
