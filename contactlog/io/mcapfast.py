@@ -22,7 +22,7 @@ from contactlog.io.adapters import Adapter
 from contactlog.io.bulk import Layout, Slot, probe_layout
 from contactlog.io.columns import Column, Strings
 
-__all__ = ["McapIndex", "extract_fixed", "index_log_times", "read_index"]
+__all__ = ["McapIndex", "collect_columns", "extract_fixed", "index_log_times", "read_index"]
 
 U8 = NDArray[np.uint8]
 _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8
@@ -283,6 +283,13 @@ def extract_fixed(
             if size >= _BATCH_BYTES:
                 flush()
         flush()
+    return collect_columns(states, requests)
+
+
+def collect_columns(
+    states: Mapping[str, _Topic], requests: Mapping[str, Adapter]
+) -> tuple[dict[str, dict[str, Column]], dict[str, Adapter]]:
+    """The fully decoded topics' columns (constants broadcast), and the requests left over."""
     fast: dict[str, dict[str, Column]] = {}
     for topic, state in states.items():
         if state.failed or state.layout is None or state.filled != state.total:

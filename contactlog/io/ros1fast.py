@@ -20,8 +20,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from contactlog.io.adapters import Adapter
-from contactlog.io.columns import Column, Strings
-from contactlog.io.mcapfast import _BATCH_BYTES, _decode_batch, _gather, _Topic, probe_first
+from contactlog.io.columns import Column
+from contactlog.io.mcapfast import (
+    _BATCH_BYTES,
+    _decode_batch,
+    _gather,
+    _Topic,
+    collect_columns,
+    probe_first,
+)
 
 __all__ = ["BagIndex", "extract_fixed_ros1", "read_bag_index"]
 
@@ -216,14 +223,4 @@ def extract_fixed_ros1(
             if size >= _BATCH_BYTES:
                 flush()
         flush()
-    fast: dict[str, dict[str, Column]] = {}
-    for topic, state in states.items():
-        if state.failed or state.layout is None or state.filled != state.total:
-            continue
-        cols: dict[str, Column] = dict(state.out)
-        for name, const in state.layout.constants.items():
-            cols[name] = Strings(
-                np.broadcast_to(const.codes, (state.total, *const.codes.shape[1:])), const.vocab
-            )
-        fast[topic] = cols
-    return fast, {t: a for t, a in requests.items() if t not in fast}
+    return collect_columns(states, requests)
