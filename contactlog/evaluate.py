@@ -306,6 +306,16 @@ def _first_in(edges: IntArray, lo: int, hi: int) -> int | None:
     return None
 
 
+def _match(
+    foot: str, kind: EventKind, t: FloatArray, label: int, estimate: int | None
+) -> MatchedEvent:
+    """A labelled event and the estimated edge matched to it (or none), with the delay."""
+    if estimate is None:
+        return MatchedEvent(foot, kind, label, float(t[label]), None, None, None)
+    delay_ms = (float(t[estimate]) - float(t[label])) * 1e3
+    return MatchedEvent(foot, kind, label, float(t[label]), estimate, float(t[estimate]), delay_ms)
+
+
 @dataclass(frozen=True)
 class _FootResult:
     evaluation: FootEvaluation
@@ -343,21 +353,11 @@ def _evaluate_foot(
             td_labelled += 1
             lo = max(prev_b, int(np.searchsorted(t, t[a] - before - 1e-12)))
             hi = b if after is None else min(b, int(np.searchsorted(t, t[a] + after + 1e-12)))
-            r = _first_lasting(rise, lo, hi, fall, a)
-            if r is not None:
-                matched_rise.add(r)
-                td.append((float(t[r]) - float(t[a])) * 1e3)
-            evts.append(
-                MatchedEvent(
-                    foot,
-                    "touchdown",
-                    a,
-                    float(t[a]),
-                    r,
-                    None if r is None else float(t[r]),
-                    None if r is None else td[-1],
-                )
-            )
+            event = _match(foot, "touchdown", t, a, _first_lasting(rise, lo, hi, fall, a))
+            if event.estimate_index is not None and event.delay_ms is not None:
+                matched_rise.add(event.estimate_index)
+                td.append(event.delay_ms)
+            evts.append(event)
         if b < n and valid[b]:
             to_labelled += 1
             lo = max(a + 1, int(np.searchsorted(t, t[b] - before - 1e-12)))
@@ -366,20 +366,10 @@ def _evaluate_foot(
                 if after is None
                 else min(next_a, int(np.searchsorted(t, t[b] + after + 1e-12)))
             )
-            d = _first_lasting(fall, lo, hi, rise, b)
-            if d is not None:
-                to.append((float(t[d]) - float(t[b])) * 1e3)
-            evts.append(
-                MatchedEvent(
-                    foot,
-                    "takeoff",
-                    b,
-                    float(t[b]),
-                    d,
-                    None if d is None else float(t[d]),
-                    None if d is None else to[-1],
-                )
-            )
+            event = _match(foot, "takeoff", t, b, _first_lasting(fall, lo, hi, rise, b))
+            if event.delay_ms is not None:
+                to.append(event.delay_ms)
+            evts.append(event)
     failures: list[FailureEvent] = []
     for r in rise.tolist():
         if y[r] or not valid[r] or r in matched_rise:
