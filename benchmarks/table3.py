@@ -117,7 +117,8 @@ def main() -> None:
         "",
         "## Parameters",
         "",
-        f"- prob: one fixed set for all logs, the defaults (Table II noise levels; the few that are not Table II are explained in docs/estimators.md): "
+        "- prob: one fixed set for all logs, the defaults (Table II noise levels; the few "
+        "that are not Table II are explained in docs/estimators.md): "
         f"{prob.model_dump(mode='json', exclude={'terrain', 'impact'})}",
         *_tune_lines("walking", tuned["walking"]),
         *_tune_lines("trotting", tuned["trotting"]),
