@@ -1,0 +1,28 @@
+"""The lazily imported public API of the `contactlog` package."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import contactlog
+
+SAMPLE = Path(__file__).resolve().parents[1] / "sample_logs" / "rail_leg_hop.csv"
+
+
+def test_every_public_name_resolves() -> None:
+    for name in contactlog.__all__:
+        assert getattr(contactlog, name) is not None
+
+
+def test_unknown_attribute_is_an_attribute_error() -> None:
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        _ = contactlog.nope
+
+
+def test_analyze_log_on_the_bundled_rail_leg_hop() -> None:
+    analysis = contactlog.analyze_log(SAMPLE, estimators=("prob",))
+    (estimate,) = analysis.estimates
+    assert estimate.probability.shape == (4000, 1)
+    assert analysis.evaluations["prob"][0].touchdown.count > 10
