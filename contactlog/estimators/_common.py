@@ -18,6 +18,7 @@ __all__ = [
     "sl_cholesky",
     "sl_gaussian_logpdf",
     "sl_matmul",
+    "sl_matmul_nt",
     "sl_matvec",
     "sl_spd_inverse",
     "sl_transpose",
@@ -118,6 +119,11 @@ def sl_matmul(A: FloatArray, B: FloatArray) -> FloatArray:
     return np.asarray(np.einsum("ikt,kjt->ijt", A, B), dtype=np.float64)
 
 
+def sl_matmul_nt(A: FloatArray, B: FloatArray) -> FloatArray:
+    """`(n, m, T) @ (p, m, T)^T -> (n, p, T)`, without copying the transpose."""
+    return np.asarray(np.einsum("ikt,jkt->ijt", A, B), dtype=np.float64)
+
+
 def sl_matvec(A: FloatArray, x: FloatArray) -> FloatArray:
     """`(n, m, T) @ (m, T) -> (n, T)`."""
     out = A[:, 0] * x[0]
@@ -150,8 +156,10 @@ def sl_cholesky(A: FloatArray) -> list[list[FloatArray]]:
 
 
 def sl_spd_inverse(A: FloatArray) -> FloatArray:
-    """Inverse of SPD `A (n, n, T)`, via its Cholesky factor."""
+    """Inverse of SPD `A (n, n, T)`, via its Cholesky factor (closed form for n = 3)."""
     n = A.shape[0]
+    if n == 3:
+        return _spd_inverse3(A)
     L = sl_cholesky(A)
     X: list[list[FloatArray]] = [[np.zeros(0)] * n for _ in range(n)]
     for i in range(n):
@@ -172,9 +180,42 @@ def sl_spd_inverse(A: FloatArray) -> FloatArray:
     return out
 
 
+def _spd_inverse3(A: FloatArray) -> FloatArray:
+    """Inverse of symmetric `A (3, 3, T)` by its adjugate over the determinant."""
+    a, b, c, d, e, f = A[0, 0], A[0, 1], A[0, 2], A[1, 1], A[1, 2], A[2, 2]
+    c00 = d * f - e * e
+    c01 = c * e - b * f
+    c02 = b * e - c * d
+    r = 1.0 / (a * c00 + b * c01 + c * c02)
+    out = np.empty_like(A)
+    out[0, 0] = c00 * r
+    out[0, 1] = out[1, 0] = c01 * r
+    out[0, 2] = out[2, 0] = c02 * r
+    out[1, 1] = (a * f - c * c) * r
+    out[1, 2] = out[2, 1] = (b * c - a * e) * r
+    out[2, 2] = (a * d - b * b) * r
+    return out
+
+
+def _gaussian_logpdf3(r: FloatArray, S: FloatArray) -> FloatArray:
+    """`log Normal(r; 0, S)` for n = 3 by `S = L D L^T` (no square roots, one log)."""
+    d0 = S[0, 0]
+    l10 = S[1, 0] / d0
+    l20 = S[2, 0] / d0
+    d1 = S[1, 1] - l10 * S[1, 0]
+    l21 = (S[2, 1] - l20 * S[1, 0]) / d1
+    d2 = S[2, 2] - l20 * S[2, 0] - l21 * l21 * d1
+    y1 = r[1] - l10 * r[0]
+    y2 = r[2] - l20 * r[0] - l21 * y1
+    quad = r[0] * r[0] / d0 + y1 * y1 / d1 + y2 * y2 / d2
+    return np.asarray(-0.5 * (quad + np.log(d0 * d1 * d2) + 3.0 * LOG_2PI), dtype=np.float64)
+
+
 def sl_gaussian_logpdf(r: FloatArray, S: FloatArray) -> FloatArray:
-    """`log Normal(r; 0, S)` for `r (n, T)` and SPD `S (n, n, T)`."""
+    """`log Normal(r; 0, S)` for `r (n, T)` and SPD `S (n, n, T)` (closed form for n = 3)."""
     n = r.shape[0]
+    if n == 3:
+        return _gaussian_logpdf3(r, S)
     L = sl_cholesky(S)
     y: list[FloatArray] = []
     quad = np.zeros(r.shape[1:])

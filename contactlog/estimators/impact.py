@@ -128,7 +128,7 @@ def _conditional(  # noqa: PLR0917
 ) -> FloatArray:
     """P(impact | p_f) at `h_j (n, J)`: the series where it converges, quadrature elsewhere."""
     reach = (np.abs(c) + 8.0 * s) / si
-    rho = np.max(reach[:, None] * (1.0 + np.abs(h_j)), axis=1)
+    rho = reach * (1.0 + np.max(np.abs(h_j), axis=1))  # reach >= 0: the same maximum
     part = np.empty(h_j.shape)
     for lo, hi, order in _SERIES_CLASSES:
         cls = (rho > lo) & (rho <= hi)

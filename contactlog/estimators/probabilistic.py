@@ -18,9 +18,9 @@ from contactlog.estimators._common import (
     schmitt_trigger,
     sl_gaussian_logpdf,
     sl_matmul,
+    sl_matmul_nt,
     sl_matvec,
     sl_spd_inverse,
-    sl_transpose,
     step_durations,
     steps_last,
     unit_axis,
@@ -126,7 +126,7 @@ def dynamics_term(  # noqa: PLR0917
         J_fl[:2] = 0.0
         drift = drift.copy()
         drift[:2] = 0.0
-    B = sl_matmul(M_inv, sl_transpose(J_fl))
+    B = sl_matmul_nt(M_inv, J_fl)
     force = contact_force(J_fl, B, drift, a_free)
     a_contact = contact_acceleration(a_free, B, force)
     S_lam = (params.force_noise_scale * force) ** 2 + params.force_noise_floor**2
@@ -134,7 +134,7 @@ def dynamics_term(  # noqa: PLR0917
     cov_F = sl_matmul(M_inv, M_inv) * params.sigma_d**2
     if extra_torque_cov is not None:
         cov_F += sl_matmul(sl_matmul(M_inv, extra_torque_cov), M_inv)
-    cov_N = cov_F + sl_matmul(B * S_lam[None, :, :], sl_transpose(B))
+    cov_N = cov_F + sl_matmul_nt(B * S_lam[None, :, :], B)
     for i in range(n):
         cov_F[i, i] += params.sigma_qdd**2
         cov_N[i, i] += params.sigma_qdd**2
@@ -159,8 +159,8 @@ def differential_log_ratio(  # noqa: PLR0917
     `J_f (3, m, T)` (any subset of columns holding its non-zeros) with `sigma_v (m,)`.
     """
     Js = J_f * sigma_v[None, :, None]
-    S_vN = sl_matmul(Js, sl_transpose(Js))
-    S_F = sl_matmul(J_fl, sl_transpose(J_fl)) * joint_speed_limit**2
+    S_vN = sl_matmul_nt(Js, Js)
+    S_F = sl_matmul_nt(J_fl, J_fl) * joint_speed_limit**2
     for i in range(3):
         S_vN[i, i] += sigma_jacobian**2
     S_F += S_vN
@@ -179,7 +179,7 @@ def gap_function(
     `sigma_phi^2 = e^T J_f S_q J_f^T e + sigma_pi^2`, where `sigma_pf^2 = e^T J_f S_q J_f^T e`
     (computed once per log); points `(..., 3)`, spreads `(...)`.
     """
-    phi = (p_contact - p_ground) @ e
+    phi = _along(p_contact - p_ground, e)
     return np.asarray(phi, dtype=np.float64), np.sqrt(sigma_pf**2 + sigma_ground**2)
 
 
@@ -226,10 +226,16 @@ def transition_from_contact(
     `pi = dt / T_s`, `T(F | N) = l_leave pi / (l_leave pi + l_stay (1 - pi))`.
     """
     aFdt = params.takeoff_acceleration * dt
-    log_stay = -0.5 * (v / sigma_v) ** 2 - np.log(sigma_v) - 0.5 * LOG_2PI
-    log_leave = _log_diff_ndtr(v / sigma_v, (v - aFdt) / sigma_v) - np.log(aFdt)
+    z = v / sigma_v
     prior = np.clip(dt / params.stance_duration, 1e-12, 1.0 - 1e-12)
-    logit = log_leave + np.log(prior) - log_stay - np.log1p(-prior)
+    # logit = log l_leave + log pi - log l_stay - log(1 - pi); the four logs of
+    # sigma_v, a_F dt, pi and 1 - pi taken as one.
+    logit = (
+        _log_diff_ndtr(z, (v - aFdt) / sigma_v)
+        + 0.5 * z * z
+        + 0.5 * LOG_2PI
+        + np.log(prior * sigma_v / ((1.0 - prior) * aFdt))
+    )
     return np.asarray(expit(logit), dtype=np.float64)
 
 
@@ -286,8 +292,9 @@ def forward_filter(
     Bk = _FILTER_BLOCK
     nb = -(-T // Bk)
     pad = nb * Bk - T
-    LN = np.exp(np.minimum(llr, 0.0))
-    LF = np.exp(np.minimum(-llr, 0.0))
+    small = np.exp(-np.abs(llr))  # the smaller likelihood; the larger is 1
+    LN = np.where(llr > 0.0, 1.0, small)
+    LF = np.where(llr < 0.0, 1.0, small)
     # A = [[a, b], [c, d]] maps (alpha(N), alpha(F)) of t-1 to t; padding is the identity.
     mats = [
         LN * (1.0 - t_leave), LN * t_land, LF * t_leave, LF * (1.0 - t_land)
@@ -402,7 +409,8 @@ def _prepare(
     v_all = steps_last(terms.v_f)  # (F, 3, T)
     if use_dyn and tau_gen is not None:
         a_all = np.ascontiguousarray(state.a.T)
-        Ma_all = np.ascontiguousarray(np.matmul(terms.M, state.a[:, :, None])[:, :, 0].T)
+        # `M a` steps last in one pass (a stacked matmul of (nv, nv) by (nv, 1) is 3x slower).
+        Ma_all = np.einsum("tij,tj->it", terms.M, state.a)
         h_all = np.ascontiguousarray(terms.h.T)
         tau_all = np.ascontiguousarray(tau_gen.T)
         a_f = terms.a_f
@@ -412,19 +420,20 @@ def _prepare(
     for k, leg in enumerate(robot.legs):
         sup = supports[k]
         J_sup = _columns_steps_last(terms.J_f, k, sup)  # (3, m, T): the non-zero columns
-        J_fl = np.ascontiguousarray(J_sup[:, np.searchsorted(sup, leg.v_idx)])
+        J_fl = J_sup[:, _as_slice(np.searchsorted(sup, leg.v_idx))]  # a view if a run
         if use_dyn and tau_gen is not None and force is not None:
-            M_l = steps_last(terms.M_l(k))
-            a_l = a_all[leg.v_idx]
-            Mlb_ab = Ma_all[leg.v_idx] - sl_matvec(M_l, a_l)
+            rows = _as_slice(leg.v_idx)
+            M_l = steps_last(terms.M[:, rows, rows] if isinstance(rows, slice) else terms.M_l(k))
+            a_l = a_all[rows]
+            Mlb_ab = Ma_all[rows] - sl_matvec(M_l, a_l)
             drift = af_all[k] - sl_matvec(J_fl, a_l)
             extra = None
             if no_imu:
                 base_cols = np.array([j for j in leg.other_v_idx.tolist() if j in base_set])
                 Mb = steps_last(terms.M[:, leg.v_idx[:, None], base_cols[None, :]])
-                extra = params.base_acceleration_sigma**2 * sl_matmul(Mb, sl_transpose(Mb))
+                extra = params.base_acceleration_sigma**2 * sl_matmul_nt(Mb, Mb)
             dyn = dynamics_term(
-                M_l, h_all[leg.v_idx], J_fl, Mlb_ab, drift, a_l, tau_all[leg.v_idx], params, extra
+                M_l, h_all[rows], J_fl, Mlb_ab, drift, a_l, tau_all[rows], params, extra
             )
             llr_dyn[:, k] = dyn.log_ratio
             force[:, k] = dyn.force
@@ -433,9 +442,14 @@ def _prepare(
                 v_all[k], J_sup, J_fl, sig_v[sup], params.sigma_jacobian,
                 params.joint_speed_limit,
             )
-    Je2 = _axis_jacobian(terms.J_f, e) ** 2
-    sigma_pf = np.sqrt(Je2 @ sig_q**2)
-    sigma_v = np.sqrt(Je2 @ sig_v**2 + params.sigma_jacobian**2 + extra_v**2)
+    Je2 = _axis_jacobian(terms.J_f, e)
+    np.square(Je2, out=Je2)
+    # Both spreads in one BLAS product over (T F, nv) rows (a stacked `@ vector` is slower).
+    var = (Je2.reshape(-1, Je2.shape[-1]) @ np.stack((sig_q**2, sig_v**2), axis=1)).reshape(
+        (*Je2.shape[:-1], 2)
+    )
+    sigma_pf = np.sqrt(var[..., 0])
+    sigma_v = np.sqrt(var[..., 1] + params.sigma_jacobian**2 + extra_v**2)
     llr: dict[str, FloatArray] = {}
     if use_dyn:
         llr["dynamics"] = clamp_log_ratio(llr_dyn, params.clamp_dynamics)
@@ -448,7 +462,7 @@ def _prepare(
         force=force,
         contact_point=terms.oMf_translation - robot.foot_radius * e,
         sigma_pf=sigma_pf,
-        v_e=terms.v_f @ e,
+        v_e=_along(terms.v_f, e),
         sigma_v=sigma_v,
         Je2=Je2,
         notes=tuple(notes),
@@ -512,6 +526,13 @@ def _columns_steps_last(J_f: FloatArray, k: int, cols: NDArray[np.intp]) -> Floa
     return out
 
 
+def _as_slice(idx: NDArray[np.intp]) -> slice | NDArray[np.intp]:
+    """`idx` as a slice if it is one ascending run (basic indexing: a view, not a copy)."""
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
+
 def _support(robot: RobotModel, frame_id: int) -> NDArray[np.intp]:
     """Velocity coordinates that move a frame: the only non-zero columns of its Jacobian."""
     model = robot.model
@@ -521,6 +542,14 @@ def _support(robot: RobotModel, frame_id: int) -> NDArray[np.intp]:
         for i in range(model.joints[jid].idx_v, model.joints[jid].idx_v + model.joints[jid].nv)
     ]
     return np.array(sorted(idx), dtype=np.intp)
+
+
+def _along(x: FloatArray, e: FloatArray) -> FloatArray:
+    """`x @ e` over the last axis (length 3); a coordinate axis `e` is a strided copy."""
+    axis = np.flatnonzero(e)
+    if axis.size == 1:
+        return np.asarray(e[axis[0]] * x[..., axis[0]], dtype=np.float64)
+    return np.asarray(x @ e, dtype=np.float64)
 
 
 def _axis_jacobian(J_f: FloatArray, e: FloatArray) -> FloatArray:
@@ -549,7 +578,7 @@ def _static_kinematics(
     ground_pt = pts.copy()
     ground_pt[..., 2] = ground
     phi, sigma_phi = gap_function(pts, ground_pt, e, prep.sigma_pf, spread)
-    return ground_pt @ e, spread, kinematics_log_ratio(phi, sigma_phi)
+    return _along(ground_pt, e), spread, kinematics_log_ratio(phi, sigma_phi)
 
 
 def estimate_prob(
@@ -603,8 +632,9 @@ def estimate_prob(
         else:
             t_land = _rowwise(
                 lambda m, sp, g, sg, v, sv, d: transition_from_air(m, sp, g, sg, v, sv, d, params),
-                _previous(prep.contact_point @ e), _previous(prep.sigma_pf), _previous(ground_e),
-                _previous(spread), _previous(prep.v_e), _previous(prep.sigma_v), dt,
+                _previous(_along(prep.contact_point, e)), _previous(prep.sigma_pf),
+                _previous(ground_e), _previous(spread), _previous(prep.v_e),
+                _previous(prep.sigma_v), dt,
             )
         prior = dt / params.stance_duration
         t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
@@ -653,7 +683,7 @@ def _footholds_filter(  # noqa: PLR0917
     T, F = llr_static.shape
     tp = params.terrain
     pts = prep.contact_point
-    height = pts @ e
+    height = _along(pts, e)
     var_q = prep.sigma_pf**2
     hold_h = np.full(F, tp.height)
     hold_xy = np.full((F, 2), np.nan)
