@@ -22,7 +22,14 @@ from contactlog.io.adapters import Adapter
 from contactlog.io.bulk import Layout, Slot, probe_layout
 from contactlog.io.columns import Column, Strings
 
-__all__ = ["McapIndex", "collect_columns", "extract_fixed", "index_log_times", "read_index"]
+__all__ = [
+    "Batch",
+    "McapIndex",
+    "collect_columns",
+    "extract_fixed",
+    "index_log_times",
+    "read_index",
+]
 
 U8 = NDArray[np.uint8]
 _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8
@@ -236,19 +243,7 @@ def extract_fixed(
             continue
         states[topic] = _Topic(msgtype, sum(index.counts[c] for c in cids))
         by_id.update({c: topic for c in cids})
-    datas: list[U8] = []
-    size = 0
-
-    def flush() -> None:
-        nonlocal size
-        if not datas:
-            return
-        big = datas[0] if len(datas) == 1 else np.concatenate(datas)
-        for state in states.values():
-            if not state.failed:
-                _decode_batch(big, state)
-        datas.clear()
-        size = 0
+    batch = Batch(states)
 
     with path.open("rb") as fh:
         for chunk in index.chunks:
@@ -275,15 +270,39 @@ def extract_fixed(
                     if state.failed:
                         continue
                 lens = _gather(data, offs, 1, 8).view("<u8")[:, 0].astype(np.int64)
-                state.starts.append(offs + _MSG_HEADER + size)
+                state.starts.append(offs + _MSG_HEADER + batch.size)
                 state.lengths.append(lens - (_MSG_HEADER - 9))
                 state.times.append(times)
-            datas.append(data)
-            size += data.size
-            if size >= _BATCH_BYTES:
-                flush()
-        flush()
+            batch.add(data)
+        batch.flush()
     return collect_columns(states, requests)
+
+
+class Batch:
+    """Decompressed chunks collected until `_BATCH_BYTES`, then decoded together per topic."""
+
+    def __init__(self, states: Mapping[str, _Topic]) -> None:
+        self.states = states
+        self.datas: list[U8] = []
+        self.size = 0
+        """Bytes collected so far: the offset of the next chunk in the batch."""
+
+    def add(self, data: U8) -> None:
+        """Append one decompressed chunk; decode the batch once it is large enough."""
+        self.datas.append(data)
+        self.size += data.size
+        if self.size >= _BATCH_BYTES:
+            self.flush()
+
+    def flush(self) -> None:
+        """Decode the collected chunks for every topic still on the fast path."""
+        if self.datas:
+            big = self.datas[0] if len(self.datas) == 1 else np.concatenate(self.datas)
+            for state in self.states.values():
+                if not state.failed:
+                    _decode_batch(big, state)
+        self.datas.clear()
+        self.size = 0
 
 
 def collect_columns(

@@ -22,8 +22,7 @@ from numpy.typing import NDArray
 from contactlog.io.adapters import Adapter
 from contactlog.io.columns import Column
 from contactlog.io.mcapfast import (
-    _BATCH_BYTES,
-    _decode_batch,
+    Batch,
     _gather,
     _Topic,
     collect_columns,
@@ -173,18 +172,7 @@ def extract_fixed_ros1(
     def ser(msg: Any, msgtype: str) -> bytes:
         return bytes(ts.serialize_ros1(msg, msgtype))
 
-    datas: list[U8] = []
-    size = 0
-
-    def flush() -> None:
-        nonlocal size
-        if datas:
-            big = datas[0] if len(datas) == 1 else np.concatenate(datas)
-            for state in states.values():
-                if not state.failed:
-                    _decode_batch(big, state)
-        datas.clear()
-        size = 0
+    batch = Batch(states)
 
     with path.open("rb") as fh:
         for info in index.chunks:
@@ -215,12 +203,9 @@ def extract_fixed_ros1(
                     )
                     if state.layout is None:  # probing failed: the topic goes to rosbags
                         continue
-                state.starts.append(starts + size)
+                state.starts.append(starts + batch.size)
                 state.lengths.append(dlen)
                 state.times.append(times)
-            datas.append(data)
-            size += data.size
-            if size >= _BATCH_BYTES:
-                flush()
-        flush()
+            batch.add(data)
+        batch.flush()
     return collect_columns(states, requests)
