@@ -42,6 +42,13 @@ def _shade(ax: Axes, t: NDArray[np.float64], truth: NDArray[np.bool_] | None) ->
     )
 
 
+_TRANSITIONS = {
+    "from_contact": ("transition_from_contact", "T(air | contact)", "T(F | N)"),
+    "from_air": ("transition_from_air", "T(contact | air)", "T(N | F)"),
+}
+"""Transition panels: ContactEstimate field, legend suffix, axis label."""
+
+
 def plot_foot(
     foot: str,
     estimates: Sequence[ContactEstimate],
@@ -110,28 +117,16 @@ def plot_foot(
                         label=f"{prefix}{name}",
                     )
             ax.set_ylabel("measurement\nmodels")
-        elif panel == "from_contact":
-            for e in with_from_c:
-                fc = e.transition_from_contact
-                if fc is not None:
+        elif panel in _TRANSITIONS:
+            field, legend, ylabel = _TRANSITIONS[panel]
+            for e in ests:
+                series = getattr(e, field)
+                if series is not None:
                     ax.plot(
-                        ts,
-                        fc[sel, e.feet.index(foot)],
-                        linewidth=1.0,
-                        label=f"{e.name} T(air | contact)",
+                        ts, series[sel, e.feet.index(foot)], linewidth=1.0,
+                        label=f"{e.name} {legend}",
                     )
-            ax.set_ylabel("T(F | N)")
-        elif panel == "from_air":
-            for e in with_from_a:
-                fa = e.transition_from_air
-                if fa is not None:
-                    ax.plot(
-                        ts,
-                        fa[sel, e.feet.index(foot)],
-                        linewidth=1.0,
-                        label=f"{e.name} T(contact | air)",
-                    )
-            ax.set_ylabel("T(N | F)")
+            ax.set_ylabel(ylabel)
         else:
             for e in with_force:
                 f = e.force
