@@ -1,6 +1,7 @@
 """Microseconds per step of the rigid-body pass for anymal_b (issue 2 target: <= 15 us).
 
-Run: .venv/bin/python benchmarks/bench_rigid_body.py [--steps 100000]
+Each run allocates its outputs afresh (about 5 kB a step), as `contactlog analyze` does.
+Run on one core: taskset -c 1 .venv/bin/python benchmarks/bench_rigid_body.py [--steps N]
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ import numpy as np
 import pinocchio as pin
 
 from contactlog.robot import RobotSpec, compute_terms, load_robot
+from contactlog.robot.compiled import kernel
+from contactlog.robot.terms import Backend
 
 
 def main() -> None:
@@ -33,14 +36,18 @@ def main() -> None:
         q[i] = pin.integrate(robot.model, q[i - 1], v[i - 1] * dt)
     print(f"{args.preset}: nq {robot.nq}, nv {robot.nv}, {len(robot.legs)} feet, {n} steps")
     compute_terms(robot, q[:1000], v[:1000], t=t[:1000])  # imports and caches
-    runs = (
-        ("default, cold (first touch of ~5 kB/step of output)", False),
-        ("default, warm (memory reused)", False),
-        ("exact C^T v (computeCoriolisMatrix), warm", True),
+    runs: tuple[tuple[str, Backend, bool], ...] = (
+        ("compiled, default (first run)", "compiled", False),
+        ("compiled, default (second run)", "compiled", False),
+        ("compiled, exact C^T v (computeCoriolisMatrix)", "compiled", True),
+        ("python bindings, default (the fallback)", "python", False),
     )
-    for label, exact in runs:
+    for label, backend, exact in runs:
+        if backend == "compiled" and kernel() is None:
+            print(f"  {label:52s} skipped: this install has no compiled pass")
+            continue
         start = time.perf_counter()
-        terms = compute_terms(robot, q, v, t=t, exact_coriolis=exact)
+        terms = compute_terms(robot, q, v, t=t, exact_coriolis=exact, backend=backend)
         wall = time.perf_counter() - start
         print(f"  {label:52s} {wall / n * 1e6:6.2f} us/step  ({wall:.2f} s)")
         del terms

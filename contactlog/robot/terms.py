@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from contactlog.errors import DataError
+from contactlog.errors import DataError, RobotModelError
+from contactlog.robot.compiled import allocate, kernel, pack_model, run_kernel
 from contactlog.robot.model import RobotModel
 
-__all__ = ["RigidBodyTerms", "compute_terms"]
+__all__ = ["Backend", "RigidBodyTerms", "compute_terms"]
+
+Backend = Literal["auto", "compiled", "python"]
 
 FloatArray = NDArray[np.float64]
 
@@ -46,6 +50,8 @@ class RigidBodyTerms:
     leg_v_idx: tuple[NDArray[np.intp], ...]
     other_v_idx: tuple[NDArray[np.intp], ...]
     exact_coriolis: bool
+    backend: Literal["compiled", "python"]
+    """Which loop computed these: the compiled kernel or pinocchio's Python bindings."""
 
     @property
     def steps(self) -> int:
@@ -83,24 +89,78 @@ def compute_terms(
     *,
     t: FloatArray | None = None,
     exact_coriolis: bool = False,
+    backend: Backend = "auto",
 ) -> RigidBodyTerms:
     """One pass of pinocchio over all steps of `q (T x nq)`, `v (T x nv)` and optionally `a`.
+
+    `backend="compiled"` runs the loop in C++ (`_rigid_body.cpp`, the same pinocchio
+    algorithms without a Python call per step); `"python"` runs it through pinocchio's
+    Python bindings; `"auto"` takes the compiled one when it is installed and knows every
+    joint of the model. Both give the same numbers to rounding (tests check this). `C^T v`
+    is exact with `exact_coriolis` (one more `computeCoriolisMatrix` per step); otherwise
+    it is `Mdot v - C v` with `Mdot` the causal backward difference of `M` over the log's
+    time stamps `t` (needed then).
+    """
+    T = _check_shapes(robot, q, v, a)
+    if not exact_coriolis and T > 1:
+        if t is None:
+            msg = "compute_terms needs the time stamps t unless exact_coriolis=True"
+            raise DataError(msg)
+        if np.any(np.diff(t) <= 0):
+            msg = "time stamps must increase strictly for the rigid-body pass"
+            raise DataError(msg)
+    packed = None
+    if backend != "python" and kernel() is not None:
+        packed = pack_model(robot)
+    if backend == "compiled" and packed is None:
+        msg = (
+            "the compiled rigid-body pass is not installed or does not know a joint of "
+            f"{robot.name}; use backend='python'"
+        )
+        raise RobotModelError(msg)
+    nv, F = robot.nv, len(robot.legs)
+    shapes = ((T, nv, nv), (T, nv), (T, nv), (T, nv), (T, F, 3), (T, F, 3, nv), (T, F, 3),
+              (T, F, 3)) + (((T, F, 3),) if a is not None else ())
+    arrays = allocate(shapes)
+    M, h, g, CTv, p_f, J_f, dJv_f, v_f = arrays[:8]
+    a_f = arrays[8] if a is not None else None
+    if packed is not None:
+        run_kernel(packed, q, v, a, t, exact_coriolis=exact_coriolis,
+                   outputs=(M, h, g, CTv, p_f, J_f, dJv_f, v_f, a_f))
+    else:
+        _python_pass(robot, q, v, exact_coriolis=exact_coriolis,
+                     outputs=(M, h, g, CTv, p_f, J_f, dJv_f, v_f))
+        if not exact_coriolis:
+            CTv[...] = _coriolis_transpose_v(M, h, g, v, t)
+        if a_f is not None and a is not None:
+            a_f[...] = np.einsum("tkij,tj->tki", J_f, a) + dJv_f
+    return RigidBodyTerms(
+        M=M, h=h, g=g, CTv=CTv, oMf_translation=p_f, J_f=J_f, dJv_f=dJv_f, v_f=v_f, a_f=a_f,
+        leg_v_idx=tuple(leg.v_idx for leg in robot.legs),
+        other_v_idx=tuple(leg.other_v_idx for leg in robot.legs),
+        exact_coriolis=exact_coriolis,
+        backend="compiled" if packed is not None else "python",
+    )
+
+
+def _python_pass(
+    robot: RobotModel,
+    q: FloatArray,
+    v: FloatArray,
+    *,
+    exact_coriolis: bool,
+    outputs: tuple[FloatArray, ...],
+) -> None:
+    """The pass through pinocchio's Python bindings, filling M, h, g, CTv and the feet.
 
     `h` and `g` come from pinocchio's batched `rneaInParallel` (one thread) per chunk of
     steps; per step it calls `crba`, `computeJointJacobiansTimeVariation` and
     `updateFramePlacements`, copying from pinocchio's own buffers; foot Jacobians and
-    drifts follow in bulk from the world joint Jacobians. `C^T v` is exact with
-    `exact_coriolis` (one more `computeCoriolisMatrix` per step); otherwise it is
-    `Mdot v - C v` with `Mdot` the causal backward difference of `M` over the log's time
-    stamps `t` (needed then).
+    drifts follow in bulk from the world joint Jacobians. `CTv` is filled only when exact.
     """
+    M, h, g, CTv, p_f, J_f, dJv_f, v_f = outputs
     model = robot.model
-    T = _check_shapes(robot, q, v, a)
-    if not exact_coriolis and t is None and T > 1:
-        msg = "compute_terms needs the time stamps t unless exact_coriolis=True"
-        raise DataError(msg)
-    nv = robot.nv
-    F = len(robot.legs)
+    T, nv, F = q.shape[0], robot.nv, len(robot.legs)
     data = model.createData()
     q0 = np.ascontiguousarray(q[0] if T else robot.neutral(), dtype=np.float64)
     v0 = np.zeros(nv)
@@ -112,15 +172,6 @@ def compute_terms(
     M_buf, J_buf, dJ_buf, C_buf = data.M, data.J, data.dJ, data.C
     foot_buf = [data.oMf[leg.frame_id].translation for leg in robot.legs]
     supports = _support_masks(robot)
-
-    M = np.empty((T, nv, nv))
-    h = np.empty((T, nv))
-    g = np.empty((T, nv))
-    CTv = np.empty((T, nv))
-    p_f = np.empty((T, F, 3))
-    J_f = np.empty((T, F, 3, nv))
-    dJv_f = np.empty((T, F, 3))
-    v_f = np.empty((T, F, 3))
     J6 = np.empty((_CHUNK, 6, nv))
     dJ6 = np.empty((_CHUNK, 6, nv))
 
@@ -168,17 +219,6 @@ def compute_terms(
     # crba fills the upper triangle only in some pinocchio versions: mirror it.
     iu = np.triu_indices(nv, 1)
     M[:, iu[1], iu[0]] = M[:, iu[0], iu[1]]
-    if not exact_coriolis:
-        CTv[...] = _coriolis_transpose_v(M, h, g, vc, t)
-    a_f = None
-    if a is not None:
-        a_f = np.einsum("tkij,tj->tki", J_f, a) + dJv_f
-    return RigidBodyTerms(
-        M=M, h=h, g=g, CTv=CTv, oMf_translation=p_f, J_f=J_f, dJv_f=dJv_f, v_f=v_f, a_f=a_f,
-        leg_v_idx=tuple(leg.v_idx for leg in robot.legs),
-        other_v_idx=tuple(leg.other_v_idx for leg in robot.legs),
-        exact_coriolis=exact_coriolis,
-    )
 
 
 def _check_shapes(
@@ -263,9 +303,6 @@ def _coriolis_transpose_v(
     Mdot_v = np.zeros_like(h)
     if T > 1 and t is not None:
         dt = np.diff(t)
-        if np.any(dt <= 0):
-            msg = "time stamps must increase strictly for the rigid-body pass"
-            raise DataError(msg)
         Mdot_v[1:] = np.einsum("tij,tj->ti", np.diff(M, axis=0), v[1:]) / dt[:, None]
         Mdot_v[0] = Mdot_v[1]
     return np.asarray(Mdot_v - (h - g), dtype=np.float64)

@@ -1,0 +1,44 @@
+"""Build the optional compiled rigid-body pass; everything else is in pyproject.toml.
+
+The extension uses pinocchio's C++ headers from the `libpinocchio` and `cmeel-eigen`
+wheels (build requirements in pyproject.toml). Without a C++ compiler the build skips it
+and `contactlog` runs the same pass through pinocchio's Python bindings, more slowly.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from setuptools import Extension, setup
+
+
+def _cmeel_include() -> list[str]:
+    """The cmeel include directories (pinocchio, boost, Eigen) on this build's sys.path."""
+    found: list[str] = []
+    for entry in sys.path:
+        include = Path(entry) / "cmeel.prefix" / "include"
+        for sub in (include, include / "eigen3"):
+            if sub.is_dir() and str(sub) not in found:
+                found.append(str(sub))
+    return found
+
+
+rigid_body = Extension(
+    "contactlog.robot._rigid_body",
+    sources=["contactlog/robot/_rigid_body.cpp"],
+    include_dirs=_cmeel_include(),
+    define_macros=[
+        # The same as pinocchio's exported CMake target: boost variants of 25 joint types.
+        ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+        ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+        ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+        ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+        ("NDEBUG", None),
+    ],
+    extra_compile_args=["-std=c++17", "-O2", "-g0", "-Wno-deprecated-declarations"],
+    language="c++",
+    optional=True,
+)
+
+setup(ext_modules=[rigid_body])
