@@ -105,6 +105,7 @@ def prepare_log(
     state = reconstruct(recording, robot, ReconstructOptions.from_config(cfg.reconstruction))
     progress(f"rigid-body pass over {state.steps} steps")
     terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
+    log.info("rigid-body pass: %s loop", terms.backend)
     return PreparedLog(path, cfg, robot, recording, state, terms, time.perf_counter() - began)
 
 

@@ -29,7 +29,10 @@ app = typer.Typer(
 
 def _version(value: bool) -> None:
     if value:
-        typer.echo(f"contactlog {__version__}")
+        from contactlog.robot.compiled import kernel
+
+        loop = "compiled" if kernel() is not None else "Python bindings (no compiled kernel)"
+        typer.echo(f"contactlog {__version__} (rigid-body pass: {loop})")
         raise typer.Exit(0)
 
 

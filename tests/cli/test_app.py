@@ -15,7 +15,7 @@ runner = CliRunner()
 def test_version() -> None:
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
-    assert result.output.strip() == f"contactlog {__version__}"
+    assert result.output.startswith(f"contactlog {__version__} (rigid-body pass: ")
 
 
 def test_robots_table_lists_every_preset_with_sizes() -> None:
