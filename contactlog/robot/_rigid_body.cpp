@@ -109,19 +109,19 @@ struct Buffer {
 PyObject* run(PyObject*, PyObject* args) {
   PyObject *o_codes, *o_parents, *o_place, *o_axes, *o_inertia, *o_arm, *o_grav;
   PyObject *o_fjoint, *o_fplace, *o_q, *o_v, *o_a, *o_t;
-  PyObject *o_M, *o_h, *o_g, *o_CTv, *o_p, *o_J, *o_dJv, *o_vf, *o_af;
+  PyObject *o_M, *o_h, *o_g, *o_CTv, *o_p, *o_J, *o_dJv, *o_vf, *o_af, *o_Ma;
   Py_ssize_t T, nq, nv;
   int exact;
-  if (!PyArg_ParseTuple(args, "OOOOOOOOOnnnOOOOpOOOOOOOOO", &o_codes, &o_parents, &o_place,
+  if (!PyArg_ParseTuple(args, "OOOOOOOOOnnnOOOOpOOOOOOOOOO", &o_codes, &o_parents, &o_place,
                         &o_axes, &o_inertia, &o_arm, &o_grav, &o_fjoint, &o_fplace, &T, &nq,
                         &nv, &o_q, &o_v, &o_a, &o_t, &exact, &o_M, &o_h, &o_g, &o_CTv, &o_p,
-                        &o_J, &o_dJv, &o_vf, &o_af))
+                        &o_J, &o_dJv, &o_vf, &o_af, &o_Ma))
     return nullptr;
   Py_ssize_t nj = PyObject_Length(o_codes);
   Py_ssize_t F = PyObject_Length(o_fjoint);
   if (nj < 0 || F < 0) return nullptr;
   Buffer codes, parents, place, axes, inertia, arm, grav, fjoint, fplace, bq, bv, ba, bt;
-  Buffer bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf;
+  Buffer bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf, bMa;
   if (!codes.get(o_codes, nj, false, "codes") || !parents.get(o_parents, nj, false, "parents") ||
       !place.get(o_place, nj * 12, false, "placements") ||
       !axes.get(o_axes, nj * 3, false, "axes") ||
@@ -135,7 +135,7 @@ PyObject* run(PyObject*, PyObject* args) {
       !bg.get(o_g, T * nv, true, "g") || !bCTv.get(o_CTv, T * nv, true, "CTv") ||
       !bp.get(o_p, T * F * 3, true, "p_f") || !bJ.get(o_J, T * F * 3 * nv, true, "J_f") ||
       !bdJv.get(o_dJv, T * F * 3, true, "dJv_f") || !bvf.get(o_vf, T * F * 3, true, "v_f") ||
-      !baf.get(o_af, T * F * 3, true, "a_f", true))
+      !baf.get(o_af, T * F * 3, true, "a_f", true) || !bMa.get(o_Ma, T * nv, true, "Ma", true))
     return nullptr;
   if (!exact && T > 1 && !bt.held) {
     PyErr_SetString(PyExc_ValueError, "t is required unless exact");
@@ -186,7 +186,7 @@ PyObject* run(PyObject*, PyObject* args) {
 
   const double *q = bq.d(), *v = bv.d(), *a = ba.d(), *t = bt.d();
   double *M = bM.d(), *h = bh.d(), *g = bg.d(), *CTv = bCTv.d(), *p_f = bp.d(), *J_f = bJ.d();
-  double *dJv_f = bdJv.d(), *v_f = bvf.d(), *a_f = baf.d();
+  double *dJv_f = bdJv.d(), *v_f = bvf.d(), *a_f = baf.d(), *Ma = bMa.d();
 
   std::string failure;
   Py_BEGIN_ALLOW_THREADS;
@@ -205,6 +205,8 @@ PyObject* run(PyObject*, PyObject* args) {
     data.M.triangularView<Eigen::StrictlyLower>() =
         data.M.transpose().triangularView<Eigen::StrictlyLower>();
     M_s = data.M;
+    if (Ma != nullptr && a != nullptr)
+      Eigen::Map<Vec>(Ma + s * nv, nv).noalias() = data.M * Eigen::Map<const Vec>(a + s * nv, nv);
     h_s = pin::rnea(model, data, q_s, v_s, zero);
     g_s = pin::computeGeneralizedGravity(model, data, q_s);
     pin::computeJointJacobiansTimeVariation(model, data, q_s, v_s);

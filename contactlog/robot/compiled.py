@@ -136,7 +136,7 @@ def run_kernel(
     exact_coriolis: bool,
     outputs: tuple[FloatArray | None, ...],
 ) -> None:
-    """Fill `outputs` (M, h, g, CTv, p_f, J_f, dJv_f, v_f, a_f or None) from the kernel."""
+    """Fill `outputs` (M, h, g, CTv, p_f, J_f, dJv_f, v_f, then a_f and Ma or None) here."""
     module = kernel()
     if module is None:
         msg = "contactlog was installed without its compiled rigid-body pass"

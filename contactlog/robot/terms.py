@@ -47,6 +47,8 @@ class RigidBodyTerms:
     """(T, F, 3) foot velocity `J_f v` in the world."""
     a_f: FloatArray | None
     """(T, F, 3) foot acceleration `J_f a + dJ_f v`, when `a` was given."""
+    Ma: FloatArray | None
+    """(T, nv) `M a`, when `a` was given (the estimators' `M_lb a_b` comes from it)."""
     leg_v_idx: tuple[NDArray[np.intp], ...]
     other_v_idx: tuple[NDArray[np.intp], ...]
     exact_coriolis: bool
@@ -120,22 +122,23 @@ def compute_terms(
         raise RobotModelError(msg)
     nv, F = robot.nv, len(robot.legs)
     shapes = ((T, nv, nv), (T, nv), (T, nv), (T, nv), (T, F, 3), (T, F, 3, nv), (T, F, 3),
-              (T, F, 3)) + (((T, F, 3),) if a is not None else ())
+              (T, F, 3)) + (((T, F, 3), (T, nv)) if a is not None else ())
     arrays = allocate(shapes)
     M, h, g, CTv, p_f, J_f, dJv_f, v_f = arrays[:8]
-    a_f = arrays[8] if a is not None else None
+    a_f, Ma = (arrays[8], arrays[9]) if a is not None else (None, None)
     if packed is not None:
         run_kernel(packed, q, v, a, t, exact_coriolis=exact_coriolis,
-                   outputs=(M, h, g, CTv, p_f, J_f, dJv_f, v_f, a_f))
+                   outputs=(M, h, g, CTv, p_f, J_f, dJv_f, v_f, a_f, Ma))
     else:
         _python_pass(robot, q, v, exact_coriolis=exact_coriolis,
                      outputs=(M, h, g, CTv, p_f, J_f, dJv_f, v_f))
         if not exact_coriolis:
             CTv[...] = _coriolis_transpose_v(M, h, g, v, t)
-        if a_f is not None and a is not None:
+        if a_f is not None and Ma is not None and a is not None:
             a_f[...] = np.einsum("tkij,tj->tki", J_f, a) + dJv_f
+            Ma[...] = np.einsum("tij,tj->ti", M, a)
     return RigidBodyTerms(
-        M=M, h=h, g=g, CTv=CTv, oMf_translation=p_f, J_f=J_f, dJv_f=dJv_f, v_f=v_f, a_f=a_f,
+        M=M, h=h, g=g, CTv=CTv, oMf_translation=p_f, J_f=J_f, dJv_f=dJv_f, v_f=v_f, a_f=a_f, Ma=Ma,
         leg_v_idx=tuple(leg.v_idx for leg in robot.legs),
         other_v_idx=tuple(leg.other_v_idx for leg in robot.legs),
         exact_coriolis=exact_coriolis,

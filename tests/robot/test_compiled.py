@@ -61,7 +61,7 @@ def test_compiled_pass_equals_the_python_pass(preset: str, exact: bool, tmp_path
     fast = compute_terms(robot, q, v, a, t=t, exact_coriolis=exact, backend="compiled")
     slow = compute_terms(robot, q, v, a, t=t, exact_coriolis=exact, backend="python")
     assert (fast.backend, slow.backend) == ("compiled", "python")
-    for name in ("M", "h", "g", "CTv", "oMf_translation", "J_f", "dJv_f", "v_f", "a_f"):
+    for name in ("M", "h", "g", "CTv", "oMf_translation", "J_f", "dJv_f", "v_f", "a_f", "Ma"):
         ours, ref = getattr(fast, name), getattr(slow, name)
         scale = 1.0 + np.abs(ref).max()
         np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-11 * scale, err_msg=name)
@@ -107,12 +107,12 @@ def test_kernel_refuses_outputs_of_the_wrong_size() -> None:
     outputs[5] = np.zeros((T - 1, F, 3, nv))  # one step short: must not be written past
     with pytest.raises(ValueError, match="J_f has"):
         run_kernel(packed, q, v, None, np.arange(4.0), exact_coriolis=False,
-                   outputs=(*outputs, None))
+                   outputs=(*outputs, None, None))
     assert not outputs[0].any(), "nothing is written when an argument is refused"
     with pytest.raises(ValueError, match="t is required"):
         run_kernel(packed, q, v, None, None, exact_coriolis=False,
                    outputs=(*(np.zeros_like(o) for o in outputs[:5]), np.zeros((T, F, 3, nv)),
-                            *outputs[6:], None))
+                            *outputs[6:], None, None))
 
 
 def test_allocate_gives_separate_writable_arrays() -> None:

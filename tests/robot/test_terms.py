@@ -100,6 +100,21 @@ def test_foot_velocity_is_jacobian_times_v(terms_of: TermsFn, robot: RobotModel)
     np.testing.assert_allclose(terms.v_f, np.einsum("tkij,tj->tki", terms.J_f, v), atol=1e-12)
 
 
+def test_M_a_plus_h_is_inverse_dynamics(terms_of: TermsFn, robot: RobotModel) -> None:
+    q, v = _random_states(robot, 6, seed=9)
+    a = np.random.default_rng(9).normal(size=v.shape)
+    terms = terms_of(robot, q, v, a, t=np.arange(6) * 0.01)
+    assert terms.Ma is not None and terms.a_f is not None
+    data = robot.model.createData()
+    for i in range(6):
+        tau = pin.rnea(robot.model, data, q[i], v[i], a[i])
+        np.testing.assert_allclose(terms.Ma[i] + terms.h[i], tau, atol=1e-9)
+    np.testing.assert_allclose(
+        terms.a_f, np.einsum("tkij,tj->tki", terms.J_f, a) + terms.dJv_f, atol=1e-12
+    )
+    assert terms_of(robot, q, v, t=np.arange(6) * 0.01).Ma is None
+
+
 def test_drift_matches_finite_difference_of_foot_velocity(
     terms_of: TermsFn, robot: RobotModel
 ) -> None:
