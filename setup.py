@@ -1,8 +1,12 @@
-"""Build the optional compiled rigid-body pass; everything else is in pyproject.toml.
+"""Build the optional compiled loops; everything else is in pyproject.toml.
 
-The extension uses pinocchio's C++ headers from the `libpinocchio` and `cmeel-eigen`
-wheels (build requirements in pyproject.toml). Without a C++ compiler the build skips it
-and `contactlog` runs the same pass through pinocchio's Python bindings, more slowly.
+`contactlog.robot._rigid_body` (C++) is the rigid-body pass, `contactlog.estimators._loops`
+(C) the forward filter of the probabilistic estimator and a steps-last gather.
+
+The rigid-body pass uses pinocchio's C++ headers from the `libpinocchio` and `cmeel-eigen`
+wheels (build requirements in pyproject.toml). Both are optional: without a compiler the
+build skips them and `contactlog` runs the same loops in Python (pinocchio's bindings, numpy),
+more slowly.
 """
 
 from __future__ import annotations
@@ -41,4 +45,11 @@ rigid_body = Extension(
     optional=True,
 )
 
-setup(ext_modules=[rigid_body])
+loops = Extension(
+    "contactlog.estimators._loops",
+    sources=["contactlog/estimators/_loops.c"],
+    extra_compile_args=["-O2", "-g0"],
+    optional=True,
+)
+
+setup(ext_modules=[rigid_body, loops])

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import functools
+import importlib
 import math
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -12,7 +15,9 @@ from contactlog.robot.model import RobotModel
 
 __all__ = [
     "LOG_2PI",
+    "compiled_loops",
     "coordinate_sigmas",
+    "gather_steps_last",
     "generalized_torque",
     "schmitt_trigger",
     "sl_cholesky",
@@ -107,6 +112,34 @@ def schmitt_trigger(
 # Small matrices per step, stored "steps last": a vector is (n, T), a matrix (n, m, T).
 # numpy's stacked matmul and cholesky cost 50-150 ns per 3 x 3 matrix; element-wise
 # loops over the few entries, each a contiguous (T,) operation, cost a tenth of that.
+
+
+@functools.cache
+def compiled_loops() -> ModuleType | None:
+    """The compiled loops (`_loops.c`: forward filter, gather), or None without a compiler."""
+    try:
+        return importlib.import_module("contactlog.estimators._loops")
+    except ImportError:
+        return None
+
+
+def gather_steps_last(
+    A: FloatArray, rows: NDArray[np.intp], cols: NDArray[np.intp]
+) -> FloatArray:
+    """`A[:, rows][:, :, cols]` of `A (T, R, C)`, steps last: `(len(rows), len(cols), T)`.
+
+    One pass over the steps in C when the compiled loops are installed (numpy's strided
+    copy reads a cache line per element of such a block), else numpy.
+    """
+    module = compiled_loops()
+    rows64 = np.ascontiguousarray(rows, dtype=np.int64)
+    cols64 = np.ascontiguousarray(cols, dtype=np.int64)
+    if module is None or not A.flags.c_contiguous or A.dtype != np.float64:
+        return steps_last(A[:, rows64][:, :, cols64])
+    T, R, C = A.shape
+    out = np.empty((rows64.size, cols64.size, T))
+    module.gather(T, R, C, A, rows64, cols64, out)
+    return out
 
 
 def steps_last(A: FloatArray) -> FloatArray:

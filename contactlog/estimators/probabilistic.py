@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -13,7 +12,9 @@ from scipy.special import expit, log_ndtr
 
 from contactlog.estimators._common import (
     LOG_2PI,
+    compiled_loops,
     coordinate_sigmas,
+    gather_steps_last,
     generalized_torque,
     schmitt_trigger,
     sl_gaussian_logpdf,
@@ -22,10 +23,13 @@ from contactlog.estimators._common import (
     sl_matvec,
     sl_spd_inverse,
     step_durations,
-    steps_last,
     unit_axis,
 )
-from contactlog.estimators.impact import impact_probability, impact_probability_mc
+from contactlog.estimators.impact import (
+    impact_below,
+    impact_probability,
+    impact_probability_mc,
+)
 from contactlog.estimators.params import ConstantTransitionParams, ProbParams, flatten_params
 from contactlog.estimators.result import ContactEstimate
 from contactlog.estimators.terrain import Terrain, make_terrain
@@ -53,7 +57,7 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 _LLR_LIMIT = 700.0
-_CHUNK = 8192
+_CHUNK = 4000  # steps; not a power of two (rows T apart alias in the cache)
 _FILTER_BLOCK = 128
 _FILTER_CHUNK = 2048
 _FOOTHOLD_BLOCK = 64
@@ -184,9 +188,14 @@ def gap_function(
 
 
 def kinematics_log_ratio(phi: FloatArray, sigma_phi: FloatArray) -> FloatArray:
-    """Kinematics, method.md 2.3: `L(N) = Phi(-phi / sigma)`, `L(F) = 1 - L(N)`; log ratio."""
+    """Kinematics, method.md 2.3: `L(N) = Phi(-phi / sigma)`, `L(F) = 1 - L(N)`; log ratio.
+
+    `log Phi(-z) - log Phi(z)` from one `log_ndtr`: with `l = log Phi(-|z|) <= log 1/2`,
+    the other is `log1p(-exp(l))` (accurate there), and the sign of z orders the two.
+    """
     z = phi / sigma_phi
-    return np.asarray(log_ndtr(-z) - log_ndtr(z), dtype=np.float64)
+    small = log_ndtr(-np.abs(z))
+    return np.asarray(np.sign(z) * (small - np.log1p(-np.exp(small))), dtype=np.float64)
 
 
 def _clamp_limit(clamp: float) -> float:
@@ -249,15 +258,26 @@ def transition_from_air(  # noqa: PLR0917
     dt: FloatArray,
     params: ProbParams,
 ) -> FloatArray:
-    """T(N | F), method.md 3.2, paper eq. 16-17: the impact probability (deterministic or MC)."""
+    """T(N | F), method.md 3.2, paper eq. 16-17: the impact probability (deterministic or MC).
+
+    The deterministic form skips the quadrature where `impact_below` proves T under the
+    transition floor (a foot in mid-swing): there it returns 0, which the filter's clip to
+    `[floor, 1 - floor]` makes the floor, as it would the computed value.
+    """
     imp = params.impact
     if imp.method == "montecarlo":
         return impact_probability_mc(
             mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt, imp.samples, imp.seed
         )
-    return impact_probability(
-        mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt, imp.nodes_position, imp.nodes_velocity
-    )
+    args = np.broadcast_arrays(mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt)
+    need = ~impact_below(params.transition_floor, *args)
+    out = np.zeros(args[0].shape)
+    if np.any(need):
+        mu, s_f, g, s_g, v, s_v, d = (a[need] for a in args)
+        out[need] = impact_probability(
+            mu, s_f, g, s_g, v, s_v, d, imp.nodes_position, imp.nodes_velocity
+        )
+    return out
 
 
 def forward_filter(
@@ -266,7 +286,36 @@ def forward_filter(
     t_land: FloatArray,
     p0: float | FloatArray = 0.5,
 ) -> FloatArray:
-    """The forward algorithm of method.md 1, paper eq. 1-2, for all steps at once.
+    """The forward algorithm of method.md 1, paper eq. 1-2: `p_t = P(X_t = N)` for all t.
+
+    `alpha_t = diag(L_t) T_t alpha_{t-1}`, normalised each step, with the likelihoods as
+    `exp(log L - max log L)` (the larger is 1) so that nothing under- or overflows. Inputs
+    (T, ...): log L(N) - log L(F) (clipped to +-700), T(F | N), T(N | F); `p0` is p before
+    the first step (a scalar or one per column). Runs the compiled loop (`_forward.c`) when
+    it is installed (`_loops.c`), else `_forward_filter_doubling`; both equal
+    `forward_filter_reference` to 1e-12 (tests).
+    """
+    module = compiled_loops()
+    if module is None:
+        return _forward_filter_doubling(log_ratio, t_leave, t_land, p0)
+    rest = log_ratio.shape[1:]
+    T, K = log_ratio.shape[0], math.prod(rest)
+    out = np.empty(log_ratio.shape)
+    start = np.ascontiguousarray(np.broadcast_to(np.asarray(p0, dtype=np.float64), rest))
+    module.forward(
+        T, K, *(np.ascontiguousarray(x, dtype=np.float64) for x in (log_ratio, t_leave, t_land)),
+        start, out,
+    )
+    return out
+
+
+def _forward_filter_doubling(
+    log_ratio: FloatArray,
+    t_leave: FloatArray,
+    t_land: FloatArray,
+    p0: float | FloatArray = 0.5,
+) -> FloatArray:
+    """`forward_filter` in numpy, for all steps at once (the fallback without a compiler).
 
     `alpha_t = diag(L_t) T_t alpha_{t-1}` is linear, so `alpha_t = A_t ... A_0 alpha_{-1}`:
     prefix products of 2 x 2 matrices, done by doubling inside blocks of `_FILTER_BLOCK`
@@ -284,7 +333,7 @@ def forward_filter(
         start: float | FloatArray = p0
         for i in range(0, T, _FILTER_CHUNK):
             sl = slice(i, i + _FILTER_CHUNK)
-            out[sl] = forward_filter(log_ratio[sl], t_leave[sl], t_land[sl], start)
+            out[sl] = _forward_filter_doubling(log_ratio[sl], t_leave[sl], t_land[sl], start)
             start = out[min(i + _FILTER_CHUNK, T) - 1]
         return out
     llr = np.clip(log_ratio, -_LLR_LIMIT, _LLR_LIMIT)
@@ -362,25 +411,25 @@ class _Prepared:
     sigma_pf: FloatArray
     v_e: FloatArray
     sigma_v: FloatArray
-    Je2: FloatArray
-    """(T, F, nv) squared foot Jacobian along e."""
     notes: tuple[str, ...]
 
 
-def _prepare(
-    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: ProbParams
-) -> _Prepared:
-    """Dynamics and differential terms, foot positions and velocities along e, per foot."""
-    T, F = terms.steps, len(robot.legs)
-    e = unit_axis(params.impact_axis)
+@dataclass(frozen=True)
+class _Availability:
+    """Which terms the log supports, and the notes that say what is off and why."""
+
+    use_dyn: bool
+    use_diff: bool
+    no_imu: bool
+    extra_v: float
+    """Foot-velocity spread added for a missing base velocity, m/s."""
+    notes: tuple[str, ...]
+
+
+def _availability(robot: RobotModel, state: RobotState, params: ProbParams) -> _Availability:
+    """Graceful degradation: the terms a missing torque, base velocity or IMU switches off."""
     floating = robot.base_kind == "floating"
     notes: list[str] = []
-    sig_v = coordinate_sigmas(
-        robot, params.sigma_qd_joint, params.sigma_qd_base_linear, params.sigma_qd_base_angular
-    )
-    sig_q = coordinate_sigmas(
-        robot, params.sigma_q_joint, params.sigma_q_base_linear, params.sigma_q_base_angular
-    )
     use_dyn = params.use_dynamics and state.tau is not None
     if params.use_dynamics and state.tau is None:
         notes.append("no joint torques: dynamics term off, no contact force estimate")
@@ -397,75 +446,158 @@ def _prepare(
             "no IMU: base acceleration unknown, dynamics noise widened by "
             f"{params.base_acceleration_sigma} (m/s^2, rad/s^2) on the base coordinates"
         )
-    tau_gen = generalized_torque(robot, state.tau) if use_dyn and state.tau is not None else None
-    llr_dyn = np.zeros((T, F))
-    llr_diff = np.zeros((T, F))
-    force = np.zeros((T, F, 3)) if use_dyn else None
+    return _Availability(use_dyn, use_diff, no_imu, extra_v, tuple(notes))
+
+
+def _prepare(
+    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: ProbParams
+) -> _Prepared:
+    """Dynamics and differential terms, foot positions and velocities along e, per foot.
+
+    The per-foot terms run on blocks of `_CHUNK` steps, so that numpy's temporaries stay
+    in cache; what does not depend on the step is set up once.
+    """
+    T, F = terms.steps, len(robot.legs)
+    avail = _availability(robot, state, params)
+    use_dyn = avail.use_dyn and state.tau is not None
+    a_f, Ma = terms.a_f, terms.Ma  # from the rigid-body pass when it had `a`
+    if use_dyn and (a_f is None or Ma is None):
+        a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
+        Ma = np.einsum("tij,tj->ti", terms.M, state.a)
     base_set = set(robot.base_v_idx.tolist())
-    # Each foot's Jacobian columns that can be non-zero (its support, plus its leg joints
-    # should a user's leg override name joints off the chain).
-    supports = [np.union1d(_support(robot, leg.frame_id), leg.v_idx) for leg in robot.legs]
-    # Steps-last copies, made once: rows of these are the per-leg blocks.
-    v_all = steps_last(terms.v_f)  # (F, 3, T)
-    if use_dyn and tau_gen is not None:
-        a_all = np.ascontiguousarray(state.a.T)
-        # `M a` steps last in one pass (a stacked matmul of (nv, nv) by (nv, 1) is 3x slower).
-        Ma_all = np.einsum("tij,tj->it", terms.M, state.a)
-        h_all = np.ascontiguousarray(terms.h.T)
-        tau_all = np.ascontiguousarray(tau_gen.T)
-        a_f = terms.a_f
-        if a_f is None:
-            a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
-        af_all = steps_last(a_f)  # (F, 3, T)
+    sig_q, sig_v = _sigmas(robot, params)
+    loop = _FootLoop(
+        e=unit_axis(params.impact_axis),
+        sig_q=sig_q,
+        sig_v=sig_v,
+        # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
+        # joints should a user's leg override name joints off the chain).
+        supports=tuple(
+            np.union1d(_support(robot, leg.frame_id), leg.v_idx) for leg in robot.legs
+        ),
+        base_cols=tuple(
+            np.array([j for j in leg.other_v_idx.tolist() if j in base_set], dtype=np.intp)
+            for leg in robot.legs
+        ),
+        tau_gen=generalized_torque(robot, state.tau)
+        if use_dyn and state.tau is not None else None,
+        a_f=a_f if use_dyn else None,
+        Ma=Ma if use_dyn else None,
+        use_diff=avail.use_diff,
+        no_imu=avail.no_imu,
+    )
+    llr_dyn, llr_diff = np.zeros((T, F)), np.zeros((T, F))
+    force = np.zeros((T, F, 3))
+    var = np.empty((2, F, T))  # e^T J S J^T e for S = S_q and S = S_v, per foot
+    for start in range(0, T, _CHUNK):
+        sl = slice(start, min(start + _CHUNK, T))
+        _foot_terms(robot, terms, state, params, loop, sl,
+                    (llr_dyn[sl], force[sl], llr_diff[sl], var[:, :, sl]))
+    return _assemble(robot, terms, params, avail, llr_dyn, force, llr_diff, var[0].T, var[1].T)
+
+
+@dataclass(frozen=True)
+class _FootLoop:
+    """What `_foot_terms` needs besides the steps: set up once per log."""
+
+    e: FloatArray
+    sig_q: FloatArray
+    sig_v: FloatArray
+    supports: tuple[NDArray[np.intp], ...]
+    base_cols: tuple[NDArray[np.intp], ...]
+    tau_gen: FloatArray | None
+    """(T, nv) generalized torques; None when the dynamics term is off."""
+    a_f: FloatArray | None
+    Ma: FloatArray | None
+    use_diff: bool
+    no_imu: bool
+
+
+def _foot_terms(  # noqa: PLR0917
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    loop: _FootLoop,
+    sl: slice,
+    out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+) -> None:
+    """The steps `sl` of every foot's dynamics and differential terms and spreads, into
+    `out = (llr_dyn (n, F), force (n, F, 3), llr_diff (n, F), var (2, F, n))`."""
+    llr_dyn, force, llr_diff, var = out
+    M = terms.M[sl]
+    J3 = terms.J_f[sl].reshape(M.shape[0], -1, robot.nv)  # rows 3k, 3k+1, 3k+2: foot k
+    xyz = np.arange(3)
     for k, leg in enumerate(robot.legs):
-        sup = supports[k]
-        J_sup = _columns_steps_last(terms.J_f, k, sup)  # (3, m, T): the non-zero columns
+        sup = loop.supports[k]
+        J_sup = gather_steps_last(J3, 3 * k + xyz, sup)  # (3, m, n): the non-zero columns
+        Je = _along_rows(J_sup, loop.e)  # (m, n)
+        np.matmul(np.stack((loop.sig_q[sup] ** 2, loop.sig_v[sup] ** 2)), Je * Je, out=var[:, k])
         J_fl = J_sup[:, _as_slice(np.searchsorted(sup, leg.v_idx))]  # a view if a run
-        if use_dyn and tau_gen is not None and force is not None:
-            rows = _as_slice(leg.v_idx)
-            M_l = steps_last(terms.M[:, rows, rows] if isinstance(rows, slice) else terms.M_l(k))
-            a_l = a_all[rows]
-            Mlb_ab = Ma_all[rows] - sl_matvec(M_l, a_l)
-            drift = af_all[k] - sl_matvec(J_fl, a_l)
-            extra = None
-            if no_imu:
-                base_cols = np.array([j for j in leg.other_v_idx.tolist() if j in base_set])
-                Mb = steps_last(terms.M[:, leg.v_idx[:, None], base_cols[None, :]])
-                extra = params.base_acceleration_sigma**2 * sl_matmul_nt(Mb, Mb)
-            dyn = dynamics_term(
-                M_l, h_all[rows], J_fl, Mlb_ab, drift, a_l, tau_all[rows], params, extra
+        if loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None:
+            legs = leg.v_idx
+            M_l = gather_steps_last(M, legs, legs)
+            a_l, h_l, tau_l, Ma_l = (
+                _rows_steps_last(x[sl], legs)
+                for x in (state.a, terms.h, loop.tau_gen, loop.Ma)
             )
+            Mlb_ab = Ma_l - sl_matvec(M_l, a_l)
+            a_f = gather_steps_last(loop.a_f[sl], np.array([k]), xyz)[0]
+            drift = a_f - sl_matvec(J_fl, a_l)
+            extra = None
+            if loop.no_imu:
+                Mb = gather_steps_last(M, legs, loop.base_cols[k])
+                extra = params.base_acceleration_sigma**2 * sl_matmul_nt(Mb, Mb)
+            dyn = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau_l, params, extra)
             llr_dyn[:, k] = dyn.log_ratio
             force[:, k] = dyn.force
-        if use_diff:
+        if loop.use_diff:
+            v_f = gather_steps_last(terms.v_f[sl], np.array([k]), xyz)[0]
             llr_diff[:, k] = differential_log_ratio(
-                v_all[k], J_sup, J_fl, sig_v[sup], params.sigma_jacobian,
+                v_f, J_sup, J_fl, loop.sig_v[sup], params.sigma_jacobian,
                 params.joint_speed_limit,
             )
-    Je2 = _axis_jacobian(terms.J_f, e)
-    np.square(Je2, out=Je2)
-    # Both spreads in one BLAS product over (T F, nv) rows (a stacked `@ vector` is slower).
-    var = (Je2.reshape(-1, Je2.shape[-1]) @ np.stack((sig_q**2, sig_v**2), axis=1)).reshape(
-        (*Je2.shape[:-1], 2)
+
+
+def _sigmas(robot: RobotModel, params: ProbParams) -> tuple[FloatArray, FloatArray]:
+    """Per velocity coordinate, the spreads of `q` and of `v` (S_q, S_v of method.md 2)."""
+    sig_q = coordinate_sigmas(
+        robot, params.sigma_q_joint, params.sigma_q_base_linear, params.sigma_q_base_angular
     )
-    sigma_pf = np.sqrt(var[..., 0])
-    sigma_v = np.sqrt(var[..., 1] + params.sigma_jacobian**2 + extra_v**2)
+    sig_v = coordinate_sigmas(
+        robot, params.sigma_qd_joint, params.sigma_qd_base_linear, params.sigma_qd_base_angular
+    )
+    return sig_q, sig_v
+
+
+def _assemble(  # noqa: PLR0917
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    params: ProbParams,
+    avail: _Availability,
+    llr_dyn: FloatArray,
+    force: FloatArray | None,
+    llr_diff: FloatArray,
+    var_q: FloatArray,
+    var_v: FloatArray,
+) -> _Prepared:
+    """The clamped terms and the spreads along e, from the per-foot loop's (T, F) outputs."""
+    e = unit_axis(params.impact_axis)
     llr: dict[str, FloatArray] = {}
-    if use_dyn:
+    if avail.use_dyn:
         llr["dynamics"] = clamp_log_ratio(llr_dyn, params.clamp_dynamics)
-    if use_diff:
+    if avail.use_diff:
         llr["differential"] = clamp_log_ratio(
             llr_diff, params.clamp_differential, params.clamp_differential_contact
         )
     return _Prepared(
         llr=llr,
-        force=force,
+        force=force if avail.use_dyn else None,
         contact_point=terms.oMf_translation - robot.foot_radius * e,
-        sigma_pf=sigma_pf,
+        sigma_pf=np.sqrt(var_q),
         v_e=_along(terms.v_f, e),
-        sigma_v=sigma_v,
-        Je2=Je2,
-        notes=tuple(notes),
+        sigma_v=np.sqrt(var_v + params.sigma_jacobian**2 + avail.extra_v**2),
+        notes=avail.notes,
     )
 
 
@@ -479,51 +611,10 @@ def _rowwise(fn: Callable[..., FloatArray], *arrays: FloatArray) -> FloatArray:
     )
 
 
-def _prepare_chunked(
-    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: ProbParams
-) -> _Prepared:
-    """`_prepare` on blocks of `_CHUNK` steps, so that the temporaries stay in cache."""
-    T = terms.steps
-    if T <= _CHUNK:
-        return _prepare(robot, terms, state, params)
-    parts = []
-    for i in range(0, T, _CHUNK):
-        sl = slice(i, min(i + _CHUNK, T))
-        sub_terms = dataclasses.replace(
-            terms, M=terms.M[sl], h=terms.h[sl], g=terms.g[sl], CTv=terms.CTv[sl],
-            oMf_translation=terms.oMf_translation[sl], J_f=terms.J_f[sl],
-            dJv_f=terms.dJv_f[sl], v_f=terms.v_f[sl],
-            a_f=None if terms.a_f is None else terms.a_f[sl],
-        )
-        sub_state = dataclasses.replace(
-            state, t=state.t[sl], q=state.q[sl], v=state.v[sl], a=state.a[sl],
-            tau=None if state.tau is None else state.tau[sl], valid=state.valid[sl],
-        )
-        parts.append(_prepare(robot, sub_terms, sub_state, params))
-
-    def cat(name: str) -> FloatArray:
-        return np.concatenate([getattr(part, name) for part in parts], axis=0)
-
-    first = parts[0]
-    return _Prepared(
-        llr={k: np.concatenate([part.llr[k] for part in parts]) for k in first.llr},
-        force=None if first.force is None else cat("force"),
-        contact_point=cat("contact_point"), sigma_pf=cat("sigma_pf"), v_e=cat("v_e"),
-        sigma_v=cat("sigma_v"), Je2=cat("Je2"), notes=first.notes,
-    )
-
-
-def _columns_steps_last(J_f: FloatArray, k: int, cols: NDArray[np.intp]) -> FloatArray:
-    """Columns `cols` (ascending) of foot k's Jacobian, steps last `(3, m, T)`, copied by
-    contiguous runs (a fancy index plus a transpose costs twice as much)."""
-    out = np.empty((3, cols.size, J_f.shape[0]))
-    breaks = np.flatnonzero(np.diff(cols) != 1) + 1
-    start = 0
-    for stop in [*breaks.tolist(), cols.size]:
-        lo, hi = int(cols[start]), int(cols[stop - 1]) + 1
-        out[:, start:stop] = np.moveaxis(J_f[:, k, :, lo:hi], 0, -1)
-        start = stop
-    return out
+def _rows_steps_last(x: FloatArray, idx: NDArray[np.intp]) -> FloatArray:
+    """Columns `idx` of `x (T, n)`, steps last: `(len(idx), T)`."""
+    rows = np.zeros(1, dtype=np.intp)
+    return np.asarray(gather_steps_last(x.reshape(x.shape[0], 1, -1), rows, idx)[0])
 
 
 def _as_slice(idx: NDArray[np.intp]) -> slice | NDArray[np.intp]:
@@ -552,16 +643,12 @@ def _along(x: FloatArray, e: FloatArray) -> FloatArray:
     return np.asarray(x @ e, dtype=np.float64)
 
 
-def _axis_jacobian(J_f: FloatArray, e: FloatArray) -> FloatArray:
-    """`e^T J_f` per step and foot: (T, F, 3, nv) -> (T, F, nv)."""
+def _along_rows(J: FloatArray, e: FloatArray) -> FloatArray:
+    """`e^T J` for a steps-last `J (3, m, T)`: (m, T); a view for a coordinate axis."""
     axis = np.flatnonzero(e)
-    if axis.size == 1:
-        return np.asarray(e[axis[0]] * J_f[:, :, axis[0], :], dtype=np.float64)
-    out = np.zeros(J_f.shape[:2] + J_f.shape[3:])
-    for i in range(3):
-        if e[i] != 0.0:
-            out += e[i] * J_f[:, :, i, :]
-    return out
+    if axis.size == 1 and e[axis[0]] == 1.0:
+        return np.asarray(J[int(axis[0])], dtype=np.float64)
+    return np.asarray(np.tensordot(e, J, axes=1), dtype=np.float64)
 
 
 def _previous(x: FloatArray) -> FloatArray:
@@ -591,7 +678,7 @@ def estimate_prob(
     """Run the probabilistic estimator (method.md 1-3) on one log: p, terms, transitions, force."""
     T, F = terms.steps, len(robot.legs)
     e = unit_axis(params.impact_axis)
-    prep = _prepare_chunked(robot, terms, state, params)
+    prep = _prepare(robot, terms, state, params)
     notes = list(prep.notes)
     sig_q = coordinate_sigmas(
         robot, params.sigma_q_joint, params.sigma_q_base_linear, params.sigma_q_base_angular

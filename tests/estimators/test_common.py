@@ -8,7 +8,9 @@ from scipy.stats import multivariate_normal
 
 from contactlog.errors import DataError
 from contactlog.estimators._common import (
+    compiled_loops,
     coordinate_sigmas,
+    gather_steps_last,
     schmitt_trigger,
     sl_gaussian_logpdf,
     sl_matmul,
@@ -61,3 +63,25 @@ def test_step_durations() -> None:
     np.testing.assert_allclose(step_durations(np.array([0.0, 0.1, 0.3])), [0.1, 0.1, 0.2])
     with pytest.raises(DataError, match="increase strictly"):
         step_durations(np.array([0.0, 0.1, 0.1]))
+
+
+def test_gather_steps_last_is_the_fancy_index_moved_last() -> None:
+    A = np.random.default_rng(0).normal(size=(50, 12, 18))
+    rows, cols = np.array([3, 4, 5]), np.array([0, 1, 2, 3, 4, 5, 9, 10, 11])
+    expected = np.moveaxis(A[:, rows][:, :, cols], 0, -1)
+    np.testing.assert_array_equal(gather_steps_last(A, rows, cols), expected)
+    # A non-contiguous input takes the numpy path, with the same result.
+    np.testing.assert_array_equal(gather_steps_last(A[::2], rows, cols), expected[..., ::2])
+
+
+@pytest.mark.skipif(compiled_loops() is None, reason="no compiled loops")
+def test_compiled_gather_refuses_indices_out_of_range() -> None:
+    loops = compiled_loops()
+    assert loops is not None
+    A, out = np.zeros((4, 2, 3)), np.zeros((1, 1, 4))
+    with pytest.raises(ValueError, match="column index 3 is outside"):
+        loops.gather(4, 2, 3, A, np.array([0]), np.array([3]), out)
+    with pytest.raises(ValueError, match="row index -1 is outside"):
+        loops.gather(4, 2, 3, A, np.array([-1]), np.array([0]), out)
+    with pytest.raises(ValueError, match="out has"):
+        loops.gather(4, 2, 3, A, np.array([0, 1]), np.array([0]), out)

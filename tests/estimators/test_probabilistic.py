@@ -15,6 +15,7 @@ from scipy.stats import norm
 
 import contactlog.estimators.probabilistic as prob
 from contactlog.estimators import ProbParams, estimator_params, run_estimator
+from contactlog.estimators._common import compiled_loops
 from contactlog.estimators.probabilistic import (
     forward_filter,
     forward_filter_reference,
@@ -198,9 +199,31 @@ def test_scan_filter_matches_log_space_reference() -> None:
     saved = prob._FILTER_CHUNK
     try:
         prob._FILTER_CHUNK = 300  # several chunks, each carried into the next
-        np.testing.assert_allclose(forward_filter(llr, leave, land, 0.3), ref, atol=1e-12)
+        np.testing.assert_allclose(
+            prob._forward_filter_doubling(llr, leave, land, 0.3), ref, atol=1e-12
+        )
     finally:
         prob._FILTER_CHUNK = saved
+    # Both loops: the compiled one (when built) and the numpy fallback; per-column p0.
+    p0 = np.array([0.1, 0.5, 0.9])
+    ref0 = np.column_stack([
+        forward_filter_reference(llr[:, [k]], leave[:, [k]], land[:, [k]], p0[k])
+        for k in range(3)
+    ])
+    np.testing.assert_allclose(forward_filter(llr, leave, land, p0), ref0, atol=1e-12)
+    np.testing.assert_allclose(
+        prob._forward_filter_doubling(llr, leave, land, p0), ref0, atol=1e-12
+    )
+
+
+@pytest.mark.skipif(compiled_loops() is None, reason="no compiled loops")
+def test_compiled_filter_refuses_inputs_of_the_wrong_size() -> None:
+    loops = compiled_loops()
+    assert loops is not None
+    out = np.zeros((4, 2))
+    with pytest.raises(ValueError, match="t_land has"):
+        loops.forward(4, 2, np.zeros((4, 2)), np.zeros((4, 2)), np.zeros((3, 2)), np.zeros(2), out)
+    assert not out.any()
 
 
 def test_filter_known_two_steps() -> None:
@@ -388,7 +411,7 @@ def _reference_footholds(  # noqa: PLR0917
     tp = params.terrain
     pts = prep.contact_point
     height = pts @ e
-    var_q = prep.Je2 @ sig_q**2
+    var_q = prep.sigma_pf**2
     hold_h = np.full(F, tp.height)
     hold_xy = np.full((F, 2), np.nan)
     hold_s = np.full(F, tp.sigma)
@@ -466,7 +489,7 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
     llr_static = np.where(z < 0.03, 8.0, -8.0)
     prep = prob._Prepared(
         llr={}, force=None, contact_point=pts, sigma_pf=np.full((T, F), 0.03), v_e=vz,
-        sigma_v=np.full((T, F), 0.3), Je2=np.full((T, F, 1), (0.03 / 0.02) ** 2), notes=(),
+        sigma_v=np.full((T, F), 0.3), notes=(),
     )
     params = estimator_params(
         "prob", {"terrain": {"model": "footholds", "source": source, "roughness": 0.02}}
