@@ -9,7 +9,7 @@ from numpy.polynomial.hermite_e import hermeval
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import log_ndtr, ndtr, ndtri, ndtri_exp
 
-__all__ = ["impact_below", "impact_probability", "impact_probability_mc"]
+__all__ = ["impact_probability", "impact_probability_mc"]
 
 FloatArray = NDArray[np.float64]
 
@@ -301,32 +301,6 @@ def _miss(h: FloatArray, d: FloatArray) -> FloatArray:
         gap = log_ndtr(np.broadcast_to(x, ratio.shape)[deep]) - log_ndtr(h[deep])[:, None]
         ratio[deep] = np.exp(np.minimum(gap, 0.0))
     return np.asarray(1.0 - np.minimum(ratio, 1.0), dtype=np.float64)
-
-
-def impact_below(  # noqa: PLR0917
-    level: float,
-    mu_pf: ArrayLike,
-    sigma_pf: ArrayLike,
-    p_i: ArrayLike,
-    sigma_pi: ArrayLike,
-    mu_vf: ArrayLike,
-    sigma_vf: ArrayLike,
-    dt: ArrayLike,
-) -> NDArray[np.bool_]:
-    """Where T(N | F) is certainly below `level`, from a bound that needs no quadrature.
-
-    For `h >= 0` the truncation divides by `Phi(h) >= 1/2`, and `Phi(h) - Phi(h + W /
-    sigma_pi) <= P(p_i' > p_f + W)` for an untruncated `p_i' ~ N(p_i, sigma_pi)`; for
-    `h < 0` the conditional probability is at most 1. So
-    `T <= Phi(-g / sigma_pf) + 2 Phi(-(g + dt mu_vf) / s)`, `g = mu_pf - p_i`,
-    `s^2 = sigma_pf^2 + (dt sigma_vf)^2 + sigma_pi^2`; it is below `level` where both
-    z-scores exceed `-ndtri(level / 3)`. A foot in mid-swing is such a case.
-    """
-    mu, sf, pi, si, mv, sv, h = _broadcast(mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt)
-    z = -float(ndtri(level / 3.0))
-    gap = mu - pi
-    spread = np.sqrt(sf * sf + (h * sv) ** 2 + si * si)
-    return np.asarray((gap > z * sf) & (gap + h * mv > z * spread), dtype=np.bool_)
 
 
 def impact_probability_mc(  # noqa: PLR0917

@@ -25,11 +25,7 @@ from contactlog.estimators._common import (
     step_durations,
     unit_axis,
 )
-from contactlog.estimators.impact import (
-    impact_below,
-    impact_probability,
-    impact_probability_mc,
-)
+from contactlog.estimators.impact import impact_probability, impact_probability_mc
 from contactlog.estimators.params import ConstantTransitionParams, ProbParams, flatten_params
 from contactlog.estimators.result import ContactEstimate
 from contactlog.estimators.terrain import Terrain, make_terrain
@@ -258,26 +254,15 @@ def transition_from_air(  # noqa: PLR0917
     dt: FloatArray,
     params: ProbParams,
 ) -> FloatArray:
-    """T(N | F), method.md 3.2, paper eq. 16-17: the impact probability (deterministic or MC).
-
-    The deterministic form skips the quadrature where `impact_below` proves T under the
-    transition floor (a foot in mid-swing): there it returns 0, which the filter's clip to
-    `[floor, 1 - floor]` makes the floor, as it would the computed value.
-    """
+    """T(N | F), method.md 3.2, paper eq. 16-17: the impact probability (deterministic or MC)."""
     imp = params.impact
     if imp.method == "montecarlo":
         return impact_probability_mc(
             mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt, imp.samples, imp.seed
         )
-    args = np.broadcast_arrays(mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt)
-    need = ~impact_below(params.transition_floor, *args)
-    out = np.zeros(args[0].shape)
-    if np.any(need):
-        mu, s_f, g, s_g, v, s_v, d = (a[need] for a in args)
-        out[need] = impact_probability(
-            mu, s_f, g, s_g, v, s_v, d, imp.nodes_position, imp.nodes_velocity
-        )
-    return out
+    return impact_probability(
+        mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt, imp.nodes_position, imp.nodes_velocity
+    )
 
 
 def forward_filter(

@@ -10,9 +10,7 @@ from numpy.typing import NDArray
 from scipy.special import log_ndtr, ndtri_exp
 from scipy.stats import norm
 
-from contactlog.estimators import ProbParams, estimator_params
-from contactlog.estimators.impact import impact_below, impact_probability, impact_probability_mc
-from contactlog.estimators.probabilistic import transition_from_air
+from contactlog.estimators.impact import impact_probability, impact_probability_mc
 
 
 def _grid(*axes: list[float]) -> list[NDArray[np.float64]]:
@@ -171,33 +169,3 @@ def test_broadcasting_and_shapes() -> None:
     out = impact_probability(np.zeros((3, 4)), 0.02, 0.0, 0.2, -0.5, 0.3, 0.0025)
     assert out.shape == (3, 4)
     np.testing.assert_allclose(out, out[0, 0])
-
-
-def test_impact_below_is_a_true_bound_over_a_wide_grid() -> None:
-    """Where `impact_below` says T < level, the accurate quadrature agrees."""
-    g = np.linspace(-0.05, 0.4, 46)[:, None, None, None]  # foot above the ground mean, m
-    s_f = np.array([1e-4, 3e-3, 0.02, 0.08])[None, :, None, None]
-    v = np.array([-3.0, -1.0, -0.2, 0.0, 0.5])[None, None, :, None]
-    s_g = np.array([0.005, 0.02, 0.1])[None, None, None, :]
-    args = np.broadcast_arrays(g, s_f, 0.0 * g, s_g, v, 0.3 + 0 * g, 0.0025 + 0 * g)
-    for level in (1e-9, 1e-4):
-        below = impact_below(level, *args)
-        assert 0.2 < below.mean() < 0.9, "the grid covers both sides"
-        exact = impact_probability(*(a[below] for a in args), nodes_position=32,
-                                   nodes_velocity=64)
-        assert np.all(exact < level)
-
-
-def test_transition_from_air_skips_only_what_the_floor_hides() -> None:
-    rng = np.random.default_rng(2)
-    n = 4000
-    args = (rng.uniform(-0.05, 0.3, n), rng.uniform(1e-3, 0.05, n), np.zeros(n),
-            rng.uniform(0.005, 0.05, n), rng.normal(0, 1, n), rng.uniform(0.05, 1, n),
-            np.full(n, 0.0025))
-    params = estimator_params("prob")
-    assert isinstance(params, ProbParams)
-    floor = params.transition_floor
-    skipped = np.clip(transition_from_air(*args, params), floor, 1 - floor)
-    full = np.clip(impact_probability(*args), floor, 1 - floor)
-    assert impact_below(floor, *args).mean() > 0.1
-    np.testing.assert_allclose(skipped, full, rtol=0, atol=1e-12)
