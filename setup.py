@@ -1,7 +1,8 @@
 """Build the optional compiled loops; everything else is in pyproject.toml.
 
-`contactlog.robot._rigid_body` (C++) is the rigid-body pass, `contactlog.estimators._loops`
-(C) the forward filter of the probabilistic estimator and a steps-last gather.
+`contactlog.robot._rigid_body` (C++) is the rigid-body pass; `contactlog.estimators._loops`
+(C) the forward filter of the probabilistic estimator and a steps-last gather, and
+`contactlog.estimators._foot_terms` (C++) its per-foot measurement terms.
 
 The rigid-body pass uses pinocchio's C++ headers from the `libpinocchio` and `cmeel-eigen`
 wheels (build requirements in pyproject.toml). Both are optional: without a compiler the
@@ -52,4 +53,12 @@ loops = Extension(
     optional=True,
 )
 
-setup(ext_modules=[rigid_body, loops])
+foot_terms = Extension(
+    "contactlog.estimators._foot_terms",
+    sources=["contactlog/estimators/_foot_terms.cpp"],
+    extra_compile_args=["-std=c++17", "-O2", "-g0"],
+    language="c++",
+    optional=True,
+)
+
+setup(ext_modules=[rigid_body, loops, foot_terms])

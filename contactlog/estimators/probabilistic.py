@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -439,8 +441,10 @@ def _prepare(
 ) -> _Prepared:
     """Dynamics and differential terms, foot positions and velocities along e, per foot.
 
-    The per-foot terms run on blocks of `_CHUNK` steps, so that numpy's temporaries stay
-    in cache; what does not depend on the step is set up once.
+    With legs of three joints and the compiled loop installed, `_foot_terms.cpp` computes
+    the per-foot terms of every step in one call (the same formulas as the numpy functions
+    here, tested equal to 1e-8); otherwise `_foot_terms` runs them in numpy on blocks of
+    `_CHUNK` steps, so that the temporaries stay in cache.
     """
     T, F = terms.steps, len(robot.legs)
     avail = _availability(robot, state, params)
@@ -473,6 +477,12 @@ def _prepare(
     )
     llr_dyn, llr_diff = np.zeros((T, F)), np.zeros((T, F))
     force = np.zeros((T, F, 3))
+    module = _foot_terms_kernel()
+    if module is not None and all(leg.n == 3 for leg in robot.legs):
+        var_tf = _foot_terms_compiled(module, robot, terms, state, params, loop,
+                                      (llr_dyn, force, llr_diff))
+        return _assemble(robot, terms, params, avail, llr_dyn, force, llr_diff,
+                         var_tf[..., 0], var_tf[..., 1])
     var = np.empty((2, F, T))  # e^T J S J^T e for S = S_q and S = S_v, per foot
     for start in range(0, T, _CHUNK):
         sl = slice(start, min(start + _CHUNK, T))
@@ -496,6 +506,52 @@ class _FootLoop:
     Ma: FloatArray | None
     use_diff: bool
     no_imu: bool
+
+
+def _foot_terms_kernel() -> ModuleType | None:
+    """The compiled `_foot_terms` (`_foot_terms.cpp`), or None without a compiler."""
+    try:
+        return importlib.import_module("contactlog.estimators._foot_terms")
+    except ImportError:
+        return None
+
+
+def _foot_terms_compiled(  # noqa: PLR0917
+    module: ModuleType,
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    loop: _FootLoop,
+    out: tuple[FloatArray, FloatArray, FloatArray],
+) -> FloatArray:
+    """`_foot_terms` for every step at once in C++, for legs of three joints: fills
+    `out = (llr_dyn, force, llr_diff)` and returns the spreads `(T, F, 2)`."""
+    T, F, nv = terms.steps, len(robot.legs), robot.nv
+    c = np.ascontiguousarray
+    dyn = loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None
+    bases, supports = _padded(loop.base_cols), _padded(loop.supports)
+    var = np.empty((T, F, 2))
+    module.run(
+        T, F, nv, bases.shape[1], supports.shape[1],
+        c(terms.M), c(terms.h), c(terms.J_f), c(terms.v_f),
+        *((c(loop.a_f), c(loop.Ma), c(state.a), c(loop.tau_gen)) if dyn
+          else (None, None, None, None)),
+        np.array([leg.v_idx for leg in robot.legs], dtype=np.int64), bases, supports,
+        loop.sig_q**2, loop.sig_v**2, loop.e, dyn, loop.use_diff,
+        params.sigma_d, params.sigma_qdd, params.force_noise_scale, params.force_noise_floor,
+        params.base_acceleration_sigma if loop.no_imu else 0.0, params.force_rows == "z",
+        params.sigma_jacobian, params.joint_speed_limit, *out, var,
+    )
+    return var
+
+
+def _padded(rows: tuple[NDArray[np.intp], ...]) -> NDArray[np.int64]:
+    """Index rows of different lengths as one (n, max length) table, padded with -1."""
+    out = np.full((len(rows), max((r.size for r in rows), default=0) or 1), -1, dtype=np.int64)
+    for i, r in enumerate(rows):
+        out[i, : r.size] = r
+    return out
 
 
 def _foot_terms(  # noqa: PLR0917

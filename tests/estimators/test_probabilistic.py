@@ -22,8 +22,10 @@ from contactlog.estimators.probabilistic import (
     kinematics_log_ratio,
     transition_from_contact,
 )
-from contactlog.robot import RobotModel
+from contactlog.reconstruct.state import ReconstructionInfo, RobotState
+from contactlog.robot import RobotModel, RobotSpec, compute_terms, load_robot
 
+INFO = ReconstructionInfo("synthetic", "synthetic", "measured", "exact", 0.0, True)
 ROBOTS = ["rail", "anymal"]
 
 
@@ -511,3 +513,82 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
     assert touchdowns >= 8  # the footholds really move
     for a, b in zip(fast, ref, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+def _random_log(preset: str, imu: bool, base_velocity: bool, T: int = 300) -> tuple[
+    RobotModel, RobotState, np.ndarray, np.ndarray
+]:
+    robot = load_robot(RobotSpec(preset=preset))
+    rng = np.random.default_rng(3)
+    model = robot.model
+    q = np.array([pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+                  for _ in range(T)])
+    v, a = rng.normal(size=(2, T, robot.nv))
+    tau = rng.normal(scale=20.0, size=(T, len(robot.joint_names)))
+    t = np.arange(T) * 0.0025
+    state = RobotState(t=t, q=q, v=v, a=a, tau=tau, valid=np.ones(T, bool), info=INFO,
+                       has_base_velocity=base_velocity, has_imu=imu)
+    return robot, state, a, t
+
+
+@pytest.mark.skipif(prob._foot_terms_kernel() is None, reason="no compiled foot terms")
+@pytest.mark.parametrize(
+    ("overrides", "imu", "base_velocity"),
+    [
+        ({}, True, True),
+        ({"force_rows": "z", "impact_axis": (0.1, -0.2, 1.0)}, True, True),
+        ({}, False, False),
+        ({"use_dynamics": False}, True, True),
+        ({"use_differential": False, "sigma_d": 3.0}, False, True),
+    ],
+)
+def test_compiled_foot_terms_equal_the_numpy_functions(
+    overrides: dict[str, Any], imu: bool, base_velocity: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    robot, state, a, t = _random_log("anymal_b", imu, base_velocity)
+    params = estimator_params("prob", overrides)
+    assert isinstance(params, ProbParams)
+    for with_a in (True, False):  # terms with M a and a_f from the pass, or without
+        terms = compute_terms(robot, state.q, state.v, a if with_a else None, t=t)
+        fast = prob._prepare(robot, terms, state, params)
+        with monkeypatch.context() as m:
+            m.setattr(prob, "_foot_terms_kernel", lambda: None)
+            ref = prob._prepare(robot, terms, state, params)
+        assert fast.notes == ref.notes
+        assert fast.llr.keys() == ref.llr.keys()
+        for key in ref.llr:
+            np.testing.assert_allclose(fast.llr[key], ref.llr[key], rtol=1e-8, atol=1e-8)
+        if ref.force is None:
+            assert fast.force is None
+        else:
+            assert fast.force is not None
+            # rtol 1e-6: random configurations include stretched legs (forces of 1e7 N),
+            # where the 3 x 3 solves amplify rounding differences.
+            np.testing.assert_allclose(fast.force, ref.force, rtol=1e-6, atol=1e-8)
+        for name in ("sigma_pf", "sigma_v", "v_e", "contact_point"):
+            np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-12)
+
+
+@pytest.mark.skipif(prob._foot_terms_kernel() is None, reason="no compiled foot terms")
+def test_compiled_foot_terms_refuse_bad_inputs() -> None:
+    module = prob._foot_terms_kernel()
+    assert module is not None
+    T, F, nv = 2, 1, 3
+    z = np.zeros
+    args: list[Any] = [
+        T, F, nv, 1, 3, z((T, nv, nv)), z((T, nv)), z((T, F, 3, nv)), z((T, F, 3)),
+        None, None, None, None, np.array([[0, 1, 7]]), np.array([[-1]]), np.array([[0, 1, 2]]),
+        z(nv), z(nv), z(3),
+        False, True, 1.0, 1.0, 0.1, 1.0, 0.0, False, 0.01, 3.0,
+        z((T, F)), z((T, F, 3)), z((T, F)), z((T, F, 2)),
+    ]
+    with pytest.raises(ValueError, match="leg index 7"):
+        module.run(*args)
+    args[13] = np.array([[0, 1, 2]])
+    args[6] = z((T + 1, nv))
+    with pytest.raises(ValueError, match="h has"):
+        module.run(*args)
+    args[6] = z((T, nv))
+    args[19] = True  # the dynamics term needs a_f, Ma, a and tau
+    with pytest.raises(ValueError, match="a_f is required"):
+        module.run(*args)
