@@ -18,12 +18,14 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from contactlog.estimators import estimator_params, run_estimator  # noqa: E402
 from contactlog.estimators.impact import impact_probability, impact_probability_mc  # noqa: E402
+from contactlog.pipeline import prepare_log  # noqa: E402
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState  # noqa: E402
 from contactlog.robot import RobotModel, RobotSpec, compute_terms, load_robot  # noqa: E402
 
@@ -91,6 +93,15 @@ def main() -> None:
     est = run_estimator("prob", robot, terms, state)
     share = float(np.mean(est.contact))
     print(f"  (prob: {100 * share:.0f} % of foot-steps estimated in contact)")
+    # The same on a real stance/swing mix: the bundled simulated trot (noisy sensors).
+    sample = Path(__file__).resolve().parents[1] / "sample_logs" / "trot_anymal_b.mcap"
+    if sample.is_file():
+        log = prepare_log(sample)
+        n_fs = log.state.steps * len(log.robot.legs)
+        wall = _best(lambda: run_estimator("prob", log.robot, log.terms, log.state), args.repeat)
+        share = float(np.mean(run_estimator("prob", log.robot, log.terms, log.state).contact))
+        print(f"  prob on {sample.name} ({n_fs} foot-steps, {100 * share:.0f} % in contact):"
+              f" {n_fs / wall / 1e6:.2f} M foot-steps/s")
 
     # The impact probability alone, on the estimator's own inputs (one per foot-step).
     e = np.array([0.0, 0.0, 1.0])

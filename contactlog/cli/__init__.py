@@ -29,10 +29,15 @@ app = typer.Typer(
 
 def _version(value: bool) -> None:
     if value:
-        from contactlog.robot.compiled import kernel
+        from contactlog.native import native_status
 
-        loop = "compiled" if kernel() is not None else "Python bindings (no compiled kernel)"
-        typer.echo(f"contactlog {__version__} (rigid-body pass: {loop})")
+        status = native_status()
+        built = [name for name, ok in status.items() if ok]
+        missing = [name for name, ok in status.items() if not ok]
+        line = f"contactlog {__version__} (compiled: {', '.join(built) or 'none'}"
+        if missing:
+            line += f"; in Python, slower: {', '.join(missing)}"
+        typer.echo(line + ")")
         raise typer.Exit(0)
 
 

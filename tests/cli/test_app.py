@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
 from typer.testing import CliRunner
 
-from contactlog import __version__
+from contactlog import __version__, native
 from contactlog.cli import app
 
 runner = CliRunner()
@@ -15,7 +16,7 @@ runner = CliRunner()
 def test_version() -> None:
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
-    assert result.output.startswith(f"contactlog {__version__} (rigid-body pass: ")
+    assert result.output.startswith(f"contactlog {__version__} (compiled: ")
 
 
 def test_robots_table_lists_every_preset_with_sizes() -> None:
@@ -61,3 +62,10 @@ def test_debug_shows_the_traceback() -> None:
     assert result.exit_code != 0
     assert result.exception is not None
     assert type(result.exception).__name__ == "RobotModelError"
+
+
+def test_version_names_a_loop_that_did_not_build(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(native.NATIVE_MODULES, "foot terms", "contactlog.no_such_module")
+    result = runner.invoke(app, ["--version"])
+    assert result.exit_code == 0
+    assert "in Python, slower: foot terms" in result.output
