@@ -32,6 +32,7 @@ def _cmeel_include() -> list[str]:
 rigid_body = Extension(
     "contactlog.robot._rigid_body",
     sources=["contactlog/robot/_rigid_body.cpp"],
+    depends=["contactlog/_buffer.hpp"],
     include_dirs=_cmeel_include(),
     define_macros=[
         # The same as pinocchio's exported CMake target: boost variants of 25 joint types.
@@ -56,6 +57,7 @@ loops = Extension(
 foot_terms = Extension(
     "contactlog.estimators._foot_terms",
     sources=["contactlog/estimators/_foot_terms.cpp"],
+    depends=["contactlog/_buffer.hpp"],
     extra_compile_args=["-std=c++17", "-O2", "-g0"],
     language="c++",
     optional=True,

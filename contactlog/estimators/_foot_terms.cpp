@@ -9,8 +9,7 @@
 // against the numpy functions to 1e-8 with every option. It reads the rigid-body terms in
 // place, where numpy first copies each leg's blocks out of them, and runs the 3 x 3
 // algebra in registers: 0.28 us per foot-step against 0.55 us.
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_buffer.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -83,31 +82,7 @@ struct Params {
   bool rows_z;
 };
 
-struct Buffer {
-  Py_buffer view{};
-  bool held = false;
-  ~Buffer() {
-    if (held) PyBuffer_Release(&view);
-  }
-  bool get(PyObject* obj, Py_ssize_t n, bool writable, const char* name, bool optional = false) {
-    if (obj == Py_None) {
-      if (optional) return true;
-      PyErr_Format(PyExc_ValueError, "%s is required", name);
-      return false;
-    }
-    const int flags = PyBUF_C_CONTIGUOUS | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, &view, flags) != 0) return false;
-    held = true;
-    if (view.len != n * 8) {
-      PyErr_Format(PyExc_ValueError, "%s has %zd bytes, expected %zd", name, view.len, n * 8);
-      return false;
-    }
-    return true;
-  }
-  const double* d() const { return held ? static_cast<const double*>(view.buf) : nullptr; }
-  double* w() const { return static_cast<double*>(view.buf); }
-  const std::int64_t* i() const { return static_cast<const std::int64_t*>(view.buf); }
-};
+using contactlog::Buffer;
 
 PyObject* run(PyObject*, PyObject* args) {
   Py_ssize_t T, F, nv, NB, NS;
@@ -157,7 +132,7 @@ PyObject* run(PyObject*, PyObject* args) {
   const double *pMa = Ma.d(), *pa = a.d(), *ptau = tau.d(), *sig_q2 = sq.d(), *sig_v2 = sv.d();
   const std::int64_t *legs = leg.i(), *bases = base.i(), *supports = sup.i();
   const double ex = e.d()[0], ey = e.d()[1], ez = e.d()[2];
-  double *out_dyn = dyn.w(), *out_force = force.w(), *out_diff = diff.w(), *out_var = var.w();
+  double *out_dyn = dyn.d(), *out_force = force.d(), *out_diff = diff.d(), *out_var = var.d();
 
   Py_BEGIN_ALLOW_THREADS;
   for (Py_ssize_t s = 0; s < T; ++s) {

@@ -6,8 +6,7 @@
 // rebuilt from the flat description that contactlog/robot/compiled.py packs. The foot
 // formulas are those of terms.py::_feet_from_world_jacobians, and the tests check both
 // paths against each other to 1e-9.
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "../_buffer.hpp"
 
 #include <cstdint>
 #include <cstring>
@@ -78,33 +77,7 @@ bool add_joint(pin::Model& model, std::int64_t code, pin::JointIndex parent,
   return true;
 }
 
-// A buffer argument: checked for its size in bytes, released on scope exit.
-struct Buffer {
-  Py_buffer view{};
-  bool held = false;
-  ~Buffer() {
-    if (held) PyBuffer_Release(&view);
-  }
-  bool get(PyObject* obj, Py_ssize_t n_doubles_or_ints, bool writable, const char* name,
-           bool optional = false) {
-    if (obj == Py_None) {
-      if (optional) return true;
-      PyErr_Format(PyExc_ValueError, "%s is required", name);
-      return false;
-    }
-    int flags = PyBUF_C_CONTIGUOUS | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(obj, &view, flags) != 0) return false;
-    held = true;
-    if (view.len != n_doubles_or_ints * 8) {
-      PyErr_Format(PyExc_ValueError, "%s has %zd bytes, expected %zd", name, view.len,
-                   n_doubles_or_ints * 8);
-      return false;
-    }
-    return true;
-  }
-  double* d() const { return held ? static_cast<double*>(view.buf) : nullptr; }
-  const std::int64_t* i() const { return static_cast<const std::int64_t*>(view.buf); }
-};
+using contactlog::Buffer;
 
 PyObject* run(PyObject*, PyObject* args) {
   PyObject *o_codes, *o_parents, *o_place, *o_axes, *o_inertia, *o_arm, *o_grav;
