@@ -36,18 +36,21 @@ def main() -> None:
         q[i] = pin.integrate(robot.model, q[i - 1], v[i - 1] * dt)
     print(f"{args.preset}: nq {robot.nq}, nv {robot.nv}, {len(robot.legs)} feet, {n} steps")
     compute_terms(robot, q[:1000], v[:1000], t=t[:1000])  # imports and caches
-    runs: tuple[tuple[str, Backend, bool], ...] = (
-        ("compiled, default (first run)", "compiled", False),
-        ("compiled, default (second run)", "compiled", False),
-        ("compiled, exact C^T v (computeCoriolisMatrix)", "compiled", True),
-        ("python bindings, default (the fallback)", "python", False),
+    a = np.gradient(v, dt, axis=0)
+    runs: tuple[tuple[str, Backend, bool, bool], ...] = (
+        ("compiled, default (first run)", "compiled", False, False),
+        ("compiled, default (second run)", "compiled", False, False),
+        ("compiled, with a (foot accelerations, M a)", "compiled", False, True),
+        ("compiled, exact C^T v (computeCoriolisMatrix)", "compiled", True, False),
+        ("python bindings, default (the fallback)", "python", False, False),
     )
-    for label, backend, exact in runs:
+    for label, backend, exact, with_a in runs:
         if backend == "compiled" and kernel() is None:
             print(f"  {label:52s} skipped: this install has no compiled pass")
             continue
         start = time.perf_counter()
-        terms = compute_terms(robot, q, v, t=t, exact_coriolis=exact, backend=backend)
+        terms = compute_terms(robot, q, v, a if with_a else None, t=t, exact_coriolis=exact,
+                              backend=backend)
         wall = time.perf_counter() - start
         print(f"  {label:52s} {wall / n * 1e6:6.2f} us/step  ({wall:.2f} s)")
         del terms
