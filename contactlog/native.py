@@ -15,7 +15,9 @@ NATIVE_MODULES: dict[str, str] = {
 
 
 def native_status() -> dict[str, bool]:
-    """Per compiled loop, whether it imports (False: its Python version runs instead)."""
+    """Per compiled loop, whether it is used (False: its Python version runs instead)."""
+    from contactlog.robot.compiled import kernel
+
     status = {}
     for name, module in NATIVE_MODULES.items():
         try:
@@ -24,4 +26,6 @@ def native_status() -> dict[str, bool]:
             status[name] = False
         else:
             status[name] = True
+    if status.get("rigid-body pass"):
+        status["rigid-body pass"] = kernel() is not None  # also checks the pinocchio version
     return status

@@ -108,8 +108,9 @@ PyObject* run(PyObject*, PyObject* args) {
       !J.get(o_J, T * F * 3 * nv, false, "J_f") || !v.get(o_v, T * F * 3, false, "v_f") ||
       !af.get(o_af, T * F * 3, false, "a_f", opt) || !Ma.get(o_Ma, T * nv, false, "Ma", opt) ||
       !a.get(o_a, T * nv, false, "a", opt) || !tau.get(o_tau, T * nv, false, "tau", opt) ||
-      !leg.get(o_leg, F * 3, false, "legs") || !base.get(o_base, F * NB, false, "base") ||
-      !sup.get(o_sup, F * NS, false, "supports") ||
+      !leg.get(o_leg, F * 3, false, "legs", false, contactlog::Kind::Int64) ||
+      !base.get(o_base, F * NB, false, "base", false, contactlog::Kind::Int64) ||
+      !sup.get(o_sup, F * NS, false, "supports", false, contactlog::Kind::Int64) ||
       !sq.get(o_sq, nv, false, "sigma_q2") || !sv.get(o_sv, nv, false, "sigma_v2") ||
       !e.get(o_e, 3, false, "e") || !dyn.get(o_dyn, T * F, true, "llr_dyn") ||
       !force.get(o_force, T * F * 3, true, "force") ||

@@ -17,9 +17,25 @@
 
 #define LLR_LIMIT 700.0
 
+/* 1 if the buffer holds 8-byte items of format `want` ('d' float64, 'q' int64). */
+static int has_format(const Py_buffer *view, char want, const char *name) {
+    const char *format = view->format != NULL ? view->format : "B";
+    char code = format[0];
+    if (code == '<' || code == '=' || code == '@') code = format[1];
+    if (want == 'q' && code == 'l') code = 'q'; /* int64 is 'l' on LP64 */
+    if (view->itemsize == 8 && code == want) return 1;
+    PyErr_Format(PyExc_TypeError, "%s must hold %s, not format '%s'", name,
+                 want == 'd' ? "float64" : "int64", format);
+    return 0;
+}
+
 static int get(PyObject *obj, Py_buffer *view, Py_ssize_t n, int writable, const char *name) {
-    int flags = PyBUF_C_CONTIGUOUS | (writable ? PyBUF_WRITABLE : 0);
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
     if (PyObject_GetBuffer(obj, view, flags) != 0) return 0;
+    if (!has_format(view, 'd', name)) {
+        PyBuffer_Release(view);
+        return 0;
+    }
     if (view->len != n * (Py_ssize_t)sizeof(double)) {
         PyErr_Format(PyExc_ValueError, "%s has %zd bytes, expected %zd", name, view->len,
                      n * (Py_ssize_t)sizeof(double));
@@ -89,7 +105,11 @@ fail_llr:
 }
 
 static int get_index(PyObject *obj, Py_buffer *view, Py_ssize_t bound, const char *name) {
-    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS) != 0) return 0;
+    if (PyObject_GetBuffer(obj, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) != 0) return 0;
+    if (!has_format(view, 'q', name)) {
+        PyBuffer_Release(view);
+        return 0;
+    }
     const long long *idx = view->buf;
     const Py_ssize_t n = view->len / (Py_ssize_t)sizeof(long long);
     for (Py_ssize_t i = 0; i < n; ++i) {

@@ -278,9 +278,9 @@ def forward_filter(
     `alpha_t = diag(L_t) T_t alpha_{t-1}`, normalised each step, with the likelihoods as
     `exp(log L - max log L)` (the larger is 1) so that nothing under- or overflows. Inputs
     (T, ...): log L(N) - log L(F) (clipped to +-700), T(F | N), T(N | F); `p0` is p before
-    the first step (a scalar or one per column). Runs the compiled loop (`_forward.c`) when
-    it is installed (`_loops.c`), else `_forward_filter_doubling`; both equal
-    `forward_filter_reference` to 1e-12 (tests).
+    the first step (a scalar or one per column); the transitions broadcast to the shape of
+    the log ratios. Runs the compiled loop (`_loops.c`) when it is installed, else
+    `_forward_filter_doubling`; both equal `forward_filter_reference` to 1e-12 (tests).
     """
     module = compiled_loops()
     if module is None:
@@ -290,7 +290,9 @@ def forward_filter(
     out = np.empty(log_ratio.shape)
     start = np.ascontiguousarray(np.broadcast_to(np.asarray(p0, dtype=np.float64), rest))
     module.forward(
-        T, K, *(np.ascontiguousarray(x, dtype=np.float64) for x in (log_ratio, t_leave, t_land)),
+        T, K,
+        *(np.ascontiguousarray(np.broadcast_to(x, log_ratio.shape), dtype=np.float64)
+          for x in (log_ratio, t_leave, t_land)),
         start, out,
     )
     return out

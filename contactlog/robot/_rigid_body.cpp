@@ -79,6 +79,15 @@ bool add_joint(pin::Model& model, std::int64_t code, pin::JointIndex parent,
 
 using contactlog::Buffer;
 
+PyObject* run_checked(const Buffer& codes, const Buffer& parents, const Buffer& place,
+                      const Buffer& axes, const Buffer& inertia, const Buffer& arm,
+                      const Buffer& grav, const Buffer& fjoint, const Buffer& fplace,
+                      const Buffer& bq, const Buffer& bv, const Buffer& ba, const Buffer& bt,
+                      const Buffer& bM, const Buffer& bh, const Buffer& bg, const Buffer& bCTv,
+                      const Buffer& bp, const Buffer& bJ, const Buffer& bdJv, const Buffer& bvf,
+                      const Buffer& baf, const Buffer& bMa, Py_ssize_t T, Py_ssize_t nq,
+                      Py_ssize_t nv, Py_ssize_t nj, Py_ssize_t F, bool exact);
+
 PyObject* run(PyObject*, PyObject* args) {
   PyObject *o_codes, *o_parents, *o_place, *o_axes, *o_inertia, *o_arm, *o_grav;
   PyObject *o_fjoint, *o_fplace, *o_q, *o_v, *o_a, *o_t;
@@ -95,12 +104,13 @@ PyObject* run(PyObject*, PyObject* args) {
   if (nj < 0 || F < 0) return nullptr;
   Buffer codes, parents, place, axes, inertia, arm, grav, fjoint, fplace, bq, bv, ba, bt;
   Buffer bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf, bMa;
-  if (!codes.get(o_codes, nj, false, "codes") || !parents.get(o_parents, nj, false, "parents") ||
+  if (!codes.get(o_codes, nj, false, "codes", false, contactlog::Kind::Int64) ||
+      !parents.get(o_parents, nj, false, "parents", false, contactlog::Kind::Int64) ||
       !place.get(o_place, nj * 12, false, "placements") ||
       !axes.get(o_axes, nj * 3, false, "axes") ||
       !inertia.get(o_inertia, nj * 10, false, "inertias") ||
       !arm.get(o_arm, nv, false, "armature") || !grav.get(o_grav, 3, false, "gravity") ||
-      !fjoint.get(o_fjoint, F, false, "foot_joints") ||
+      !fjoint.get(o_fjoint, F, false, "foot_joints", false, contactlog::Kind::Int64) ||
       !fplace.get(o_fplace, F * 12, false, "foot_placements") ||
       !bq.get(o_q, T * nq, false, "q") || !bv.get(o_v, T * nv, false, "v") ||
       !ba.get(o_a, T * nv, false, "a", true) || !bt.get(o_t, T, false, "t", true) ||
@@ -114,7 +124,32 @@ PyObject* run(PyObject*, PyObject* args) {
     PyErr_SetString(PyExc_ValueError, "t is required unless exact");
     return nullptr;
   }
+  if ((baf.held || bMa.held) && !ba.held) {
+    PyErr_SetString(PyExc_ValueError, "a_f and Ma need a");
+    return nullptr;
+  }
+  try {
+    return run_checked(codes, parents, place, axes, inertia, arm, grav, fjoint, fplace, bq, bv,
+                       ba, bt, bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf, bMa, T, nq, nv, nj, F,
+                       exact != 0);
+  } catch (const std::exception& err) {
+    PyErr_Format(PyExc_RuntimeError, "pinocchio: %s", err.what());
+  } catch (...) {
+    PyErr_SetString(PyExc_RuntimeError, "pinocchio: unknown error while building the model");
+  }
+  return nullptr;
+}
 
+// The model rebuilt and the loop over the steps, once every buffer is checked (C++
+// exceptions are turned into Python ones by the caller, or inside for the loop).
+PyObject* run_checked(const Buffer& codes, const Buffer& parents, const Buffer& place,
+                      const Buffer& axes, const Buffer& inertia, const Buffer& arm,
+                      const Buffer& grav, const Buffer& fjoint, const Buffer& fplace,
+                      const Buffer& bq, const Buffer& bv, const Buffer& ba, const Buffer& bt,
+                      const Buffer& bM, const Buffer& bh, const Buffer& bg, const Buffer& bCTv,
+                      const Buffer& bp, const Buffer& bJ, const Buffer& bdJv, const Buffer& bvf,
+                      const Buffer& baf, const Buffer& bMa, Py_ssize_t T, Py_ssize_t nq,
+                      Py_ssize_t nv, Py_ssize_t nj, Py_ssize_t F, bool exact) {
   pin::Model model;
   for (Py_ssize_t j = 0; j < nj; ++j) {
     const std::int64_t parent = parents.i()[j];
@@ -162,6 +197,7 @@ PyObject* run(PyObject*, PyObject* args) {
   double *dJv_f = bdJv.d(), *v_f = bvf.d(), *a_f = baf.d(), *Ma = bMa.d();
 
   std::string failure;
+  bool failed = false;
   Py_BEGIN_ALLOW_THREADS;
   try {
   pin::Data data(model);
@@ -225,10 +261,14 @@ PyObject* run(PyObject*, PyObject* args) {
     }
   }
   } catch (const std::exception& err) {
+    failed = true;
     failure = err.what();
+  } catch (...) {
+    failed = true;
+    failure = "unknown error in the loop";
   }
   Py_END_ALLOW_THREADS;
-  if (!failure.empty()) {
+  if (failed) {
     PyErr_Format(PyExc_RuntimeError, "pinocchio: %s", failure.c_str());
     return nullptr;
   }
@@ -248,4 +288,11 @@ PyModuleDef module = {
 
 }  // namespace
 
-PyMODINIT_FUNC PyInit__rigid_body() { return PyModule_Create(&module); }
+PyMODINIT_FUNC PyInit__rigid_body() {
+  PyObject* m = PyModule_Create(&module);
+  if (m != nullptr && PyModule_AddStringConstant(m, "pinocchio_version", PINOCCHIO_VERSION) != 0) {
+    Py_DECREF(m);
+    return nullptr;
+  }
+  return m;
+}

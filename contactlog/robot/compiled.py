@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import logging
 import mmap
 from dataclasses import dataclass
 from types import ModuleType
@@ -15,6 +17,7 @@ from contactlog.robot.model import RobotModel
 __all__ = ["JOINT_CODES", "PackedModel", "allocate", "kernel", "pack_model", "run_kernel"]
 
 FloatArray = NDArray[np.float64]
+log = logging.getLogger(__name__)
 
 JOINT_CODES: dict[str, int] = {
     "JointModelFreeFlyer": 0,
@@ -39,11 +42,22 @@ JOINT_CODES: dict[str, int] = {
 _UNALIGNED = {4, 8, 12}
 
 
+@functools.cache
 def kernel() -> ModuleType | None:
-    """The compiled extension, or None when this install has none (no C++ compiler)."""
+    """The compiled extension, or None when this install has none (no C++ compiler) or it
+    was built against another pinocchio than the one installed (then the two loops could
+    differ; the Python one runs)."""
     try:
         from contactlog.robot import _rigid_body  # type: ignore[attr-defined]
     except ImportError:
+        return None
+    built = str(getattr(_rigid_body, "pinocchio_version", "?"))
+    if built.split(".")[:2] != str(pin.__version__).split(".")[:2]:
+        log.warning(
+            "the compiled rigid-body pass was built against pinocchio %s, but %s is "
+            "installed; using the Python loop (reinstall contactlog to rebuild it)",
+            built, pin.__version__,
+        )
         return None
     return _rigid_body  # type: ignore[no-any-return]
 

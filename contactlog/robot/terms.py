@@ -104,6 +104,9 @@ def compute_terms(
     time stamps `t` (needed then).
     """
     T = _check_shapes(robot, q, v, a)
+    if t is not None and np.shape(t) != (T,):
+        msg = f"t has shape {np.shape(t)}; it needs one time stamp per step, ({T},)"
+        raise DataError(msg)
     if not exact_coriolis and T > 1:
         if t is None:
             msg = "compute_terms needs the time stamps t unless exact_coriolis=True"

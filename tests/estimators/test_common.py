@@ -85,3 +85,7 @@ def test_compiled_gather_refuses_indices_out_of_range() -> None:
         loops.gather(4, 2, 3, A, np.array([-1]), np.array([0]), out)
     with pytest.raises(ValueError, match="out has"):
         loops.gather(4, 2, 3, A, np.array([0, 1]), np.array([0]), out)
+    with pytest.raises(TypeError, match="row must hold int64"):
+        loops.gather(4, 2, 3, A, np.array([0.0]), np.array([0]), out)
+    with pytest.raises(TypeError, match="src must hold float64"):
+        loops.gather(4, 2, 3, A.astype(np.int64), np.array([0]), np.array([0]), out)

@@ -228,6 +228,15 @@ def test_compiled_filter_refuses_inputs_of_the_wrong_size() -> None:
     assert not out.any()
 
 
+def test_filter_broadcasts_the_transitions_on_both_loops() -> None:
+    rng = np.random.default_rng(8)
+    llr = rng.normal(0, 5, (200, 4))
+    leave, land = np.full((200, 1), 0.05), rng.uniform(0.01, 0.3, (200, 4))
+    ref = forward_filter_reference(llr, np.broadcast_to(leave, llr.shape), land, 0.5)
+    np.testing.assert_allclose(forward_filter(llr, leave, land), ref, atol=1e-12)
+    np.testing.assert_allclose(prob._forward_filter_doubling(llr, leave, land), ref, atol=1e-12)
+
+
 def test_filter_known_two_steps() -> None:
     # p0 = 0.5, T(F|N) = 0.1, T(N|F) = 0.2: prior 0.5*0.9 + 0.5*0.2 = 0.55; L ratio 3.
     llr = np.log(np.array([[3.0], [1.0]]))
@@ -515,10 +524,10 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
 
 
-def _random_log(preset: str, imu: bool, base_velocity: bool, T: int = 300) -> tuple[
+def _random_log(spec: RobotSpec, imu: bool, base_velocity: bool, T: int = 300) -> tuple[
     RobotModel, RobotState, np.ndarray, np.ndarray
 ]:
-    robot = load_robot(RobotSpec(preset=preset))
+    robot = load_robot(spec)
     rng = np.random.default_rng(3)
     model = robot.model
     q = np.array([pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
@@ -531,26 +540,53 @@ def _random_log(preset: str, imu: bool, base_velocity: bool, T: int = 300) -> tu
     return robot, state, a, t
 
 
+# A leg override off the chain and not contiguous in v: LF's foot "carried" by LH_HFE.
+ODD_LEG = RobotSpec(preset="anymal_b", legs={"LF_FOOT": ["LF_HAA", "LF_KFE", "LH_HFE"]})
+
+
 @pytest.mark.skipif(prob._foot_terms_kernel() is None, reason="no compiled foot terms")
 @pytest.mark.parametrize(
-    ("overrides", "imu", "base_velocity"),
+    ("spec", "overrides", "imu", "base_velocity", "nan"),
     [
-        ({}, True, True),
-        ({"force_rows": "z", "impact_axis": (0.1, -0.2, 1.0)}, True, True),
-        ({}, False, False),
-        ({"use_dynamics": False}, True, True),
-        ({"use_differential": False, "sigma_d": 3.0}, False, True),
+        (RobotSpec(), {}, True, True, False),
+        (RobotSpec(), {"force_rows": "z", "impact_axis": (0.1, -0.2, 1.0)}, True, True, False),
+        (RobotSpec(), {}, False, False, False),
+        (RobotSpec(), {"use_dynamics": False}, True, True, False),
+        (RobotSpec(), {"use_differential": False, "sigma_d": 3.0}, False, True, False),
+        (ODD_LEG, {}, False, True, False),
+        (RobotSpec(), {}, True, True, True),
     ],
 )
-def test_compiled_foot_terms_equal_the_numpy_functions(
-    overrides: dict[str, Any], imu: bool, base_velocity: bool, monkeypatch: pytest.MonkeyPatch
+def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
+    spec: RobotSpec,
+    overrides: dict[str, Any],
+    imu: bool,
+    base_velocity: bool,
+    nan: bool,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    robot, state, a, t = _random_log("anymal_b", imu, base_velocity)
+    robot, state, a, t = _random_log(spec, imu, base_velocity)
+    if nan:  # a NaN run in the accelerations and torques, as a log's gap leaves
+        state.a[40:50] = np.nan
+        assert state.tau is not None
+        state.tau[45:60] = np.nan
     params = estimator_params("prob", overrides)
     assert isinstance(params, ProbParams)
+    module = prob._foot_terms_kernel()
+    assert module is not None
+    calls: list[int] = []
+
+    class Spy:
+        def run(self, *args: Any) -> None:
+            calls.append(1)
+            module.run(*args)
+
     for with_a in (True, False):  # terms with M a and a_f from the pass, or without
         terms = compute_terms(robot, state.q, state.v, a if with_a else None, t=t)
-        fast = prob._prepare(robot, terms, state, params)
+        with monkeypatch.context() as m:
+            m.setattr(prob, "_foot_terms_kernel", Spy)
+            fast = prob._prepare(robot, terms, state, params)
+        assert calls, "the compiled loop ran"
         with monkeypatch.context() as m:
             m.setattr(prob, "_foot_terms_kernel", lambda: None)
             ref = prob._prepare(robot, terms, state, params)
@@ -558,6 +594,7 @@ def test_compiled_foot_terms_equal_the_numpy_functions(
         assert fast.llr.keys() == ref.llr.keys()
         for key in ref.llr:
             np.testing.assert_allclose(fast.llr[key], ref.llr[key], rtol=1e-8, atol=1e-8)
+            np.testing.assert_array_equal(np.isnan(fast.llr[key]), np.isnan(ref.llr[key]))
         if ref.force is None:
             assert fast.force is None
         else:

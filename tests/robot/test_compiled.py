@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from contactlog.errors import RobotModelError
-from contactlog.robot import RobotModel, RobotSpec, compute_terms, load_robot
+from contactlog.errors import DataError, RobotModelError
+from contactlog.robot import Leg, RobotModel, RobotSpec, compute_terms, load_robot
 from contactlog.robot.compiled import allocate, kernel, pack_model, run_kernel
 
 needs_kernel = pytest.mark.skipif(kernel() is None, reason="no compiled rigid-body pass")
@@ -74,6 +74,54 @@ def test_auto_takes_the_compiled_pass() -> None:
     assert compute_terms(robot, q, v, t=np.arange(3.0)).backend == "compiled"
 
 
+def _programmatic(joints: list[pin.JointModel], armature: float = 0.0) -> RobotModel:
+    """A chain of `joints` with random bodies and a tip frame, wrapped as a fixed-base robot."""
+    rng = np.random.default_rng(len(joints))
+    model = pin.Model()
+    parent = 0
+    for i, joint in enumerate(joints):
+        place = pin.SE3(pin.exp3(rng.normal(size=3) * 0.3), rng.normal(size=3) * 0.2)
+        parent = model.addJoint(parent, joint, place, f"j{i}")
+        model.appendBodyToJoint(parent, pin.Inertia.Random(), pin.SE3.Identity())
+    model.armature[:] = armature * np.arange(1, model.nv + 1)
+    tip = pin.SE3(pin.exp3(np.array([0.2, -0.1, 0.4])), np.array([0.05, 0.0, 0.3]))
+    model.addFrame(pin.Frame("tip", parent, tip, pin.FrameType.OP_FRAME))
+    leg = Leg(foot="tip", frame_id=model.getFrameId("tip"), joints=tuple(model.names[1:]),
+              v_idx=np.arange(model.nv), other_v_idx=np.arange(0))
+    return RobotModel(
+        name="chain", urdf_path=Path("chain.urdf"), model=model, base_kind="fixed",
+        legs=(leg,), joint_names=tuple(model.names[1:]),
+        joint_q_idx=np.array([model.joints[j].idx_q for j in range(1, model.njoints)]),
+        joint_v_idx=np.array([model.joints[j].idx_v for j in range(1, model.njoints)]),
+        base_v_idx=np.arange(0), foot_radius=0.0,
+    )
+
+
+@needs_kernel
+@pytest.mark.parametrize("exact", [False, True])
+def test_every_joint_kind_and_armature_rebuild_to_the_same_numbers(exact: bool) -> None:
+    joints = [
+        pin.JointModelPlanar(), pin.JointModelSpherical(), pin.JointModelTranslation(),
+        pin.JointModelPrismaticUnaligned(np.array([0.6, 0.0, 0.8])), pin.JointModelRUBZ(),
+        pin.JointModelRevoluteUnaligned(np.array([0.0, 0.6, 0.8])), pin.JointModelPX(),
+        pin.JointModelRY(),
+    ]
+    robot = _programmatic(joints, armature=0.01)
+    assert pack_model(robot) is not None
+    model = robot.model
+    rng = np.random.default_rng(4)
+    q = np.array([pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+                  for _ in range(25)])
+    v, a = rng.normal(size=(2, 25, model.nv))
+    t = np.arange(25) * 2.5e-3
+    fast = compute_terms(robot, q, v, a, t=t, exact_coriolis=exact, backend="compiled")
+    slow = compute_terms(robot, q, v, a, t=t, exact_coriolis=exact, backend="python")
+    for name in ("M", "h", "g", "CTv", "oMf_translation", "J_f", "dJv_f", "v_f", "a_f", "Ma"):
+        ref = getattr(slow, name)
+        np.testing.assert_allclose(getattr(fast, name), ref, rtol=0,
+                                   atol=1e-11 * (1.0 + np.abs(ref).max()), err_msg=name)
+
+
 def test_a_joint_the_kernel_cannot_rebuild_falls_back_to_python() -> None:
     robot = load_robot(RobotSpec(preset="rail_leg"))
     model = pin.Model()
@@ -109,10 +157,28 @@ def test_kernel_refuses_outputs_of_the_wrong_size() -> None:
         run_kernel(packed, q, v, None, np.arange(4.0), exact_coriolis=False,
                    outputs=(*outputs, None, None))
     assert not outputs[0].any(), "nothing is written when an argument is refused"
+    good = (*(np.zeros_like(o) for o in outputs[:5]), np.zeros((T, F, 3, nv)), *outputs[6:])
     with pytest.raises(ValueError, match="t is required"):
-        run_kernel(packed, q, v, None, None, exact_coriolis=False,
-                   outputs=(*(np.zeros_like(o) for o in outputs[:5]), np.zeros((T, F, 3, nv)),
-                            *outputs[6:], None, None))
+        run_kernel(packed, q, v, None, None, exact_coriolis=False, outputs=(*good, None, None))
+    with pytest.raises(ValueError, match="a_f and Ma need a"):
+        run_kernel(packed, q, v, None, np.arange(4.0), exact_coriolis=False,
+                   outputs=(*good, np.zeros((T, F, 3)), np.zeros((T, nv))))
+    module = kernel()
+    assert module is not None
+    with pytest.raises(TypeError, match="codes must hold int64"):
+        module.run(packed.codes.astype(np.float64), *list(vars(packed).values())[1:], T, 3,
+                   nv, q, v, None, np.arange(4.0), False, *good, None, None)
+    with pytest.raises(TypeError, match="q must hold float64"):
+        module.run(*vars(packed).values(), T, 3, nv, q.astype(np.int64), v, None,
+                   np.arange(4.0), False, *good, None, None)
+    assert not good[0].any()
+
+
+def test_time_stamps_must_match_the_steps() -> None:
+    robot = load_robot(RobotSpec(preset="rail_leg"))
+    q, v, _ = _states(robot, 3, seed=2)
+    with pytest.raises(DataError, match=r"t has shape \(2,\)"):
+        compute_terms(robot, q, v, t=np.arange(2.0))
 
 
 def test_allocate_gives_separate_writable_arrays() -> None:
