@@ -71,9 +71,12 @@ def impact_probability(  # noqa: PLR0917
 
     the truncated `p_i` done in closed form. Where sigma_pf <= sigma_pi the outer
     expectation is Gauss-Hermite over `p_f` (`nodes_position` nodes; half as many where
-    sigma_pf <= sigma_pi / 4). Where p_f is the wider, the integrand varies over
-    ~sigma_pi, not sigma_pf, and `_wide` takes over: the untruncated part from one inner
-    evaluation plus a graded Gauss-Legendre rule in `h` (see there). The inner one is a
+    sigma_pf <= sigma_pi / 4, a third (at least 2) where sigma_pf <= sigma_pi / 10: with
+    the default 6, 2 nodes and 3 there are both within 4e-5 of 32 nodes, a difference that
+    comes from the inner series' order classes, not from the nodes). Where p_f is the
+    wider, the integrand varies over ~sigma_pi, not sigma_pf, and `_wide` takes over: the
+    untruncated part from one inner evaluation plus a graded Gauss-Legendre rule in `h`
+    (see there). The inner one is a
     Taylor series in `delta = W / sigma_pi` whose terms are the truncated moments of `W`
     (closed form): `1 - Phi(h + d) / Phi(h) = -lambda(h) sum_n (-1)^(n-1) He_(n-1)(h)
     d^n / n!` with `lambda = phi / Phi`; it is used where `|delta| (1 + |h|) <= 1` (as
@@ -96,21 +99,22 @@ def impact_probability(  # noqa: PLR0917
         if not np.any(live):
             return np.zeros(shape)
         mu, sf, pi, si, c, s, z0 = (a[live] for a in (mu, sf, pi, si, c, s, z0))
-    # Where p_f is at most as wide as the terrain spread, Gauss-Hermite over p_f (half the
+    # Where p_f is at most as wide as the terrain spread, Gauss-Hermite over p_f (fewer
     # nodes where it is much narrower). Where it is wider, the conditional probability
     # varies over ~sigma_pi, which Hermite nodes spread over sigma_pf cannot resolve:
     # `_wide` integrates over a graded grid in h instead.
     ratio = sf / si
-    group = np.where(ratio <= 0.25, 0, np.where(ratio <= _WIDE_RATIO, 1, 2)).astype(np.intp)
+    # 0: a third of the nodes (at least 2), 1: half of them, 2: all of them, 3: `_wide`.
+    group = np.digitize(ratio, (0.1, 0.25, _WIDE_RATIO), right=True).astype(np.intp)
     groups = [int(group[0])] if np.all(group == group[0]) else np.unique(group).tolist()
     value = np.empty(mu.shape)
     for m in groups:
         sel = _Select(group == m) if len(groups) > 1 else _ALL
         cc, ss, ii, zz = sel(c), sel(s), sel(si), sel(z0)
-        if m == 2:
+        if m == 3:
             sel.put(value, _wide(sel(mu), sel(sf), sel(pi), cc, ss, ii, zz, nodes_velocity))
             continue
-        xg, wg = _hermite(max(2, nodes_position // 2) if m == 0 else nodes_position)
+        xg, wg = _hermite(max(2, nodes_position // (3, 2, 1)[m]))
         h_j = (sel(mu)[:, None] + sel(sf)[:, None] * xg[None, :] - sel(pi)[:, None]) / ii[
             :, None
         ]

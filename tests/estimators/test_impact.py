@@ -169,3 +169,16 @@ def test_broadcasting_and_shapes() -> None:
     out = impact_probability(np.zeros((3, 4)), 0.02, 0.0, 0.2, -0.5, 0.3, 0.0025)
     assert out.shape == (3, 4)
     np.testing.assert_allclose(out, out[0, 0])
+
+
+def test_two_hermite_nodes_suffice_for_a_foot_much_narrower_than_the_terrain() -> None:
+    """sigma_pf <= sigma_pi / 10 takes 2 Hermite nodes over p_f; 32 give the same T."""
+    rng = np.random.default_rng(12)
+    n = 20_000
+    si = rng.uniform(0.005, 0.3, n)
+    sf = si * 10 ** rng.uniform(-3, -1, n)
+    args = (rng.uniform(-3, 6, n) * si, sf, np.zeros(n), si, rng.normal(0, 1.5, n),
+            rng.uniform(0.02, 1.0, n), np.full(n, 0.0025))
+    few = impact_probability(*args)
+    many = impact_probability(*args, nodes_position=96)
+    assert np.abs(few - many).max() < 1e-4
