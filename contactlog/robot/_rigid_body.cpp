@@ -79,67 +79,6 @@ bool add_joint(pin::Model& model, std::int64_t code, pin::JointIndex parent,
 
 using contactlog::Buffer;
 
-PyObject* run_checked(const Buffer& codes, const Buffer& parents, const Buffer& place,
-                      const Buffer& axes, const Buffer& inertia, const Buffer& arm,
-                      const Buffer& grav, const Buffer& fjoint, const Buffer& fplace,
-                      const Buffer& bq, const Buffer& bv, const Buffer& ba, const Buffer& bt,
-                      const Buffer& bM, const Buffer& bh, const Buffer& bg, const Buffer& bCTv,
-                      const Buffer& bp, const Buffer& bJ, const Buffer& bdJv, const Buffer& bvf,
-                      const Buffer& baf, const Buffer& bMa, Py_ssize_t T, Py_ssize_t nq,
-                      Py_ssize_t nv, Py_ssize_t nj, Py_ssize_t F, bool exact);
-
-PyObject* run(PyObject*, PyObject* args) {
-  PyObject *o_codes, *o_parents, *o_place, *o_axes, *o_inertia, *o_arm, *o_grav;
-  PyObject *o_fjoint, *o_fplace, *o_q, *o_v, *o_a, *o_t;
-  PyObject *o_M, *o_h, *o_g, *o_CTv, *o_p, *o_J, *o_dJv, *o_vf, *o_af, *o_Ma;
-  Py_ssize_t T, nq, nv;
-  int exact;
-  if (!PyArg_ParseTuple(args, "OOOOOOOOOnnnOOOOpOOOOOOOOOO", &o_codes, &o_parents, &o_place,
-                        &o_axes, &o_inertia, &o_arm, &o_grav, &o_fjoint, &o_fplace, &T, &nq,
-                        &nv, &o_q, &o_v, &o_a, &o_t, &exact, &o_M, &o_h, &o_g, &o_CTv, &o_p,
-                        &o_J, &o_dJv, &o_vf, &o_af, &o_Ma))
-    return nullptr;
-  Py_ssize_t nj = PyObject_Length(o_codes);
-  Py_ssize_t F = PyObject_Length(o_fjoint);
-  if (nj < 0 || F < 0) return nullptr;
-  Buffer codes, parents, place, axes, inertia, arm, grav, fjoint, fplace, bq, bv, ba, bt;
-  Buffer bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf, bMa;
-  if (!codes.get(o_codes, nj, false, "codes", false, contactlog::Kind::Int64) ||
-      !parents.get(o_parents, nj, false, "parents", false, contactlog::Kind::Int64) ||
-      !place.get(o_place, nj * 12, false, "placements") ||
-      !axes.get(o_axes, nj * 3, false, "axes") ||
-      !inertia.get(o_inertia, nj * 10, false, "inertias") ||
-      !arm.get(o_arm, nv, false, "armature") || !grav.get(o_grav, 3, false, "gravity") ||
-      !fjoint.get(o_fjoint, F, false, "foot_joints", false, contactlog::Kind::Int64) ||
-      !fplace.get(o_fplace, F * 12, false, "foot_placements") ||
-      !bq.get(o_q, T * nq, false, "q") || !bv.get(o_v, T * nv, false, "v") ||
-      !ba.get(o_a, T * nv, false, "a", true) || !bt.get(o_t, T, false, "t", true) ||
-      !bM.get(o_M, T * nv * nv, true, "M") || !bh.get(o_h, T * nv, true, "h") ||
-      !bg.get(o_g, T * nv, true, "g") || !bCTv.get(o_CTv, T * nv, true, "CTv") ||
-      !bp.get(o_p, T * F * 3, true, "p_f") || !bJ.get(o_J, T * F * 3 * nv, true, "J_f") ||
-      !bdJv.get(o_dJv, T * F * 3, true, "dJv_f") || !bvf.get(o_vf, T * F * 3, true, "v_f") ||
-      !baf.get(o_af, T * F * 3, true, "a_f", true) || !bMa.get(o_Ma, T * nv, true, "Ma", true))
-    return nullptr;
-  if (!exact && T > 1 && !bt.held) {
-    PyErr_SetString(PyExc_ValueError, "t is required unless exact");
-    return nullptr;
-  }
-  if ((baf.held || bMa.held) && !ba.held) {
-    PyErr_SetString(PyExc_ValueError, "a_f and Ma need a");
-    return nullptr;
-  }
-  try {
-    return run_checked(codes, parents, place, axes, inertia, arm, grav, fjoint, fplace, bq, bv,
-                       ba, bt, bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf, bMa, T, nq, nv, nj, F,
-                       exact != 0);
-  } catch (const std::exception& err) {
-    PyErr_Format(PyExc_RuntimeError, "pinocchio: %s", err.what());
-  } catch (...) {
-    PyErr_SetString(PyExc_RuntimeError, "pinocchio: unknown error while building the model");
-  }
-  return nullptr;
-}
-
 // The model rebuilt and the loop over the steps, once every buffer is checked (C++
 // exceptions are turned into Python ones by the caller, or inside for the loop).
 PyObject* run_checked(const Buffer& codes, const Buffer& parents, const Buffer& place,
@@ -273,6 +212,58 @@ PyObject* run_checked(const Buffer& codes, const Buffer& parents, const Buffer& 
     return nullptr;
   }
   Py_RETURN_NONE;
+}
+
+PyObject* run(PyObject*, PyObject* args) {
+  PyObject *o_codes, *o_parents, *o_place, *o_axes, *o_inertia, *o_arm, *o_grav;
+  PyObject *o_fjoint, *o_fplace, *o_q, *o_v, *o_a, *o_t;
+  PyObject *o_M, *o_h, *o_g, *o_CTv, *o_p, *o_J, *o_dJv, *o_vf, *o_af, *o_Ma;
+  Py_ssize_t T, nq, nv;
+  int exact;
+  if (!PyArg_ParseTuple(args, "OOOOOOOOOnnnOOOOpOOOOOOOOOO", &o_codes, &o_parents, &o_place,
+                        &o_axes, &o_inertia, &o_arm, &o_grav, &o_fjoint, &o_fplace, &T, &nq,
+                        &nv, &o_q, &o_v, &o_a, &o_t, &exact, &o_M, &o_h, &o_g, &o_CTv, &o_p,
+                        &o_J, &o_dJv, &o_vf, &o_af, &o_Ma))
+    return nullptr;
+  Py_ssize_t nj = PyObject_Length(o_codes);
+  Py_ssize_t F = PyObject_Length(o_fjoint);
+  if (nj < 0 || F < 0) return nullptr;
+  Buffer codes, parents, place, axes, inertia, arm, grav, fjoint, fplace, bq, bv, ba, bt;
+  Buffer bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf, bMa;
+  if (!codes.get(o_codes, nj, false, "codes", false, contactlog::Kind::Int64) ||
+      !parents.get(o_parents, nj, false, "parents", false, contactlog::Kind::Int64) ||
+      !place.get(o_place, nj * 12, false, "placements") ||
+      !axes.get(o_axes, nj * 3, false, "axes") ||
+      !inertia.get(o_inertia, nj * 10, false, "inertias") ||
+      !arm.get(o_arm, nv, false, "armature") || !grav.get(o_grav, 3, false, "gravity") ||
+      !fjoint.get(o_fjoint, F, false, "foot_joints", false, contactlog::Kind::Int64) ||
+      !fplace.get(o_fplace, F * 12, false, "foot_placements") ||
+      !bq.get(o_q, T * nq, false, "q") || !bv.get(o_v, T * nv, false, "v") ||
+      !ba.get(o_a, T * nv, false, "a", true) || !bt.get(o_t, T, false, "t", true) ||
+      !bM.get(o_M, T * nv * nv, true, "M") || !bh.get(o_h, T * nv, true, "h") ||
+      !bg.get(o_g, T * nv, true, "g") || !bCTv.get(o_CTv, T * nv, true, "CTv") ||
+      !bp.get(o_p, T * F * 3, true, "p_f") || !bJ.get(o_J, T * F * 3 * nv, true, "J_f") ||
+      !bdJv.get(o_dJv, T * F * 3, true, "dJv_f") || !bvf.get(o_vf, T * F * 3, true, "v_f") ||
+      !baf.get(o_af, T * F * 3, true, "a_f", true) || !bMa.get(o_Ma, T * nv, true, "Ma", true))
+    return nullptr;
+  if (!exact && T > 1 && !bt.held) {
+    PyErr_SetString(PyExc_ValueError, "t is required unless exact");
+    return nullptr;
+  }
+  if ((baf.held || bMa.held) && !ba.held) {
+    PyErr_SetString(PyExc_ValueError, "a_f and Ma need a");
+    return nullptr;
+  }
+  try {
+    return run_checked(codes, parents, place, axes, inertia, arm, grav, fjoint, fplace, bq, bv,
+                       ba, bt, bM, bh, bg, bCTv, bp, bJ, bdJv, bvf, baf, bMa, T, nq, nv, nj, F,
+                       exact != 0);
+  } catch (const std::exception& err) {
+    PyErr_Format(PyExc_RuntimeError, "pinocchio: %s", err.what());
+  } catch (...) {
+    PyErr_SetString(PyExc_RuntimeError, "pinocchio: unknown error while building the model");
+  }
+  return nullptr;
 }
 
 PyMethodDef methods[] = {
