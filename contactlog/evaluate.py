@@ -251,9 +251,6 @@ def sample_scores(
     fp = int(np.count_nonzero(~y & c))
     tn = int(np.count_nonzero(~y & ~c))
     fn = int(np.count_nonzero(y & ~c))
-    precision = _ratio(tp, tp + fp)
-    recall = _ratio(tp, tp + fn)
-    f1 = _ratio(2 * tp, 2 * tp + fp + fn)
     brier: float | None = None
     log_loss: float | None = None
     if probability is not None and n > 0:
@@ -263,16 +260,23 @@ def sample_scores(
         if bool(np.any((p > 0.0) & (p < 1.0))):
             pc = np.clip(p, eps, 1.0 - eps)
             log_loss = float(-np.mean(yf * np.log(pc) + (1.0 - yf) * np.log1p(-pc)))
+    return _scores(tp, fp, tn, fn, brier=brier, log_loss=log_loss)
+
+
+def _scores(
+    tp: int, fp: int, tn: int, fn: int, *, brier: float | None, log_loss: float | None
+) -> SampleScores:
+    """`SampleScores` from the confusion counts: accuracy, precision, recall and F1 follow."""
     return SampleScores(
-        count=n,
+        count=tp + fp + tn + fn,
         tp=tp,
         fp=fp,
         tn=tn,
         fn=fn,
-        accuracy=_ratio(tp + tn, n),
-        precision=precision,
-        recall=recall,
-        f1=f1,
+        accuracy=_ratio(tp + tn, tp + fp + tn + fn),
+        precision=_ratio(tp, tp + fp),
+        recall=_ratio(tp, tp + fn),
+        f1=_ratio(2 * tp, 2 * tp + fp + fn),
         brier=brier,
         log_loss=log_loss,
     )
@@ -409,16 +413,8 @@ def _pool_samples(
     fn = sum(s.fn for s in parts)
     n = tp + fp + tn + fn
     has_brier = any(s.brier is not None for s in parts)
-    return SampleScores(
-        count=n,
-        tp=tp,
-        fp=fp,
-        tn=tn,
-        fn=fn,
-        accuracy=_ratio(tp + tn, n),
-        precision=_ratio(tp, tp + fp),
-        recall=_ratio(tp, tp + fn),
-        f1=_ratio(2 * tp, 2 * tp + fp + fn),
+    return _scores(
+        tp, fp, tn, fn,
         brier=(brier_sum / n) if has_brier and n > 0 else None,
         log_loss=(ll_sum / n) if ll_sum is not None and n > 0 else None,
     )

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import functools
-import importlib
 import math
 from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
 
+from contactlog import native
 from contactlog.errors import DataError
 from contactlog.robot.model import RobotModel
 
@@ -114,13 +113,9 @@ def schmitt_trigger(
 # loops over the few entries, each a contiguous (T,) operation, cost a tenth of that.
 
 
-@functools.cache
 def compiled_loops() -> ModuleType | None:
     """The compiled loops (`_loops.c`: forward filter, gather), or None without a compiler."""
-    try:
-        return importlib.import_module("contactlog.estimators._loops")
-    except ImportError:
-        return None
+    return native.load("contactlog.estimators._loops")
 
 
 def gather_steps_last(

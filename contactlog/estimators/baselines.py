@@ -40,10 +40,7 @@ def _dynamics(
     T, F = terms.steps, len(robot.legs)
     llr = np.zeros((T, F))
     force = np.zeros((T, F, 3))
-    Ma, a_f = terms.Ma, terms.a_f  # from the rigid-body pass when it had `a`
-    if Ma is None or a_f is None:
-        Ma = np.einsum("tij,tj->ti", terms.M, state.a)
-        a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
+    a_f, Ma = terms.accelerations(state.a)
     for k, leg in enumerate(robot.legs):
         M_l = steps_last(terms.M_l(k))
         J_fl = steps_last(terms.J_fl(k))

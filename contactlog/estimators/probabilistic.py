@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -12,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import expit, log_ndtr
 
+from contactlog import native
 from contactlog.estimators._common import (
     LOG_2PI,
     compiled_loops,
@@ -451,10 +451,7 @@ def _prepare(
     T, F = terms.steps, len(robot.legs)
     avail = _availability(robot, state, params)
     use_dyn = avail.use_dyn and state.tau is not None
-    a_f, Ma = terms.a_f, terms.Ma  # from the rigid-body pass when it had `a`
-    if use_dyn and (a_f is None or Ma is None):
-        a_f = np.einsum("tkij,tj->tki", terms.J_f, state.a) + terms.dJv_f
-        Ma = np.einsum("tij,tj->ti", terms.M, state.a)
+    a_f, Ma = terms.accelerations(state.a) if use_dyn else (None, None)
     base_set = set(robot.base_v_idx.tolist())
     sig_q, sig_v = _sigmas(robot, params)
     loop = _FootLoop(
@@ -464,7 +461,7 @@ def _prepare(
         # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
         # joints should a user's leg override name joints off the chain).
         supports=tuple(
-            np.union1d(_support(robot, leg.frame_id), leg.v_idx) for leg in robot.legs
+            np.union1d(robot.support_v_idx(leg.frame_id), leg.v_idx) for leg in robot.legs
         ),
         base_cols=tuple(
             np.array([j for j in leg.other_v_idx.tolist() if j in base_set], dtype=np.intp)
@@ -472,8 +469,8 @@ def _prepare(
         ),
         tau_gen=generalized_torque(robot, state.tau)
         if use_dyn and state.tau is not None else None,
-        a_f=a_f if use_dyn else None,
-        Ma=Ma if use_dyn else None,
+        a_f=a_f,
+        Ma=Ma,
         use_diff=avail.use_diff,
         no_imu=avail.no_imu,
     )
@@ -512,10 +509,7 @@ class _FootLoop:
 
 def _foot_terms_kernel() -> ModuleType | None:
     """The compiled `_foot_terms` (`_foot_terms.cpp`), or None without a compiler."""
-    try:
-        return importlib.import_module("contactlog.estimators._foot_terms")
-    except ImportError:
-        return None
+    return native.load("contactlog.estimators._foot_terms")
 
 
 def _foot_terms_compiled(  # noqa: PLR0917
@@ -665,17 +659,6 @@ def _as_slice(idx: NDArray[np.intp]) -> slice | NDArray[np.intp]:
     if idx.size and np.all(np.diff(idx) == 1):
         return slice(int(idx[0]), int(idx[-1]) + 1)
     return idx
-
-
-def _support(robot: RobotModel, frame_id: int) -> NDArray[np.intp]:
-    """Velocity coordinates that move a frame: the only non-zero columns of its Jacobian."""
-    model = robot.model
-    joints = model.supports[model.frames[frame_id].parentJoint]
-    idx = [
-        i for jid in joints if jid > 0
-        for i in range(model.joints[jid].idx_v, model.joints[jid].idx_v + model.joints[jid].nv)
-    ]
-    return np.array(sorted(idx), dtype=np.intp)
 
 
 def _along(x: FloatArray, e: FloatArray) -> FloatArray:

@@ -25,6 +25,7 @@ from contactlog.errors import ContactlogError, DataError, UsageError
 from contactlog.estimators.result import ContactEstimate
 from contactlog.groundtruth import ContactLabels, events
 from contactlog.io.recording import FootForces
+from contactlog.reconstruct.quat import quat_mul
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.presets import example_robot_data_dir
@@ -374,21 +375,6 @@ def _load_tree(robot: RobotModel) -> rr.urdf.UrdfTree | None:
         return None
 
 
-def _quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Hamilton product of x, y, z, w quaternions, broadcast over leading axes."""
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        axis=-1,
-    )
-
-
 def joint_transform(
     origin_xyz: Sequence[float],
     origin_rpy: Sequence[float],
@@ -417,7 +403,7 @@ def joint_transform(
     else:
         half = 0.5 * vals[:, None]
         q_j = np.concatenate([np.sin(half) * ax[None, :], np.cos(half)], axis=1)
-        quaternion = _quat_mul(np.broadcast_to(q_o, (n, 4)), q_j)
+        quaternion = quat_mul(np.broadcast_to(q_o, (n, 4)), q_j)
         translation = np.tile(xyz, (n, 1))
     return translation, quaternion
 
@@ -459,7 +445,7 @@ class _Chain:
         rot = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
         for tr, qu in reversed(chain):
             pos = pos + _rotate(rot, tr)
-            rot = _quat_mul(rot, qu)
+            rot = quat_mul(rot, qu)
         return pos
 
 

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from contactlog import native
 from contactlog.robot.model import RobotModel
 
 __all__ = ["JOINT_CODES", "PackedModel", "allocate", "kernel", "pack_model", "run_kernel"]
@@ -47,9 +48,8 @@ def kernel() -> ModuleType | None:
     """The compiled extension, or None when this install has none (no C++ compiler) or it
     was built against another pinocchio than the one installed (then the two loops could
     differ; the Python one runs)."""
-    try:
-        from contactlog.robot import _rigid_body  # type: ignore[attr-defined]
-    except ImportError:
+    _rigid_body = native.load("contactlog.robot._rigid_body")
+    if _rigid_body is None:
         return None
     built = str(getattr(_rigid_body, "pinocchio_version", "?"))
     if built.split(".")[:2] != str(pin.__version__).split(".")[:2]:
@@ -59,7 +59,7 @@ def kernel() -> ModuleType | None:
             built, pin.__version__,
         )
         return None
-    return _rigid_body  # type: ignore[no-any-return]
+    return _rigid_body
 
 
 @dataclass(frozen=True)

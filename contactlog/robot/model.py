@@ -89,6 +89,17 @@ class RobotModel:
         """Sum of all link masses in kg."""
         return float(sum(inertia.mass for inertia in self.model.inertias))
 
+    def support_v_idx(self, frame_id: int) -> IntArray:
+        """Velocity coordinates that move frame `frame_id`: the only non-zero columns of its
+        Jacobian, ascending."""
+        model = self.model
+        joints = model.supports[model.frames[frame_id].parentJoint]
+        idx = [
+            i for jid in joints if jid > 0
+            for i in range(model.joints[jid].idx_v, model.joints[jid].idx_v + model.joints[jid].nv)
+        ]
+        return np.array(sorted(idx), dtype=np.intp)
+
     def selection(self) -> NDArray[np.float64]:
         """`S^T` (nv x n_joints): maps joint torques to generalized forces."""
         S_T = np.zeros((self.nv, len(self.joint_names)))

@@ -60,6 +60,14 @@ class RigidBodyTerms:
         """Number of steps T."""
         return int(self.M.shape[0])
 
+    def accelerations(self, a: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """`(a_f, M a)` for the joint accelerations `a` the pass was given (T, nv): the pass's
+        own when it had them, else computed here."""
+        if self.a_f is not None and self.Ma is not None:
+            return self.a_f, self.Ma
+        a_f = np.einsum("tkij,tj->tki", self.J_f, a) + self.dJv_f
+        return np.asarray(a_f, dtype=np.float64), np.einsum("tij,tj->ti", self.M, a)
+
     def M_l(self, k: int) -> FloatArray:
         """(T, nl, nl) leg block of `M` for foot `k`."""
         leg = self.leg_v_idx[k]
@@ -177,7 +185,7 @@ def _python_pass(
     # Views into pinocchio's buffers: read once per step without new Python objects.
     M_buf, J_buf, dJ_buf, C_buf = data.M, data.J, data.dJ, data.C
     foot_buf = [data.oMf[leg.frame_id].translation for leg in robot.legs]
-    supports = _support_masks(robot)
+    supports = tuple(robot.support_v_idx(leg.frame_id) for leg in robot.legs)
     J6 = np.empty((_CHUNK, 6, nv))
     dJ6 = np.empty((_CHUNK, 6, nv))
 
@@ -241,22 +249,6 @@ def _check_shapes(
         msg = f"a has shape {a.shape}; it must match v {v.shape}"
         raise DataError(msg)
     return int(q.shape[0])
-
-
-def _support_masks(robot: RobotModel) -> tuple[NDArray[np.intp], ...]:
-    """Per foot, the velocity coordinates that move the foot's parent body (its support)."""
-    model = robot.model
-    supports = []
-    for leg in robot.legs:
-        parent = model.frames[leg.frame_id].parentJoint
-        idx = [
-            i
-            for jid in model.supports[parent]
-            if jid > 0
-            for i in range(model.joints[jid].idx_v, model.joints[jid].idx_v + model.joints[jid].nv)
-        ]
-        supports.append(np.array(sorted(idx), dtype=np.intp))
-    return tuple(supports)
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:

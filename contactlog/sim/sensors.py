@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from contactlog.reconstruct.quat import quat_mul
+
 __all__ = ["ForceSensor", "rotate_quaternions"]
 
 FloatArray = NDArray[np.float64]
@@ -34,24 +36,11 @@ class ForceSensor:
         return self.out
 
 
-def _quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Row-wise Hamilton product of x, y, z, w quaternions."""
-    ax, ay, az, aw = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
-    bx, by, bz, bw = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
-    return np.stack(
-        (aw * bx + ax * bw + ay * bz - az * by,
-         aw * by - ax * bz + ay * bw + az * bx,
-         aw * bz + ax * by - ay * bx + az * bw,
-         aw * bw - ax * bx - ay * by - az * bz),
-        axis=1,
-    )
-
-
 def rotate_quaternions(quat: FloatArray, rotvec: FloatArray) -> FloatArray:
     """Apply small body-frame rotations `rotvec` (T, 3) rad to x, y, z, w quaternions (T, 4)."""
     angle = np.linalg.norm(rotvec, axis=1)
     half = 0.5 * angle
     scale = np.where(angle > 1e-12, np.sin(half) / np.where(angle > 1e-12, angle, 1.0), 0.5)
     delta = np.concatenate([rotvec * scale[:, None], np.cos(half)[:, None]], axis=1)
-    out = _quat_mul(quat, delta)
+    out = quat_mul(quat, delta)
     return np.asarray(out / np.linalg.norm(out, axis=1, keepdims=True), dtype=np.float64)
