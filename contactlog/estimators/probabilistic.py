@@ -450,8 +450,10 @@ def _prepare(
     """
     T, F = terms.steps, len(robot.legs)
     avail = _availability(robot, state, params)
-    use_dyn = avail.use_dyn and state.tau is not None
-    a_f, Ma = terms.accelerations(state.a) if use_dyn else (None, None)
+    tau_gen = (
+        generalized_torque(robot, state.tau) if avail.use_dyn and state.tau is not None else None
+    )
+    a_f, Ma = terms.accelerations(state.a) if tau_gen is not None else (None, None)
     base_set = set(robot.base_v_idx.tolist())
     sig_q, sig_v = _sigmas(robot, params)
     loop = _FootLoop(
@@ -467,8 +469,7 @@ def _prepare(
             np.array([j for j in leg.other_v_idx.tolist() if j in base_set], dtype=np.intp)
             for leg in robot.legs
         ),
-        tau_gen=generalized_torque(robot, state.tau)
-        if use_dyn and state.tau is not None else None,
+        tau_gen=tau_gen,
         a_f=a_f,
         Ma=Ma,
         use_diff=avail.use_diff,
