@@ -98,6 +98,25 @@ class TopicsConfig(_Section):
         "of a topic shared by several feet.",
     )
     contact_truth: str | None = Field(None, description="contactlog_msgs/ContactState.")
+    joint_commands: str | None = Field(
+        None,
+        description="sensor_msgs/JointState whose effort is the commanded joint torque (what "
+        "`reconstruction.torque: commanded` feeds to the estimators).",
+    )
+    foot_contact: dict[str, str] = Field(
+        default_factory=dict,
+        description="Foot frame -> std_msgs/Bool topic of a contact switch (ground truth).",
+    )
+    mocap: dict[str, str] = Field(
+        default_factory=dict,
+        description="Foot frame -> geometry_msgs/PoseStamped or TransformStamped topic of the "
+        "foot's motion-capture position in the world (ground truth by height).",
+    )
+    truth_forces: dict[str, str] = Field(
+        default_factory=dict,
+        description="Foot frame -> WrenchStamped topic of a simulator's exact ground force "
+        "on the foot, world axes.",
+    )
     lowstate: str | None = Field(
         None, description="unitree_go/LowState or unitree_legged_msgs/LowState topic."
     )
@@ -150,6 +169,11 @@ class ReconstructionConfig(_Section):
     )
     imu_frame: str | None = Field(
         None, description="URDF frame of the IMU; null means the base frame."
+    )
+    torque: Literal["measured", "commanded", "none"] = Field(
+        "measured",
+        description="Joint torques fed to the estimators: the measured effort of "
+        "`topics.joint_states`, the command of `topics.joint_commands`, or none.",
     )
 
 

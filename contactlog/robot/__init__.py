@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from contactlog.robot.model import Leg, RobotModel, RobotSpec, load_robot
 from contactlog.robot.presets import PRESETS, Preset, get_preset
+from contactlog.robot.scales import RobotScales, robot_scales
 from contactlog.robot.terms import RigidBodyTerms, compute_terms
 
 __all__ = [
@@ -12,8 +13,10 @@ __all__ = [
     "Preset",
     "RigidBodyTerms",
     "RobotModel",
+    "RobotScales",
     "RobotSpec",
     "compute_terms",
     "get_preset",
     "load_robot",
+    "robot_scales",
 ]
