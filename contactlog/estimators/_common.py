@@ -14,10 +14,13 @@ from contactlog.robot.model import RobotModel
 
 __all__ = [
     "LOG_2PI",
+    "along_axis",
+    "along_rows",
     "compiled_loops",
     "coordinate_sigmas",
     "gather_steps_last",
     "generalized_torque",
+    "previous_step",
     "schmitt_trigger",
     "sl_cholesky",
     "sl_gaussian_logpdf",
@@ -89,6 +92,27 @@ def unit_axis(axis: tuple[float, float, float]) -> FloatArray:
     """The impact axis `e` as a unit vector."""
     e = np.asarray(axis, dtype=np.float64)
     return np.asarray(e / np.linalg.norm(e), dtype=np.float64)
+
+
+def along_axis(x: FloatArray, e: FloatArray) -> FloatArray:
+    """`x @ e` over the last axis (length 3); a coordinate axis `e` is a strided copy."""
+    axis = np.flatnonzero(e)
+    if axis.size == 1:
+        return np.asarray(e[axis[0]] * x[..., axis[0]], dtype=np.float64)
+    return np.asarray(x @ e, dtype=np.float64)
+
+
+def along_rows(J: FloatArray, e: FloatArray) -> FloatArray:
+    """`e^T J` for a steps-last `J (3, m, T)`: (m, T); a view for a coordinate axis."""
+    axis = np.flatnonzero(e)
+    if axis.size == 1 and e[axis[0]] == 1.0:
+        return np.asarray(J[int(axis[0])], dtype=np.float64)
+    return np.asarray(np.tensordot(e, J, axes=1), dtype=np.float64)
+
+
+def previous_step(x: FloatArray) -> FloatArray:
+    """The value at step t-1 for every step t along axis 0 (step 0 uses its own)."""
+    return np.concatenate((x[:1], x[:-1]), axis=0)
 
 
 def schmitt_trigger(

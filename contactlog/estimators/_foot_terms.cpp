@@ -1,7 +1,8 @@
 // The per-foot measurement terms of the probabilistic estimator, one step at a time.
 //
-// A second implementation of probabilistic.py's numpy functions, which stay the
-// definitions (and the fallback without a compiler): dynamics_term with
+// A second implementation of the numpy functions of probabilistic/dynamics.py and
+// probabilistic/kinematics.py, which stay the definitions (and the fallback without a
+// compiler): dynamics_term with
 // free_acceleration, contact_force and contact_acceleration (method.md 2.1, paper eq. 4-7),
 // differential_log_ratio (method.md 2.2, eq. 8-9), and the spreads e^T J S J^T e that
 // gap_function (method.md 2.3, eq. 10) and the transitions use. For legs of three joints

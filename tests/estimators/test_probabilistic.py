@@ -14,8 +14,16 @@ import pytest
 from scipy.stats import norm
 
 import contactlog.estimators.probabilistic as prob
-from contactlog.estimators import ProbParams, estimator_params, run_estimator
-from contactlog.estimators._common import compiled_loops
+import contactlog.estimators.probabilistic.estimator as prob_estimator
+import contactlog.estimators.probabilistic.filter as prob_filter
+import contactlog.estimators.probabilistic.measurements as prob_measurements
+from contactlog.estimators import (
+    ConstantTransitionParams,
+    ProbParams,
+    estimator_params,
+    run_estimator,
+)
+from contactlog.estimators._common import compiled_loops, previous_step
 from contactlog.estimators.probabilistic import (
     forward_filter,
     forward_filter_reference,
@@ -198,14 +206,14 @@ def test_scan_filter_matches_log_space_reference() -> None:
     fast = forward_filter(llr, leave, land, 0.3)
     ref = forward_filter_reference(llr, leave, land, 0.3)
     np.testing.assert_allclose(fast, ref, atol=1e-12)
-    saved = prob._FILTER_CHUNK
+    saved = prob_filter._FILTER_CHUNK
     try:
-        prob._FILTER_CHUNK = 300  # several chunks, each carried into the next
+        prob_filter._FILTER_CHUNK = 300  # several chunks, each carried into the next
         np.testing.assert_allclose(
-            prob._forward_filter_doubling(llr, leave, land, 0.3), ref, atol=1e-12
+            prob_filter._forward_filter_doubling(llr, leave, land, 0.3), ref, atol=1e-12
         )
     finally:
-        prob._FILTER_CHUNK = saved
+        prob_filter._FILTER_CHUNK = saved
     # Both loops: the compiled one (when built) and the numpy fallback; per-column p0.
     p0 = np.array([0.1, 0.5, 0.9])
     ref0 = np.column_stack([
@@ -214,7 +222,7 @@ def test_scan_filter_matches_log_space_reference() -> None:
     ])
     np.testing.assert_allclose(forward_filter(llr, leave, land, p0), ref0, atol=1e-12)
     np.testing.assert_allclose(
-        prob._forward_filter_doubling(llr, leave, land, p0), ref0, atol=1e-12
+        prob_filter._forward_filter_doubling(llr, leave, land, p0), ref0, atol=1e-12
     )
 
 
@@ -234,7 +242,8 @@ def test_filter_broadcasts_the_transitions_on_both_loops() -> None:
     leave, land = np.full((200, 1), 0.05), rng.uniform(0.01, 0.3, (200, 4))
     ref = forward_filter_reference(llr, np.broadcast_to(leave, llr.shape), land, 0.5)
     np.testing.assert_allclose(forward_filter(llr, leave, land), ref, atol=1e-12)
-    np.testing.assert_allclose(prob._forward_filter_doubling(llr, leave, land), ref, atol=1e-12)
+    doubling = prob_filter._forward_filter_doubling(llr, leave, land)
+    np.testing.assert_allclose(doubling, ref, atol=1e-12)
 
 
 def test_filter_known_two_steps() -> None:
@@ -366,11 +375,9 @@ def test_deterministic_and_montecarlo_impact_modes_agree(sim: ModuleType, rail: 
 def test_blocked_evaluation_gives_the_same_estimate(
     sim: ModuleType, anymal: RobotModel, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import contactlog.estimators.probabilistic as prob
-
     log = sim.takeoff_log(anymal, stance=20, steps=45, lift=150.0)
     whole = run_estimator("prob", anymal, log.terms, log.state)
-    monkeypatch.setattr(prob, "_CHUNK", 7)
+    monkeypatch.setattr(prob_measurements, "_CHUNK", 7)
     blocks = run_estimator("prob", anymal, log.terms, log.state)
     np.testing.assert_allclose(blocks.probability, whole.probability, rtol=1e-12, atol=1e-15)
     for key in whole.terms:
@@ -432,13 +439,13 @@ def _reference_footholds(  # noqa: PLR0917
     floor = params.transition_floor
     switch = (
         params.switch_probability
-        if isinstance(params, prob.ConstantTransitionParams) else None
+        if isinstance(params, ConstantTransitionParams) else None
     )
     t_leave_all = (
         np.full((T, F), switch)
         if switch is not None
         else prob.transition_from_contact(
-            prob._previous(prep.v_e), prob._previous(prep.sigma_v), dt, params
+            previous_step(prep.v_e), previous_step(prep.sigma_v), dt, params
         )
     )
     log_n = np.full(F, math.log(params.initial_probability))
@@ -498,7 +505,7 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
     pts[..., 2] = z
     vz = np.gradient(z, t, axis=0)
     llr_static = np.where(z < 0.03, 8.0, -8.0)
-    prep = prob._Prepared(
+    prep = prob_measurements.Measurements(
         llr={}, force=None, contact_point=pts, sigma_pf=np.full((T, F), 0.03), v_e=vz,
         sigma_v=np.full((T, F), 0.3), notes=(),
     )
@@ -510,12 +517,12 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
     sig_q = np.array([0.02])
     dt = np.full((T, F), 0.0025)
     t_leave = prob.transition_from_contact(
-        prob._previous(prep.v_e), prob._previous(prep.sigma_v), dt, params
+        previous_step(prep.v_e), previous_step(prep.sigma_v), dt, params
     )
     prior = dt / params.stance_duration
     floor = params.transition_floor
     t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
-    *fast, n_bad = prob._footholds_filter(prep, params, e, sig_q, dt, llr_static, t_leave)
+    *fast, n_bad = prob_estimator.footholds_filter(prep, params, e, dt, llr_static, t_leave)
     assert n_bad == 0
     ref = _reference_footholds(prep, params, e, sig_q, dt, llr_static, False)
     touchdowns = np.sum(np.diff((ref[0] > 0.5).astype(int), axis=0) == 1)
@@ -544,7 +551,7 @@ def _random_log(spec: RobotSpec, imu: bool, base_velocity: bool, T: int = 300) -
 ODD_LEG = RobotSpec(preset="anymal_b", legs={"LF_FOOT": ["LF_HAA", "LF_KFE", "LH_HFE"]})
 
 
-@pytest.mark.skipif(prob._foot_terms_kernel() is None, reason="no compiled foot terms")
+@pytest.mark.skipif(prob_measurements.foot_terms_kernel() is None, reason="no compiled foot terms")
 @pytest.mark.parametrize(
     ("spec", "overrides", "imu", "base_velocity", "nan"),
     [
@@ -572,7 +579,7 @@ def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
         state.tau[45:60] = np.nan
     params = estimator_params("prob", overrides)
     assert isinstance(params, ProbParams)
-    module = prob._foot_terms_kernel()
+    module = prob_measurements.foot_terms_kernel()
     assert module is not None
     calls: list[int] = []
 
@@ -584,12 +591,12 @@ def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
     for with_a in (True, False):  # terms with M a and a_f from the pass, or without
         terms = compute_terms(robot, state.q, state.v, a if with_a else None, t=t)
         with monkeypatch.context() as m:
-            m.setattr(prob, "_foot_terms_kernel", Spy)
-            fast = prob._prepare(robot, terms, state, params)
+            m.setattr(prob_measurements, "foot_terms_kernel", Spy)
+            fast = prob_measurements.prepare_measurements(robot, terms, state, params)
         assert calls, "the compiled loop ran"
         with monkeypatch.context() as m:
-            m.setattr(prob, "_foot_terms_kernel", lambda: None)
-            ref = prob._prepare(robot, terms, state, params)
+            m.setattr(prob_measurements, "foot_terms_kernel", lambda: None)
+            ref = prob_measurements.prepare_measurements(robot, terms, state, params)
         assert fast.notes == ref.notes
         assert fast.llr.keys() == ref.llr.keys()
         for key in ref.llr:
@@ -606,9 +613,9 @@ def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
             np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-12)
 
 
-@pytest.mark.skipif(prob._foot_terms_kernel() is None, reason="no compiled foot terms")
+@pytest.mark.skipif(prob_measurements.foot_terms_kernel() is None, reason="no compiled foot terms")
 def test_compiled_foot_terms_refuse_bad_inputs() -> None:
-    module = prob._foot_terms_kernel()
+    module = prob_measurements.foot_terms_kernel()
     assert module is not None
     T, F, nv = 2, 1, 3
     z = np.zeros

@@ -1,0 +1,214 @@
+"""`estimate_prob`: the probabilistic estimator on one log (method.md 1-3), and its terrains.
+
+The measurement terms come from `measurements.py`; this module adds the kinematics term,
+which needs the terrain, computes the transitions (`transitions.py`) and runs the forward
+filter (`filter.py`). With the `footholds` terrain the ground depends on past estimates, so
+the kinematics term and T(N | F) are evaluated inside the recursion (`footholds_filter`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import expit
+
+from contactlog.estimators._common import (
+    along_axis,
+    previous_step,
+    schmitt_trigger,
+    step_durations,
+    unit_axis,
+)
+from contactlog.estimators.params import ConstantTransitionParams, ProbParams, flatten_params
+from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
+from contactlog.estimators.probabilistic.kinematics import gap_function, kinematics_log_ratio
+from contactlog.estimators.probabilistic.measurements import (
+    Measurements,
+    prepare_measurements,
+    rowwise,
+)
+from contactlog.estimators.probabilistic.transitions import (
+    transition_from_air,
+    transition_from_contact,
+)
+from contactlog.estimators.result import ContactEstimate
+from contactlog.estimators.terrain import Terrain, make_terrain
+from contactlog.reconstruct.state import RobotState
+from contactlog.robot.model import RobotModel
+from contactlog.robot.terms import RigidBodyTerms
+
+__all__ = ["estimate_prob", "footholds_filter"]
+
+FloatArray = NDArray[np.float64]
+
+_FOOTHOLD_BLOCK = 64
+
+
+def _static_kinematics(
+    prep: Measurements, terrain: Terrain, e: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Ground height along e under each foot, its spread, and the kinematics log ratio."""
+    pts = prep.contact_point
+    ground, spread = terrain.query(pts[..., :2])
+    ground_pt = pts.copy()
+    ground_pt[..., 2] = ground
+    phi, sigma_phi = gap_function(pts, ground_pt, e, prep.sigma_pf, spread)
+    return along_axis(ground_pt, e), spread, kinematics_log_ratio(phi, sigma_phi)
+
+
+def estimate_prob(
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    name: str = "prob",
+) -> ContactEstimate:
+    """Run the probabilistic estimator (method.md 1-3) on one log: p, terms, transitions, force."""
+    T, F = terms.steps, len(robot.legs)
+    e = unit_axis(params.impact_axis)
+    prep = prepare_measurements(robot, terms, state, params)
+    notes = list(prep.notes)
+    dt = step_durations(state.t)[:, None] * np.ones((1, F))
+    floor = params.transition_floor
+    switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
+    llr_static = sum(prep.llr.values(), np.zeros((T, F)))
+    terms_out: dict[str, FloatArray] = {k: expit(v) for k, v in prep.llr.items()}
+    if switch is not None:
+        t_leave = np.full((T, F), switch)
+    else:
+        t_leave = rowwise(
+            lambda v, s, d: transition_from_contact(v, s, d, params),
+            previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
+        )
+        if not (state.has_base_velocity or robot.base_kind != "floating"):
+            t_leave = np.clip(dt / params.stance_duration, 0.0, 1.0)
+    if params.use_kinematics and params.terrain.model == "footholds":
+        prior = dt / params.stance_duration
+        t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
+        p, llr_kin, t_land, n_bad = footholds_filter(
+            prep, params, e, dt, llr_static, t_leave
+        )
+        terms_out["kinematics"] = expit(llr_kin)
+        if n_bad:
+            notes.append(f"{n_bad} foot-steps with non-finite inputs treated as no data")
+    else:
+        terrain = make_terrain(params.terrain)
+        ground_e, spread, llr_kin = _static_kinematics(prep, terrain, e)
+        llr_total = llr_static
+        if params.use_kinematics:
+            llr_kin = clamp_log_ratio(llr_kin, params.clamp_kinematics)
+            terms_out["kinematics"] = expit(llr_kin)
+            llr_total = llr_static + llr_kin
+        if switch is not None:
+            t_land = np.full((T, F), switch)
+        else:
+            t_land = rowwise(
+                lambda m, sp, g, sg, v, sv, d: transition_from_air(m, sp, g, sg, v, sv, d, params),
+                previous_step(along_axis(prep.contact_point, e)), previous_step(prep.sigma_pf),
+                previous_step(ground_e), previous_step(spread), previous_step(prep.v_e),
+                previous_step(prep.sigma_v), dt,
+            )
+        prior = dt / params.stance_duration
+        t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
+        t_land = np.clip(np.where(np.isfinite(t_land), t_land, prior), floor, 1.0 - floor)
+        bad = ~np.isfinite(llr_total)
+        if np.any(bad):
+            notes.append(f"{int(bad.sum())} foot-steps with non-finite inputs treated as no data")
+            llr_total = np.where(bad, 0.0, llr_total)
+        p = forward_filter(llr_total, t_leave, t_land, params.initial_probability)
+    contact = schmitt_trigger(p, params.threshold_on, params.threshold_off)
+    return ContactEstimate(
+        name=name,
+        feet=robot.feet,
+        t=state.t,
+        probability=p,
+        contact=contact,
+        terms=terms_out,
+        transition_from_contact=t_leave,
+        transition_from_air=t_land,
+        force=prep.force,
+        notes=tuple(notes),
+        parameters=flatten_params(params),
+    )
+
+
+def footholds_filter(  # noqa: PLR0917
+    prep: Measurements,
+    params: ProbParams,
+    e: FloatArray,
+    dt: FloatArray,
+    llr_static: FloatArray,
+    t_leave_all: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray, int]:
+    """The recursion with the `footholds` terrain: the ground is where feet last touched down.
+
+    Until a foot's first estimated touch-down its ground is the flat plane
+    (`terrain.height`, `terrain.sigma`); afterwards the height of the last touch-down
+    (of this foot, or of the nearest foot in xy) with spread `terrain.roughness`.
+    The ground only changes at estimated touch-downs, so the steps are taken in blocks:
+    a block is evaluated with the current footholds (vectorized), accepted up to and
+    including its first touch-down, the footholds are updated there, and the next block
+    starts after it from the carried p and contact flag. This is exactly the step-by-step
+    recursion (tests/estimators/test_probabilistic.py compares the two).
+    """
+    T, F = llr_static.shape
+    tp = params.terrain
+    pts = prep.contact_point
+    height = along_axis(pts, e)
+    var_q = prep.sigma_pf**2
+    hold_h = np.full(F, tp.height)
+    hold_xy = np.full((F, 2), np.nan)
+    hold_s = np.full(F, tp.sigma)
+    p_out = np.empty((T, F))
+    llr_kin = np.empty((T, F))
+    t_land = np.empty((T, F))
+    floor = params.transition_floor
+    switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
+    prior_all = dt / params.stance_duration
+    n_bad = 0
+    h_prev, spf_prev = previous_step(height), previous_step(prep.sigma_pf)
+    v_prev, sv_prev = previous_step(prep.v_e), previous_step(prep.sigma_v)
+    p_state = np.full(F, params.initial_probability)
+    in_contact = np.zeros(F, dtype=bool)
+    k = 0
+    while k < T:
+        sl = slice(k, min(k + _FOOTHOLD_BLOCK, T))
+        if tp.source == "nearest" and np.any(np.isfinite(hold_xy[:, 0])):
+            d = np.linalg.norm(pts[sl, :, None, :2] - hold_xy[None, None, :, :], axis=-1)
+            near = np.argmin(np.where(np.isfinite(d), d, np.inf), axis=2)
+            g_h, g_s = hold_h[near], hold_s[near]
+        else:
+            n_rows = sl.stop - sl.start
+            g_h = np.broadcast_to(hold_h, (n_rows, F))
+            g_s = np.broadcast_to(hold_s, (n_rows, F))
+        # gap_function along e: heights are already projected on e.
+        phi, sigma_phi = height[sl] - g_h, np.sqrt(var_q[sl] + g_s**2)
+        lk = clamp_log_ratio(kinematics_log_ratio(phi, sigma_phi), params.clamp_kinematics)
+        if switch is not None:
+            land = np.full(g_h.shape, switch)
+        else:
+            land = transition_from_air(
+                h_prev[sl], spf_prev[sl], g_h, g_s, v_prev[sl], sv_prev[sl], dt[sl], params
+            )
+        land = np.clip(np.where(np.isfinite(land), land, prior_all[sl]), floor, 1.0 - floor)
+        llr = llr_static[sl] + lk
+        bad = ~np.isfinite(llr)
+        if np.any(bad):  # as in the static branch: a non-finite input is no data, not certainty
+            llr = np.where(bad, 0.0, llr)
+        p = forward_filter(llr, t_leave_all[sl], land, p_state)
+        flag = schmitt_trigger(p, params.threshold_on, params.threshold_off, in_contact)
+        before = np.concatenate((in_contact[None], flag[:-1]), axis=0)
+        rising = flag & ~before
+        rows = np.flatnonzero(rising.any(axis=1))
+        last = int(rows[0]) if rows.size else p.shape[0] - 1
+        n = last + 1
+        p_out[k : k + n], llr_kin[k : k + n], t_land[k : k + n] = p[:n], lk[:n], land[:n]
+        n_bad += int(np.count_nonzero(bad[:n]))
+        p_state, in_contact = p[last], flag[last]
+        if rows.size:
+            up = rising[last]
+            hold_h = np.where(up, height[k + last], hold_h)
+            hold_s = np.where(up, tp.roughness, hold_s)
+            hold_xy[up] = pts[k + last, up, :2]
+        k += n
+    return p_out, llr_kin, t_land, n_bad

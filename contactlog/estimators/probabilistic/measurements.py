@@ -1,0 +1,275 @@
+"""Dispatch of the per-foot measurement terms: the compiled loop or the numpy functions.
+
+`prepare_measurements` evaluates the dynamics term (`dynamics.py`, method.md 2.1), the
+differential term (`kinematics.py`, 2.2) and the spreads of the gap function (2.3) for every
+step and foot. For legs of three joints the compiled loop `_foot_terms.cpp` runs the same
+formulas in one call (held to the numpy functions to 1e-8 by the parity tests); otherwise the
+numpy functions run on blocks of `_CHUNK` steps, so that the temporaries stay in cache.
+The result, `Measurements`, is what the filter (`estimator.py`) consumes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+from numpy.typing import NDArray
+
+from contactlog import native
+from contactlog.estimators._common import (
+    along_axis,
+    along_rows,
+    gather_steps_last,
+    generalized_torque,
+    sl_matmul_nt,
+    sl_matvec,
+    unit_axis,
+)
+from contactlog.estimators.params import ProbParams
+from contactlog.estimators.probabilistic.dynamics import dynamics_term
+from contactlog.estimators.probabilistic.filter import clamp_log_ratio
+from contactlog.estimators.probabilistic.kinematics import differential_log_ratio
+from contactlog.estimators.probabilistic.noise import (
+    Availability,
+    availability,
+    coordinate_spreads,
+)
+from contactlog.reconstruct.state import RobotState
+from contactlog.robot.model import RobotModel
+from contactlog.robot.terms import RigidBodyTerms
+
+__all__ = ["Measurements", "foot_terms_kernel", "prepare_measurements", "rowwise"]
+
+FloatArray = NDArray[np.float64]
+
+_CHUNK = 4000  # steps; not a power of two (rows T apart alias in the cache)
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """Per-foot inputs of the filter, computed once: arrays (T, F) or (T, F, 3)."""
+
+    llr: dict[str, FloatArray]
+    """Clamped log ratios log L(N) - log L(F) of the terms computed here ("dynamics",
+    "differential"); the kinematics term needs the terrain and is added by the filter."""
+    force: FloatArray | None
+    """lambda_hat (T, F, 3), the dynamics term's contact force; None without torques."""
+    contact_point: FloatArray
+    """(T, F, 3) the foot's contact point (frame origin minus the foot radius along e)."""
+    sigma_pf: FloatArray
+    """(T, F) spread of the contact point along e, `sqrt(e^T J_f S_q J_f^T e)`."""
+    v_e: FloatArray
+    """(T, F) foot velocity along e."""
+    sigma_v: FloatArray
+    """(T, F) spread of `v_e` (method.md 3.1's sigma_v)."""
+    notes: tuple[str, ...]
+
+
+def prepare_measurements(
+    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: ProbParams
+) -> Measurements:
+    """Dynamics and differential terms, foot positions and velocities along e, per foot."""
+    T, F = terms.steps, len(robot.legs)
+    avail = availability(robot, state, params)
+    tau_gen = (
+        generalized_torque(robot, state.tau) if avail.use_dyn and state.tau is not None else None
+    )
+    a_f, Ma = terms.accelerations(state.a) if tau_gen is not None else (None, None)
+    base_set = set(robot.base_v_idx.tolist())
+    sig_q, sig_v = coordinate_spreads(robot, params)
+    loop = _FootLoop(
+        e=unit_axis(params.impact_axis),
+        sig_q=sig_q,
+        sig_v=sig_v,
+        # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
+        # joints should a user's leg override name joints off the chain).
+        supports=tuple(
+            np.union1d(robot.support_v_idx(leg.frame_id), leg.v_idx) for leg in robot.legs
+        ),
+        base_cols=tuple(
+            np.array([j for j in leg.other_v_idx.tolist() if j in base_set], dtype=np.intp)
+            for leg in robot.legs
+        ),
+        tau_gen=tau_gen,
+        a_f=a_f,
+        Ma=Ma,
+        use_diff=avail.use_diff,
+        no_imu=avail.no_imu,
+    )
+    llr_dyn, llr_diff = np.zeros((T, F)), np.zeros((T, F))
+    force = np.zeros((T, F, 3))
+    module = foot_terms_kernel()
+    if module is not None and all(leg.n == 3 for leg in robot.legs):
+        var_tf = _foot_terms_compiled(module, robot, terms, state, params, loop,
+                                      (llr_dyn, force, llr_diff))
+        return _assemble(robot, terms, params, avail, llr_dyn, force, llr_diff,
+                         var_tf[..., 0], var_tf[..., 1])
+    var = np.empty((2, F, T))  # e^T J S J^T e for S = S_q and S = S_v, per foot
+    for start in range(0, T, _CHUNK):
+        sl = slice(start, min(start + _CHUNK, T))
+        _foot_terms(robot, terms, state, params, loop, sl,
+                    (llr_dyn[sl], force[sl], llr_diff[sl], var[:, :, sl]))
+    return _assemble(robot, terms, params, avail, llr_dyn, force, llr_diff, var[0].T, var[1].T)
+
+
+@dataclass(frozen=True)
+class _FootLoop:
+    """What `_foot_terms` needs besides the steps: set up once per log."""
+
+    e: FloatArray
+    sig_q: FloatArray
+    sig_v: FloatArray
+    supports: tuple[NDArray[np.intp], ...]
+    base_cols: tuple[NDArray[np.intp], ...]
+    tau_gen: FloatArray | None
+    """(T, nv) generalized torques; None when the dynamics term is off."""
+    a_f: FloatArray | None
+    Ma: FloatArray | None
+    use_diff: bool
+    no_imu: bool
+
+
+def foot_terms_kernel() -> ModuleType | None:
+    """The compiled `_foot_terms` (`_foot_terms.cpp`), or None without a compiler."""
+    return native.load("contactlog.estimators._foot_terms")
+
+
+def _foot_terms_compiled(  # noqa: PLR0917
+    module: ModuleType,
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    loop: _FootLoop,
+    out: tuple[FloatArray, FloatArray, FloatArray],
+) -> FloatArray:
+    """`_foot_terms` for every step at once in C++, for legs of three joints: fills
+    `out = (llr_dyn, force, llr_diff)` and returns the spreads `(T, F, 2)`."""
+    T, F, nv = terms.steps, len(robot.legs), robot.nv
+    c = np.ascontiguousarray
+    dyn = loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None
+    bases, supports = _padded(loop.base_cols), _padded(loop.supports)
+    var = np.empty((T, F, 2))
+    module.run(
+        T, F, nv, bases.shape[1], supports.shape[1],
+        c(terms.M), c(terms.h), c(terms.J_f), c(terms.v_f),
+        *((c(loop.a_f), c(loop.Ma), c(state.a), c(loop.tau_gen)) if dyn
+          else (None, None, None, None)),
+        np.array([leg.v_idx for leg in robot.legs], dtype=np.int64), bases, supports,
+        loop.sig_q**2, loop.sig_v**2, loop.e, dyn, loop.use_diff,
+        params.sigma_d, params.sigma_qdd, params.force_noise_scale, params.force_noise_floor,
+        params.base_acceleration_sigma if loop.no_imu else 0.0, params.force_rows == "z",
+        params.sigma_jacobian, params.joint_speed_limit, *out, var,
+    )
+    return var
+
+
+def _padded(rows: tuple[NDArray[np.intp], ...]) -> NDArray[np.int64]:
+    """Index rows of different lengths as one (n, max length) table, padded with -1."""
+    out = np.full((len(rows), max((r.size for r in rows), default=0) or 1), -1, dtype=np.int64)
+    for i, r in enumerate(rows):
+        out[i, : r.size] = r
+    return out
+
+
+def _foot_terms(  # noqa: PLR0917
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    loop: _FootLoop,
+    sl: slice,
+    out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+) -> None:
+    """The steps `sl` of every foot's dynamics and differential terms and spreads, into
+    `out = (llr_dyn (n, F), force (n, F, 3), llr_diff (n, F), var (2, F, n))`."""
+    llr_dyn, force, llr_diff, var = out
+    M = terms.M[sl]
+    J3 = terms.J_f[sl].reshape(M.shape[0], -1, robot.nv)  # rows 3k, 3k+1, 3k+2: foot k
+    xyz = np.arange(3)
+    for k, leg in enumerate(robot.legs):
+        sup = loop.supports[k]
+        J_sup = gather_steps_last(J3, 3 * k + xyz, sup)  # (3, m, n): the non-zero columns
+        Je = along_rows(J_sup, loop.e)  # (m, n)
+        np.matmul(np.stack((loop.sig_q[sup] ** 2, loop.sig_v[sup] ** 2)), Je * Je, out=var[:, k])
+        J_fl = J_sup[:, _as_slice(np.searchsorted(sup, leg.v_idx))]  # a view if a run
+        if loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None:
+            legs = leg.v_idx
+            M_l = gather_steps_last(M, legs, legs)
+            a_l, h_l, tau_l, Ma_l = (
+                _rows_steps_last(x[sl], legs)
+                for x in (state.a, terms.h, loop.tau_gen, loop.Ma)
+            )
+            Mlb_ab = Ma_l - sl_matvec(M_l, a_l)
+            a_f = gather_steps_last(loop.a_f[sl], np.array([k]), xyz)[0]
+            drift = a_f - sl_matvec(J_fl, a_l)
+            extra = None
+            if loop.no_imu:
+                Mb = gather_steps_last(M, legs, loop.base_cols[k])
+                extra = params.base_acceleration_sigma**2 * sl_matmul_nt(Mb, Mb)
+            dyn = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau_l, params, extra)
+            llr_dyn[:, k] = dyn.log_ratio
+            force[:, k] = dyn.force
+        if loop.use_diff:
+            v_f = gather_steps_last(terms.v_f[sl], np.array([k]), xyz)[0]
+            llr_diff[:, k] = differential_log_ratio(
+                v_f, J_sup, J_fl, loop.sig_v[sup], params.sigma_jacobian,
+                params.joint_speed_limit,
+            )
+
+
+def _assemble(  # noqa: PLR0917
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    params: ProbParams,
+    avail: Availability,
+    llr_dyn: FloatArray,
+    force: FloatArray | None,
+    llr_diff: FloatArray,
+    var_q: FloatArray,
+    var_v: FloatArray,
+) -> Measurements:
+    """The clamped terms and the spreads along e, from the per-foot loop's (T, F) outputs."""
+    e = unit_axis(params.impact_axis)
+    llr: dict[str, FloatArray] = {}
+    if avail.use_dyn:
+        llr["dynamics"] = clamp_log_ratio(llr_dyn, params.clamp_dynamics)
+    if avail.use_diff:
+        llr["differential"] = clamp_log_ratio(
+            llr_diff, params.clamp_differential, params.clamp_differential_contact
+        )
+    return Measurements(
+        llr=llr,
+        force=force if avail.use_dyn else None,
+        contact_point=terms.oMf_translation - robot.foot_radius * e,
+        sigma_pf=np.sqrt(var_q),
+        v_e=along_axis(terms.v_f, e),
+        sigma_v=np.sqrt(var_v + params.sigma_jacobian**2 + avail.extra_v**2),
+        notes=avail.notes,
+    )
+
+
+def rowwise(fn: Callable[..., FloatArray], *arrays: FloatArray) -> FloatArray:
+    """`fn` applied to blocks of `_CHUNK` steps (rows) of its arrays: same result, in cache."""
+    T = arrays[0].shape[0]
+    if T <= _CHUNK:
+        return fn(*arrays)
+    return np.concatenate(
+        [fn(*(a[i : i + _CHUNK] for a in arrays)) for i in range(0, T, _CHUNK)], axis=0
+    )
+
+
+def _rows_steps_last(x: FloatArray, idx: NDArray[np.intp]) -> FloatArray:
+    """Columns `idx` of `x (T, n)`, steps last: `(len(idx), T)`."""
+    rows = np.zeros(1, dtype=np.intp)
+    return np.asarray(gather_steps_last(x.reshape(x.shape[0], 1, -1), rows, idx)[0])
+
+
+def _as_slice(idx: NDArray[np.intp]) -> slice | NDArray[np.intp]:
+    """`idx` as a slice if it is one ascending run (basic indexing: a view, not a copy)."""
+    if idx.size and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
+
