@@ -28,6 +28,7 @@ from contactlog.estimators.impact import impact_probability, impact_probability_
 from contactlog.pipeline import prepare_log  # noqa: E402
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState  # noqa: E402
 from contactlog.robot import RobotModel, RobotSpec, compute_terms, load_robot  # noqa: E402
+from contactlog.robot.scales import log_scales  # noqa: E402
 
 
 def _trajectory(robot: RobotModel, n: int, dt: float) -> RobotState:
@@ -84,11 +85,15 @@ def main() -> None:
     terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
     F = len(robot.legs)
     foot_steps = args.steps * F
+    # The scales once, as the pipeline does (prepare_log): the core is what is timed.
+    scales = log_scales(robot, state.q, state.t)
     print(f"anymal_b, {args.steps} steps x {F} feet = {foot_steps} foot-steps, 400 Hz")
     for name in ("prob", "gm", "force-threshold", "constant-transition", "dynamics-only"):
         params = estimator_params(name)
-        wall = _best(lambda n=name, p=params: run_estimator(n, robot, terms, state, p),
-                     args.repeat)
+        wall = _best(
+            lambda n=name, p=params: run_estimator(n, robot, terms, state, p, scales=scales),
+            args.repeat,
+        )
         print(f"  {name:20s} {wall:7.3f} s   {foot_steps / wall / 1e6:6.2f} M foot-steps/s")
     est = run_estimator("prob", robot, terms, state)
     share = float(np.mean(est.contact))
@@ -98,7 +103,8 @@ def main() -> None:
     if sample.is_file():
         log = prepare_log(sample)
         n_fs = log.state.steps * len(log.robot.legs)
-        wall = _best(lambda: run_estimator("prob", log.robot, log.terms, log.state), args.repeat)
+        wall = _best(lambda: run_estimator("prob", log.robot, log.terms, log.state,
+                                           scales=log.scales), args.repeat)
         share = float(np.mean(run_estimator("prob", log.robot, log.terms, log.state).contact))
         print(f"  prob on {sample.name} ({n_fs} foot-steps, {100 * share:.0f} % in contact):"
               f" {n_fs / wall / 1e6:.2f} M foot-steps/s")
@@ -127,15 +133,18 @@ def main() -> None:
                        tau=None if state.tau is None else state.tau[:m],
                        valid=state.valid[:m], info=state.info)
     small_terms = compute_terms(robot, small.q, small.v, small.a, t=small.t)
-    prob_mc = _best(lambda: run_estimator("prob", robot, small_terms, small, mc_params), 1)
-    prob_det = _best(lambda: run_estimator("prob", robot, small_terms, small), args.repeat)
+    prob_mc = _best(lambda: run_estimator("prob", robot, small_terms, small, mc_params,
+                                          scales=scales), 1)
+    prob_det = _best(lambda: run_estimator("prob", robot, small_terms, small, scales=scales),
+                     args.repeat)
     n_fh = min(args.footholds_steps, args.steps)
     fh_state = RobotState(t=state.t[:n_fh], q=state.q[:n_fh], v=state.v[:n_fh],
                           a=state.a[:n_fh], tau=None if state.tau is None else state.tau[:n_fh],
                           valid=state.valid[:n_fh], info=state.info)
     fh_terms = compute_terms(robot, fh_state.q, fh_state.v, fh_state.a, t=fh_state.t)
     fh_params = estimator_params("prob", {"terrain": {"model": "footholds"}})
-    fh_wall = _best(lambda: run_estimator("prob", robot, fh_terms, fh_state, fh_params), 1)
+    fh_wall = _best(lambda: run_estimator("prob", robot, fh_terms, fh_state, fh_params,
+                                          scales=scales), 1)
     print(f"  prob with footholds terrain on {n_fh} steps: {fh_wall / n_fh * 1e6:.1f} us per"
           f" step, {n_fh * F / fh_wall / 1e3:.1f} k foot-steps/s")
     print(f"  prob with MC impact on {m} steps: {m * F / prob_mc / 1e3:8.1f} k foot-steps/s;"

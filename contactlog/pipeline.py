@@ -21,6 +21,7 @@ from contactlog.io.recording import Recording
 from contactlog.reconstruct.pipeline import ReconstructOptions, reconstruct
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot import RigidBodyTerms, RobotModel, compute_terms, load_robot
+from contactlog.robot.scales import RobotScales, log_scales
 
 __all__ = [
     "DEFAULT_ESTIMATORS",
@@ -52,6 +53,9 @@ class PreparedLog:
     state: RobotState
     terms: RigidBodyTerms
     prepare_s: float
+    scales: RobotScales
+    """The robot's scales on this log (nominal stance = the log's median joint angles, the
+    log's sample rate): what every default with a unit is a multiple of."""
 
 
 @dataclass(frozen=True)
@@ -106,7 +110,10 @@ def prepare_log(
     progress(f"rigid-body pass over {state.steps} steps")
     terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
     log.info("rigid-body pass: %s loop", terms.backend)
-    return PreparedLog(path, cfg, robot, recording, state, terms, time.perf_counter() - began)
+    scales = log_scales(robot, state.q, state.t)
+    return PreparedLog(
+        path, cfg, robot, recording, state, terms, time.perf_counter() - began, scales
+    )
 
 
 def run_estimators(
@@ -130,7 +137,8 @@ def run_estimators(
             continue
         progress(f"estimator {name}")
         estimates.append(
-            run_estimator(name, prepared.robot, prepared.terms, prepared.state, chosen)
+            run_estimator(name, prepared.robot, prepared.terms, prepared.state, chosen,
+                          scales=prepared.scales)
         )
     return tuple(estimates), tuple(notes)
 

@@ -156,7 +156,8 @@ def tune(
             section[estimator] = deep_merge(section.get(estimator) or {}, _nested(values))
             params = params_from_config(estimator, section)
             estimate = run_estimator(
-                estimator, prepared.robot, prepared.terms, prepared.state, params
+                estimator, prepared.robot, prepared.terms, prepared.state, params,
+                scales=prepared.scales,
             )
             evaluations.append(evaluate(estimate, labels, prepared.state.valid, eval_params))
         trials.append(_score(values, evaluations))

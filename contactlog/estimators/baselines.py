@@ -18,8 +18,10 @@ from contactlog.estimators.params import (
     DynamicsOnlyParams,
     ForceThresholdParams,
     flatten_params,
+    required,
 )
 from contactlog.estimators.probabilistic import clamp_log_ratio, dynamics_term, estimate_prob
+from contactlog.estimators.probabilistic.noise import prob_noise
 from contactlog.estimators.result import ContactEstimate
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
@@ -37,6 +39,7 @@ def _dynamics(
         msg = f"{name}: the log has no joint torques (JointState effort); use prob instead"
         raise DataError(msg)
     tau_gen = generalized_torque(robot, state.tau)
+    noise = prob_noise(robot, state, params).dynamics
     T, F = terms.steps, len(robot.legs)
     llr = np.zeros((T, F))
     force = np.zeros((T, F, 3))
@@ -49,7 +52,7 @@ def _dynamics(
             M_l, np.ascontiguousarray(terms.h_l(k).T), J_fl,
             np.ascontiguousarray(Ma[:, leg.v_idx].T) - sl_matvec(M_l, a_l),
             np.ascontiguousarray(a_f[:, k].T) - sl_matvec(J_fl, a_l), a_l,
-            np.ascontiguousarray(tau_gen[:, leg.v_idx].T), params,
+            np.ascontiguousarray(tau_gen[:, leg.v_idx].T), noise,
         )
         llr[:, k] = dyn.log_ratio
         force[:, k] = dyn.force
@@ -62,7 +65,9 @@ def estimate_force_threshold(
     """`lambda_hat` (method.md 2.1) along e through a Schmitt trigger (as Pronto and MUSE do)."""
     _, force = _dynamics(robot, terms, state, params, "force-threshold")
     f_e = force @ unit_axis(params.impact_axis)
-    contact = schmitt_trigger(f_e, params.force_on, params.force_off)
+    contact = schmitt_trigger(
+        f_e, required(params.force_on, "force_on"), required(params.force_off, "force_off")
+    )
     return ContactEstimate(
         name="force-threshold", feet=robot.feet, t=state.t,
         probability=contact.astype(np.float64), contact=contact, force=force,

@@ -13,7 +13,7 @@ from contactlog.estimators._common import (
     step_durations,
     unit_axis,
 )
-from contactlog.estimators.params import GMParams, flatten_params
+from contactlog.estimators.params import GMParams, flatten_params, required
 from contactlog.estimators.result import ContactEstimate
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
@@ -84,16 +84,21 @@ def gm_foot_forces(r: FloatArray, terms: RigidBodyTerms, solve: str = "leg") -> 
 def estimate_gm(
     robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: GMParams
 ) -> ContactEstimate:
-    """The GM baseline: observer, foot forces, contact when the force along e is large."""
+    """The GM baseline: observer, foot forces, contact when the force along e is large.
+
+    `params` must be resolved (`resolve_params`; `run_estimator` does it).
+    """
     if state.tau is None:
         msg = "gm: the log has no joint torques (JointState effort); GM needs them, use prob"
         raise DataError(msg)
     tau_gen = generalized_torque(robot, state.tau)
-    r = gm_residual(terms.M, state.v, tau_gen, terms.CTv, terms.g, state.t, params.gain)
+    gain = required(params.gain, "gain")
+    r = gm_residual(terms.M, state.v, tau_gen, terms.CTv, terms.g, state.t, gain)
     force = gm_foot_forces(r, terms, params.solve)
     f_e = force @ unit_axis(params.impact_axis)
-    off = params.threshold_on if params.threshold_off is None else params.threshold_off
-    contact = schmitt_trigger(f_e, params.threshold_on, off)
+    on = required(params.threshold_on, "threshold_on")
+    off = on if params.threshold_off is None else params.threshold_off
+    contact = schmitt_trigger(f_e, on, off)
     notes: tuple[str, ...] = ()
     if not terms.exact_coriolis:
         notes = ("C^T v from the backward difference of M (exact_coriolis off)",)

@@ -1,4 +1,10 @@
-"""Typed estimator parameters: defaults = the paper's Table II, and a `real` profile."""
+"""Typed estimator parameters as the configuration gives them.
+
+A field that carries a unit (N, N m, m, m/s, ...) has no absolute default: it is `None`
+until `contactlog.estimators.defaults.resolve_params` fills it with a multiple of the robot's
+scales (`contactlog.robot.scales`), a value calibrated from the log, or leaves the user's
+value. Dimensionless fields (clamps, probabilities, thresholds on p) keep fixed defaults.
+"""
 
 from __future__ import annotations
 
@@ -24,16 +30,35 @@ __all__ = [
     "estimator_params",
     "flatten_params",
     "params_from_config",
+    "required",
 ]
 
 Profile = Literal["sim", "real"]
 PROFILES: tuple[str, ...] = ("sim", "real")
+
+Scaled = float | None
+"""A parameter with a unit: None until resolved (scaled default or calibrated value)."""
 
 
 class _Params(BaseModel):
     """A parameter section: unknown keys are errors, values are immutable."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _scaled(description: str, *, gt: float | None = None, lt: float | None = None) -> Any:
+    """A field with a unit and no absolute default: None means "the scaled default"."""
+    return Field(default=None, gt=gt, lt=lt,
+                 description=f"{description} Default: scaled to the robot.")
+
+
+def required(value: float | None, key: str) -> float:
+    """A resolved parameter's value; a `UsageError` if it was never resolved."""
+    if value is None:
+        msg = (f"parameter {key} has no value: resolve the parameters first "
+               "(contactlog.estimators.defaults.resolve_params, or run_estimator)")
+        raise UsageError(msg)
+    return float(value)
 
 
 class TerrainParams(_Params):
@@ -43,13 +68,10 @@ class TerrainParams(_Params):
         default="flat", description="Terrain model."
     )
     height: float = Field(default=0.0, description="flat: plane height in the world frame, m.")
-    sigma: float = Field(
-        default=0.2, gt=0.0,
-        description="flat (and footholds before the first touch-down): spread, m.",
+    sigma: Scaled = _scaled(
+        "flat (and footholds before the first touch-down): spread, m.", gt=0.0
     )
-    roughness: float = Field(
-        default=0.05, gt=0.0, description="footholds: spread around the last foothold's height, m."
-    )
+    roughness: Scaled = _scaled("footholds: spread around the last foothold's height, m.", gt=0.0)
     source: Literal["same", "nearest"] = Field(
         default="same",
         description="footholds: this foot's last foothold, or the nearest foot's (xy).",
@@ -57,8 +79,8 @@ class TerrainParams(_Params):
     path: str | None = Field(
         default=None, description="heightmap: .npz with x0, y0, resolution, height[, sigma]."
     )
-    outside_sigma: float = Field(
-        default=0.2, gt=0.0, description="heightmap: spread used outside the grid (at `height`), m."
+    outside_sigma: Scaled = _scaled(
+        "heightmap: spread used outside the grid (at `height`), m.", gt=0.0
     )
 
 
@@ -81,41 +103,43 @@ class ImpactParams(_Params):
     )
 
 
-class ProbParams(_Params):
+class _EstimatorParams(_Params):
+    """What every estimator's parameters have: the profile of their scaled defaults."""
+
+    profile: Profile = Field(
+        default="sim",
+        description="sim: the scaled defaults; real: noise defaults raised for real robots.",
+    )
+
+
+class ProbParams(_EstimatorParams):
     """The probabilistic estimator (method.md 1-3); noise values are standard deviations."""
 
-    sigma_qdd: float = Field(default=100.0, gt=0.0, description="w_qdd of leg joints, rad/s^2.")
-    sigma_qd_joint: float = Field(default=0.3, gt=0.0, description="w_qd of joints, rad/s.")
-    sigma_qd_base_linear: float = Field(
-        default=0.2, gt=0.0, description="w_qd of base translation, m/s."
-    )
-    sigma_qd_base_angular: float = Field(
-        default=0.3, gt=0.0, description="w_qd of base rotation, rad/s."
-    )
+    sigma_qdd: Scaled = _scaled("w_qdd of leg joints, rad/s^2.", gt=0.0)
+    sigma_qd_joint: Scaled = _scaled("w_qd of joints, rad/s.", gt=0.0)
+    sigma_qd_base_linear: Scaled = _scaled("w_qd of base translation, m/s.", gt=0.0)
+    sigma_qd_base_angular: Scaled = _scaled("w_qd of base rotation, rad/s.", gt=0.0)
     sigma_q_joint: float = Field(default=0.02, gt=0.0, description="w_q of joints, rad.")
-    sigma_q_base_linear: float = Field(
-        default=0.04, gt=0.0, description="w_q of base translation, m."
-    )
+    sigma_q_base_linear: Scaled = _scaled("w_q of base translation, m.", gt=0.0)
     sigma_q_base_angular: float = Field(
         default=0.02, gt=0.0, description="w_q of base rotation, rad."
     )
-    sigma_d: float = Field(default=2.0, gt=0.0, description="w_d on leg joint torques, N m.")
+    sigma_d: Scaled = _scaled("w_d on leg joint torques, N m.", gt=0.0)
     force_noise_scale: float = Field(
         default=1.0, ge=0.0, description="k in S_lambda = diag((k lambda_hat)^2) + floor^2."
     )
-    force_noise_floor: float = Field(default=1.0, gt=0.0, description="floor in S_lambda, N.")
+    force_noise_floor: Scaled = _scaled("floor in S_lambda, N.", gt=0.0)
     force_rows: Literal["xyz", "z"] = Field(
         default="xyz", description="Contact force rows: all, or the z row only (slipping feet)."
     )
-    sigma_jacobian: float = Field(default=0.05, gt=0.0, description="w_J (s_J), m/s.")
-    joint_speed_limit: float = Field(
-        default=3.0, gt=0.0,
-        description="vmax, rad/s: the prior spread of a free foot's joint speeds (not the "
-        "actuator limit, Table I's 25 rad/s; see docs/estimators.md).",
+    sigma_jacobian: Scaled = _scaled("w_J (s_J), m/s.", gt=0.0)
+    joint_speed_limit: Scaled = _scaled(
+        "vmax, rad/s: the prior spread of a free foot's joint speeds (not the actuator limit, "
+        "Table I's 25 rad/s; see docs/estimators.md).", gt=0.0,
     )
-    stance_duration: float = Field(default=0.5, gt=0.0, description="T_s, mean stance duration, s.")
-    takeoff_acceleration: float = Field(
-        default=50.0, gt=0.0, description="a_F, largest take-off acceleration along e, m/s^2."
+    stance_duration: Scaled = _scaled("T_s, mean stance duration, s.", gt=0.0)
+    takeoff_acceleration: Scaled = _scaled(
+        "a_F, largest take-off acceleration along e, m/s^2.", gt=0.0
     )
     impact_axis: tuple[float, float, float] = Field(
         default=(0.0, 0.0, 1.0), description="e, unit vector pointing out of the ground (world)."
@@ -151,13 +175,12 @@ class ProbParams(_Params):
     threshold_off: float = Field(
         default=0.2, gt=0.0, lt=1.0, description="Air when p falls below (<= threshold_on)."
     )
-    base_acceleration_sigma: float = Field(
-        default=5.0, gt=0.0,
-        description="No IMU: spread of the unknown base acceleration, m/s^2, rad/s^2.",
+    base_acceleration_sigma: Scaled = _scaled(
+        "No IMU: spread of the unknown base acceleration, m/s^2 (and rad/s^2 times the leg "
+        "length).", gt=0.0,
     )
-    base_velocity_sigma: float = Field(
-        default=1.0, gt=0.0,
-        description="No base velocity: spread of the unknown base velocity, m/s.",
+    base_velocity_sigma: Scaled = _scaled(
+        "No base velocity: spread of the unknown base velocity, m/s.", gt=0.0
     )
     terrain: TerrainParams = Field(default_factory=TerrainParams)
     impact: ImpactParams = Field(default_factory=ImpactParams)
@@ -176,22 +199,18 @@ class ProbParams(_Params):
 class ConstantTransitionParams(ProbParams):
     """`constant-transition`: the measurement model with one constant switching probability."""
 
-    switch_probability: float = Field(
-        default=0.02, gt=0.0, lt=0.5, description="T(F | N) = T(N | F) at every step."
-    )
+    switch_probability: Scaled = _scaled("T(F | N) = T(N | F) at every step.", gt=0.0, lt=0.5)
 
 
 class DynamicsOnlyParams(ProbParams):
     """`dynamics-only`: the dynamics term's alone-posterior, thresholded."""
 
 
-class GMParams(_Params):
+class GMParams(_EstimatorParams):
     """The generalized-momentum observer baseline (method.md 4)."""
 
-    gain: float = Field(default=50.0, gt=0.0, description="K_I, observer gain, 1/s.")
-    threshold_on: float = Field(
-        default=30.0, description="Contact when the force along e exceeds, N."
-    )
+    gain: Scaled = _scaled("K_I, observer gain, 1/s.", gt=0.0)
+    threshold_on: Scaled = _scaled("Contact when the force along e exceeds, N.")
     threshold_off: float | None = Field(
         default=None,
         description="Hysteresis: air when the force falls below, N (default: threshold_on).",
@@ -203,7 +222,8 @@ class GMParams(_Params):
 
     @model_validator(mode="after")
     def _check(self) -> GMParams:
-        if self.threshold_off is not None and self.threshold_off > self.threshold_on:
+        on, off = self.threshold_on, self.threshold_off
+        if on is not None and off is not None and off > on:
             msg = "threshold_off must not exceed threshold_on"
             raise ValueError(msg)
         return self
@@ -212,14 +232,14 @@ class GMParams(_Params):
 class ForceThresholdParams(ProbParams):
     """`force-threshold`: lambda_hat (method.md 2.1) through a Schmitt trigger."""
 
-    force_on: float = Field(
-        default=30.0, description="Contact when lambda_hat along e rises above, N."
-    )
-    force_off: float = Field(default=15.0, description="Air when it falls below, N.")
+    force_on: Scaled = _scaled("Contact when lambda_hat along e rises above, N.")
+    force_off: Scaled = _scaled("Air when it falls below, N.")
 
     @model_validator(mode="after")
     def _check_force(self) -> ForceThresholdParams:
-        if self.force_off > self.force_on:
+        if self.force_on is not None and self.force_off is not None and (
+            self.force_off > self.force_on
+        ):
             msg = "force_off must not exceed force_on"
             raise ValueError(msg)
         return self
@@ -235,26 +255,6 @@ _CLASSES: dict[str, type[BaseModel]] = {
     "dynamics-only": DynamicsOnlyParams,
 }
 
-# The `real` profile: the paper's section IV ("the covariances of the noises are assumed
-# to be high"; the differential term clamped at 90 %). See docs/estimators.md.
-_REAL_PROB: dict[str, Any] = {
-    "sigma_qdd": 200.0,
-    "sigma_qd_joint": 0.6,
-    "sigma_qd_base_linear": 0.3,
-    "sigma_qd_base_angular": 0.5,
-    "sigma_d": 8.0,
-    "sigma_jacobian": 0.1,
-    "clamp_differential": 0.9,
-}
-_REAL: dict[str, dict[str, Any]] = {
-    "prob": _REAL_PROB,
-    "constant-transition": _REAL_PROB,
-    "dynamics-only": _REAL_PROB,
-    "force-threshold": _REAL_PROB,
-    "gm": {"gain": 30.0},
-}
-
-
 def deep_merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
     """`top` over `base`, recursing into nested mappings."""
     out = dict(base)
@@ -269,7 +269,9 @@ def deep_merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any
 def estimator_params(
     name: str, mapping: Mapping[str, Any] | None = None, profile: str = "sim"
 ) -> EstimatorParams:
-    """Validate the config's `estimators.<name>` mapping over the `profile` defaults."""
+    """Validate the config's `estimators.<name>` mapping; `profile` (sim or real) chooses the
+    factors on the scaled defaults (`contactlog.estimators.defaults`). Fields with a unit that
+    the mapping leaves out stay None until `resolve_params`."""
     cls = _CLASSES.get(name)
     if cls is None:
         msg = f"unknown estimator {name!r}; valid names: {', '.join(_CLASSES)}"
@@ -277,8 +279,9 @@ def estimator_params(
     if profile not in PROFILES:
         msg = f"unknown parameter profile {profile!r}; valid profiles: {', '.join(PROFILES)}"
         raise ConfigError(msg)
-    data = dict(_REAL.get(name, {})) if profile == "real" else {}
-    data = deep_merge(data, dict(mapping or {}))
+    data = dict(mapping or {})
+    if profile != "sim":
+        data.setdefault("profile", profile)
     try:
         params = cls.model_validate(data)
     except ValidationError as err:

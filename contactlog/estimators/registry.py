@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import dataclasses
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -12,6 +13,7 @@ from contactlog.estimators.baselines import (
     estimate_dynamics_only,
     estimate_force_threshold,
 )
+from contactlog.estimators.defaults import CalibratedValue, resolve_params
 from contactlog.estimators.gm import estimate_gm
 from contactlog.estimators.params import (
     ConstantTransitionParams,
@@ -21,11 +23,13 @@ from contactlog.estimators.params import (
     GMParams,
     ProbParams,
     estimator_params,
+    flatten_params,
 )
 from contactlog.estimators.probabilistic import estimate_prob
 from contactlog.estimators.result import ContactEstimate
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
+from contactlog.robot.scales import RobotScales, log_scales
 from contactlog.robot.terms import RigidBodyTerms
 
 __all__ = ["ESTIMATORS", "EstimatorInfo", "estimator_unavailable", "run_estimator"]
@@ -110,9 +114,22 @@ def run_estimator(
     terms: RigidBodyTerms,
     state: RobotState,
     params: EstimatorParams | None = None,
+    *,
+    scales: RobotScales | None = None,
+    calibrated: Mapping[str, CalibratedValue] | None = None,
 ) -> ContactEstimate:
-    """Run estimator `name`; `params` default to `estimator_params(name)` (the sim profile)."""
+    """Run estimator `name`; `params` default to `estimator_params(name)`.
+
+    Every parameter the configuration leaves out is resolved here (given > `calibrated` >
+    scaled to `scales`, by default the scales of this log: `log_scales`). The estimate's
+    `parameters` are the effective values and `sources` say where each came from.
+    """
     info = _info(name)
     if params is None:
         params = estimator_params(name)
-    return info.run(robot, terms, state, params)
+    _as(params, info.params)
+    if scales is None:
+        scales = log_scales(robot, state.q, state.t)
+    resolved, sources = resolve_params(params, scales, calibrated, name)
+    estimate = info.run(robot, terms, state, resolved)
+    return dataclasses.replace(estimate, parameters=flatten_params(resolved), sources=sources)

@@ -4,13 +4,27 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ContactEstimate"]
+__all__ = ["ContactEstimate", "ParameterSource", "SourceKind"]
 
 FloatArray = NDArray[np.float64]
+
+SourceKind = Literal["given", "calibrated", "scaled", "default"]
+"""Where a parameter value came from: the configuration, the log's calibration, a multiple
+of the robot's scales, or a fixed dimensionless default."""
+
+
+@dataclass(frozen=True)
+class ParameterSource:
+    """Where one effective parameter value came from, and how it was made."""
+
+    kind: SourceKind
+    detail: str = ""
+    """E.g. "0.15 x stance torque (13.7 N m)", or how the calibration found it."""
 
 
 @dataclass(frozen=True)
@@ -38,4 +52,6 @@ class ContactEstimate:
     notes: tuple[str, ...] = ()
     """What was unavailable or degraded, e.g. "no torques: dynamics term off"."""
     parameters: Mapping[str, float | str | bool] = field(default_factory=dict)
-    """The parameter values used, flattened, for the report."""
+    """The effective parameter values, flattened (`terrain.sigma`), for the report."""
+    sources: Mapping[str, ParameterSource] = field(default_factory=dict)
+    """Per key of `parameters`: where its value came from."""

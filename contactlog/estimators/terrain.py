@@ -18,10 +18,10 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class FlatTerrain:
-    """A plane `z = height` with spread `sigma` (the paper's flat terrain, Table II: 0.2 m)."""
+    """A plane `z = height` with spread `sigma` (the paper's flat terrain; Table II: 0.2 m)."""
 
-    height: float = 0.0
-    sigma: float = 0.2
+    height: float
+    sigma: float
 
     def query(self, xy: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Ground height and its spread under the points `xy (..., 2)`."""
@@ -40,8 +40,8 @@ class HeightMap:
     """(ny, nx) m."""
     sigma: FloatArray
     """(ny, nx) m."""
-    outside_height: float = 0.0
-    outside_sigma: float = 0.2
+    outside_height: float
+    outside_sigma: float
 
     def query(self, xy: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Bilinear height and spread under `xy (..., 2)`; outside the grid the fallback plane."""
@@ -71,9 +71,7 @@ class HeightMap:
 Terrain = FlatTerrain | HeightMap
 
 
-def load_heightmap(
-    path: Path, outside_height: float = 0.0, outside_sigma: float = 0.2
-) -> HeightMap:
+def load_heightmap(path: Path, outside_height: float, outside_sigma: float) -> HeightMap:
     """Read a `.npz` height map: arrays x0, y0, resolution, height (ny, nx), optional sigma."""
     try:
         with np.load(path, allow_pickle=False) as data:
@@ -99,11 +97,12 @@ def load_heightmap(
     )
 
 
-def make_terrain(params: TerrainParams) -> Terrain:
-    """The static terrain of `params` (`footholds` starts from the flat plane)."""
+def make_terrain(params: TerrainParams, sigma: float, outside_sigma: float) -> Terrain:
+    """The static terrain of `params` (`footholds` starts from the flat plane), with the
+    resolved spreads `sigma` (flat) and `outside_sigma` (heightmap)."""
     if params.model == "heightmap":
         if params.path is None:
             msg = "estimators.prob.terrain.path: the heightmap terrain needs a .npz file path"
             raise ConfigError(msg)
-        return load_heightmap(Path(params.path), params.height, params.outside_sigma)
-    return FlatTerrain(params.height, params.sigma)
+        return load_heightmap(Path(params.path), params.height, outside_sigma)
+    return FlatTerrain(params.height, sigma)

@@ -35,6 +35,7 @@ from contactlog.report.model import (
     FootBlock,
     GroundTruthBlock,
     LogBlock,
+    ParameterSourceBlock,
     Report,
     SamplesBlock,
     ScoresBlock,
@@ -147,6 +148,10 @@ def _plain(value: Any) -> Any:
 def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBlock:
     notes = list(est.notes)
     params = {str(k): _param(v) for k, v in est.parameters.items()}
+    sources = {
+        str(k): ParameterSourceBlock(source=v.kind, detail=v.detail)
+        for k, v in est.sources.items()
+    }
     if not evals:
         return EstimatorBlock(
             evaluated=False,
@@ -160,6 +165,7 @@ def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBl
             per_foot={},
             against={},
             parameters=params,
+            parameter_sources=sources,
             notes=notes,
         )
     main, *others = evals
@@ -177,6 +183,7 @@ def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBl
         per_foot={f.foot: _foot(f) for f in main.per_foot},
         against={ev.truth_source: _scores(ev) for ev in others},
         parameters=params,
+        parameter_sources=sources,
         notes=notes,
     )
 
@@ -196,6 +203,7 @@ def build_report(
     config: Mapping[str, Any] | None = None,
     notes: Sequence[str] = (),
     label: str | None = None,
+    scales: Mapping[str, float | int | None] | None = None,
 ) -> Report:
     """Assemble the report; `evaluations[name]` lists that estimate's scores, default truth first.
 
@@ -250,6 +258,7 @@ def build_report(
         estimators={e.name: _estimator(e, evaluations.get(e.name, ())) for e in estimates},
         notes=all_notes,
         config=_plain(dict(config or {})),
+        scales=None if scales is None else {k: _plain(v) for k, v in scales.items()},
     )
 
 

@@ -11,6 +11,11 @@ from contactlog.report.model import EventBlock, Report, SamplesBlock
 __all__ = ["fmt_delay", "render_markdown", "summary_table", "write_markdown"]
 
 
+def _g(x: object) -> str:
+    """A parameter value: 4 significant digits for floats."""
+    return f"{x:.4g}" if isinstance(x, float) else str(x)
+
+
 def _f(x: float | None, digits: int = 2) -> str:
     return "–" if x is None else f"{x:.{digits}f}"
 
@@ -158,11 +163,27 @@ def render_markdown(report: Report) -> str:
                 )
                 lines.append("")
     lines += ["## Estimators", ""]
+    if report.scales:
+        scales = ", ".join(f"{k} {_g(v)}" for k, v in report.scales.items() if v is not None)
+        lines += [f"Robot scales on this log (the scaled defaults multiply these): {scales}.", ""]
     for name, est in report.estimators.items():
-        params = ", ".join(f"{k}={v}" for k, v in est.parameters.items()) or "defaults"
-        lines.append(f"- **{name}** ({', '.join(est.feet)}): {params}")
-        lines.extend(f"  - note: {n}" for n in est.notes)
-    lines.append("")
+        lines.append(f"### {name} ({', '.join(est.feet)})")
+        lines.append("")
+        lines.extend(f"- note: {n}" for n in est.notes)
+        if est.notes:
+            lines.append("")
+        rows = []
+        for key, value in est.parameters.items():
+            origin = est.parameter_sources.get(key)
+            how = "" if origin is None else origin.source + (
+                f": {origin.detail}" if origin.detail else ""
+            )
+            rows.append([key, _g(value), how])
+        if rows:
+            lines += _grid(["parameter", "value", "source"], rows)
+        else:
+            lines.append("Parameters: defaults.")
+        lines.append("")
     if report.evaluation.possible:
         lines += [
             "## Matching rule",

@@ -16,6 +16,7 @@ __all__ = [
     "FootBlock",
     "GroundTruthBlock",
     "LogBlock",
+    "ParameterSourceBlock",
     "Report",
     "SamplesBlock",
     "ScoresBlock",
@@ -94,6 +95,16 @@ class ScoresBlock(_Block):
     per_foot: dict[str, FootBlock]
 
 
+class ParameterSourceBlock(_Block):
+    """Where one effective parameter value came from."""
+
+    source: Literal["given", "calibrated", "scaled", "default"] = Field(
+        description="given: the configuration; calibrated: found in the log; scaled: a "
+        "multiple of the robot's scales; default: a fixed dimensionless default"
+    )
+    detail: str = Field(description="how it was made, e.g. '0.15 x stance torque (13.7 N m)'")
+
+
 class EstimatorBlock(_Block):
     """One estimator: scores against the default ground truth (null without one), and more."""
 
@@ -109,7 +120,10 @@ class EstimatorBlock(_Block):
     against: dict[str, ScoresBlock] = Field(
         description="the same scores against the other ground-truth sources"
     )
-    parameters: dict[str, ParamValue]
+    parameters: dict[str, ParamValue] = Field(description="every effective parameter value")
+    parameter_sources: dict[str, ParameterSourceBlock] = Field(
+        default_factory=dict, description="per key of `parameters`: where its value came from"
+    )
     notes: list[str]
 
 
@@ -163,3 +177,8 @@ class Report(_Block):
     estimators: dict[str, EstimatorBlock]
     notes: list[str]
     config: dict[str, Any] = Field(description="the configuration the run used")
+    scales: dict[str, float | int | None] | None = Field(
+        default=None,
+        description="the robot's scales on this log, which the scaled defaults multiply "
+        "(contactlog.robot.scales.RobotScales.as_dict)",
+    )

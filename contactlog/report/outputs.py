@@ -59,6 +59,7 @@ def build_analysis_report(analysis: Analysis, label: str | None = None) -> Repor
         config=cfg.model_dump(mode="json"),
         notes=analysis.notes,
         label=label,
+        scales=analysis.prepared.scales.as_dict(),
     )
 
 

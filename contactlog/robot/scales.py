@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
@@ -10,9 +12,36 @@ from numpy.typing import NDArray
 
 from contactlog.robot.model import RobotModel
 
-__all__ = ["RobotScales", "leg_lengths", "robot_scales", "stance_torques"]
+__all__ = [
+    "SCALE_UNITS",
+    "RobotScales",
+    "ScaleName",
+    "leg_lengths",
+    "log_scales",
+    "robot_scales",
+    "stance_torques",
+]
 
 FloatArray = NDArray[np.float64]
+
+ScaleName = Literal[
+    "weight", "torque", "length", "gravity", "speed", "angular_rate", "angular_acceleration",
+    "time", "per_step",
+]
+"""The units a scaled default is a multiple of (`RobotScales.value`)."""
+
+SCALE_UNITS: dict[str, tuple[str, str]] = {
+    "weight": ("weight per foot", "N"),
+    "torque": ("stance torque", "N m"),
+    "length": ("leg length", "m"),
+    "gravity": ("g", "m/s^2"),
+    "speed": ("sqrt(g L)", "m/s"),
+    "angular_rate": ("sqrt(g / L)", "1/s"),
+    "angular_acceleration": ("g / L", "1/s^2"),
+    "time": ("sqrt(L / g)", "s"),
+    "per_step": ("sqrt(g / L) dt", ""),
+}
+"""Scale name -> (what it is, its unit), for reports."""
 
 
 @dataclass(frozen=True)
@@ -49,9 +78,38 @@ class RobotScales:
         return float(np.sqrt(self.gravity * self.leg_length))
 
     @property
+    def angular_rate(self) -> float:
+        """1/s: `sqrt(g / leg_length)`, the leg's pendulum rate (a joint speed's scale)."""
+        return float(np.sqrt(self.gravity / self.leg_length))
+
+    @property
+    def time(self) -> float:
+        """s: `sqrt(leg_length / g)`, the leg's pendulum time (a step's duration scale)."""
+        return float(np.sqrt(self.leg_length / self.gravity))
+
+    @property
     def dt(self) -> float | None:
         """s: the sample period, when the sample rate is known."""
         return None if self.sample_rate is None else 1.0 / self.sample_rate
+
+    def value(self, name: ScaleName) -> float:
+        """The scale called `name` (see `SCALE_UNITS`); `per_step` needs the sample rate."""
+        if name == "per_step":
+            if self.dt is None:
+                msg = "the per-step scale needs the log's sample rate"
+                raise ValueError(msg)
+            return self.angular_rate * self.dt
+        values = {
+            "weight": self.weight_per_foot,
+            "torque": self.torque,
+            "length": self.leg_length,
+            "gravity": self.gravity,
+            "speed": self.speed,
+            "angular_rate": self.angular_rate,
+            "angular_acceleration": self.gravity / self.leg_length,
+            "time": self.time,
+        }
+        return float(values[name])
 
     def as_dict(self) -> dict[str, float | int | None]:
         """The scales as plain values, for reports."""
@@ -63,6 +121,8 @@ class RobotScales:
             "leg_length_m": self.leg_length,
             "torque_Nm": self.torque,
             "speed_m_s": self.speed,
+            "angular_rate_1_s": self.angular_rate,
+            "time_s": self.time,
             "sample_rate_hz": self.sample_rate,
         }
 
@@ -135,3 +195,24 @@ def robot_scales(
         torque=torque,
         sample_rate=sample_rate,
     )
+
+
+def log_scales(robot: RobotModel, q: FloatArray, t: FloatArray) -> RobotScales:
+    """The scales of `robot` on one log: the nominal stance is the log's median joint
+    configuration (base upright at the neutral pose), the sample rate its median rate.
+
+    `q (T, nq)`, `t (T,)`. A joint that is NaN throughout keeps its neutral angle; a log of
+    one sample has no rate.
+    """
+    q_nominal = robot.neutral()
+    joints = np.asarray(q, dtype=np.float64)[:, robot.joint_q_idx]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+        median = np.nanmedian(joints, axis=0) if joints.size else np.full(joints.shape[1], np.nan)
+    ok = np.isfinite(median)
+    q_nominal[robot.joint_q_idx[ok]] = median[ok]
+    rate = None
+    if t.size > 1:
+        step = float(np.median(np.diff(t)))
+        rate = 1.0 / step if step > 0 else None
+    return robot_scales(robot, q_nominal, rate)

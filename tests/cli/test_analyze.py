@@ -48,6 +48,32 @@ def test_report_is_valid_and_evaluates_both_estimators(analysed: Path) -> None:
     assert report["timing"]["wall_s"] > 0
 
 
+def test_report_lists_every_effective_parameter_with_its_source(analysed: Path) -> None:
+    report = json.loads((analysed / "report.json").read_text())
+    scales = report["scales"]
+    assert scales["weight_per_foot_N"] == pytest.approx(30.48 * 9.81 / 4, rel=1e-3)
+    assert scales["sample_rate_hz"] == pytest.approx(400.0)
+    for est in report["estimators"].values():
+        assert set(est["parameter_sources"]) == set(est["parameters"])
+    gm = report["estimators"]["gm"]
+    assert gm["parameter_sources"]["threshold_on"]["source"] == "scaled"
+    assert gm["parameter_sources"]["threshold_on"]["detail"].startswith("0.4 x weight per foot")
+    assert gm["parameters"]["threshold_on"] == pytest.approx(0.4 * scales["weight_per_foot_N"])
+    text = (analysed / "report.md").read_text()
+    assert "| parameter | value | source |" in text
+    assert "| threshold_on | 29.9 | scaled: 0.4 x weight per foot (74.74 N) |" in text
+
+
+def test_a_given_value_wins_and_says_so(trot_log: Path, tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["analyze", str(trot_log), "-e", "gm", "--no-figures",
+                                 "--set", "estimators.gm.threshold_on=40", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    gm = json.loads((out / "report.json").read_text())["estimators"]["gm"]
+    assert gm["parameters"]["threshold_on"] == 40.0
+    assert gm["parameter_sources"]["threshold_on"] == {"source": "given", "detail": ""}
+
+
 def test_estimates_table_has_probabilities_and_truth(analysed: Path) -> None:
     table = pd.read_parquet(analysed / "estimates.parquet")
     assert len(table) > 0

@@ -1,54 +1,116 @@
-"""Estimator parameters: Table II defaults, the real profile, validation, the registry."""
+"""Estimator parameters: scaled defaults, their sources, the real profile, validation."""
 
 from __future__ import annotations
 
 from types import ModuleType
 
+import numpy as np
 import pytest
 
 from contactlog.errors import ConfigError, UsageError
 from contactlog.estimators import (
     ESTIMATORS,
     ConstantTransitionParams,
+    ForceThresholdParams,
     GMParams,
     ProbParams,
     estimator_params,
     run_estimator,
 )
-from contactlog.estimators.params import flatten_params
-from contactlog.robot import RobotModel
+from contactlog.estimators.defaults import CalibratedValue, resolve_params
+from contactlog.estimators.params import flatten_params, required
+from contactlog.estimators.result import ParameterSource
+from contactlog.robot import RobotModel, RobotSpec, load_robot
+from contactlog.robot.scales import RobotScales, robot_scales
 
 
-def test_defaults_are_table_ii() -> None:
-    p = estimator_params("prob")
-    assert isinstance(p, ProbParams)
-    assert p.sigma_qdd == 100.0  # w_qdd, joints
-    assert (p.sigma_qd_base_linear, p.sigma_qd_joint) == (0.2, 0.3)  # w_qd
-    assert (p.sigma_q_base_linear, p.sigma_q_joint) == (0.04, 0.02)  # w_q
-    assert p.sigma_d == 2.0  # w_d, joints
-    assert p.force_noise_scale == 1.0  # w_f = F_f
-    assert p.terrain.sigma == 0.2  # w_pi
-    # Not Table II: the free-foot speed prior (Table I's 25 rad/s actuator limit made a slow
-    # swing foot look like contact) and the paper's 90 % clamp; see docs/estimators.md.
-    assert p.joint_speed_limit == 3.0
-    assert p.clamp_differential == 0.9
-    assert p.clamp_differential_contact == 0.75
+def _anymal_scales() -> RobotScales:
+    return robot_scales(load_robot(RobotSpec(preset="anymal_b")), sample_rate=400.0)
+
+
+def test_defaults_are_multiples_of_the_robot_scales() -> None:
+    scales = _anymal_scales()
+    given = estimator_params("prob")
+    assert isinstance(given, ProbParams)
+    assert given.sigma_d is None and given.terrain.sigma is None  # nothing absolute
+    p, sources = resolve_params(given, scales)
+    L, g, W, tau = scales.leg_length, scales.gravity, scales.weight_per_foot, scales.torque
+    assert p.sigma_d == pytest.approx(0.15 * tau)
+    assert p.sigma_qdd == pytest.approx(7.0 * g / L)
+    assert p.sigma_qd_joint == pytest.approx(0.07 * np.sqrt(g / L))
+    assert p.sigma_qd_base_linear == pytest.approx(0.08 * np.sqrt(g * L))
+    assert p.force_noise_floor == pytest.approx(0.015 * W)
+    assert p.joint_speed_limit == pytest.approx(0.8 * np.sqrt(g / L))
+    assert p.stance_duration == pytest.approx(2.0 * np.sqrt(L / g))
+    assert p.takeoff_acceleration == pytest.approx(5.0 * g)
+    assert p.terrain.sigma == pytest.approx(0.3 * L)
+    # On anymal_b (the robot Table II's values were tuned on) they stay near Table II.
+    assert p.sigma_qdd == pytest.approx(100.0, rel=0.05)
+    assert p.sigma_d == pytest.approx(2.0, rel=0.05)
+    assert p.terrain.sigma == pytest.approx(0.2, rel=0.05)
+    assert p.joint_speed_limit == pytest.approx(3.0, rel=0.05)
+    # Every effective value says where it came from.
+    assert sources["sigma_d"] == ParameterSource("scaled", f"0.15 x stance torque ({tau:.4g} N m)")
+    assert sources["terrain.sigma"].kind == "scaled"
+    assert sources["clamp_differential"] == ParameterSource("default")
+    assert set(sources) == set(flatten_params(p))
+    # Dimensionless defaults stay (the paper's clamp, the flag hysteresis).
+    assert (p.clamp_differential, p.clamp_differential_contact) == (0.9, 0.75)
     assert (p.threshold_on, p.threshold_off) == (0.8, 0.2)
-    assert p.impact.method == "deterministic"
-    assert p.impact.samples == 500
+    assert p.impact.method == "deterministic" and p.impact.samples == 500
 
 
-def test_real_profile_is_noisier_and_clamps_the_differential_term() -> None:
-    sim = estimator_params("prob")
-    real = estimator_params("prob", profile="real")
+def test_thresholds_in_newtons_follow_the_weight() -> None:
+    small = robot_scales(load_robot(RobotSpec(preset="solo12")), sample_rate=1000.0)
+    for scales in (small, _anymal_scales()):
+        gm, _ = resolve_params(GMParams(), scales)
+        ft, _ = resolve_params(ForceThresholdParams(), scales)
+        assert gm.threshold_on == pytest.approx(0.4 * scales.weight_per_foot)
+        assert (ft.force_on, ft.force_off) == pytest.approx(
+            (0.4 * scales.weight_per_foot, 0.2 * scales.weight_per_foot)
+        )
+    # The per-step switching probability of the ablation follows the sample rate.
+    ct, _ = resolve_params(ConstantTransitionParams(), small)
+    assert ct.switch_probability == pytest.approx(2.0 * small.angular_rate / 1000.0)
+
+
+def test_given_wins_over_calibrated_over_scaled() -> None:
+    scales = _anymal_scales()
+    found = {"sigma_d": CalibratedValue(0.7, "air phases"),
+             "sigma_qdd": CalibratedValue(40.0, "air phases")}
+    p, sources = resolve_params(ProbParams(sigma_d=5.0), scales, found)
+    assert (p.sigma_d, p.sigma_qdd) == (5.0, 40.0)
+    assert sources["sigma_d"] == ParameterSource("given")
+    assert sources["sigma_qdd"] == ParameterSource("calibrated", "air phases")
+    assert sources["sigma_qd_joint"].kind == "scaled"
+
+
+def test_real_profile_raises_the_scaled_noise_but_not_given_or_calibrated_values() -> None:
+    scales = _anymal_scales()
+    sim, _ = resolve_params(estimator_params("prob"), scales)
+    real_given = estimator_params("prob", profile="real")
+    real, sources = resolve_params(
+        real_given, scales, {"sigma_qdd": CalibratedValue(40.0, "air phases")}
+    )
     assert isinstance(sim, ProbParams) and isinstance(real, ProbParams)
     assert real.clamp_differential == 0.9
-    assert real.sigma_d > sim.sigma_d
-    assert real.sigma_qdd > sim.sigma_qdd
-    # The user's mapping wins over the profile.
+    assert real.sigma_d == pytest.approx(4.0 * sim.sigma_d)
+    assert real.sigma_qdd == 40.0
+    assert sources["sigma_d"].detail.startswith("4 (real profile) x 0.15 x stance torque")
     mine = estimator_params("prob", {"clamp_differential": 0.95}, profile="real")
     assert isinstance(mine, ProbParams)
     assert mine.clamp_differential == 0.95
+
+
+def test_a_pair_made_inconsistent_by_scaling_names_the_estimator() -> None:
+    given = estimator_params("force-threshold", {"force_off": 1000.0})
+    with pytest.raises(ConfigError, match=r"estimators\.force-threshold: .*force_off"):
+        resolve_params(given, _anymal_scales(), name="force-threshold")
+
+
+def test_unresolved_parameters_are_refused_by_the_core() -> None:
+    with pytest.raises(UsageError, match="sigma_d has no value"):
+        required(ProbParams().sigma_d, "sigma_d")
 
 
 def test_every_parameter_is_settable_and_nested_sections_validate() -> None:
@@ -104,8 +166,8 @@ def test_run_estimator_rejects_unknown_names_and_wrong_params() -> None:
 
 
 def test_flatten_params_for_the_report() -> None:
-    flat = flatten_params(ProbParams())
-    assert flat["sigma_d"] == 2.0
+    flat = flatten_params(resolve_params(ProbParams(), _anymal_scales())[0])
+    assert flat["sigma_d"] == pytest.approx(0.15 * _anymal_scales().torque)
     assert flat["terrain.model"] == "flat"
     assert flat["terrain.path"] == "none"
     assert flat["use_dynamics"] is True
@@ -120,6 +182,7 @@ def test_params_from_the_config_section_and_set_overrides() -> None:
     p = params_from_config("prob", config.estimators)
     assert isinstance(p, ProbParams)
     assert (p.sigma_d, p.clamp_differential, p.terrain.model) == (4.0, 0.9, "footholds")
+    assert p.profile == "real"
     bad = apply_overrides(config, ["estimators.prob.sigma_dd=3"])
     with pytest.raises(ConfigError, match=r"estimators\.prob\.sigma_dd: unknown parameter"):
         params_from_config("prob", bad.estimators)

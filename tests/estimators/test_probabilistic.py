@@ -24,14 +24,17 @@ from contactlog.estimators import (
     run_estimator,
 )
 from contactlog.estimators._common import compiled_loops, previous_step
+from contactlog.estimators.defaults import resolve_params
 from contactlog.estimators.probabilistic import (
     forward_filter,
     forward_filter_reference,
     kinematics_log_ratio,
     transition_from_contact,
 )
+from contactlog.estimators.probabilistic.noise import prob_noise
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState
 from contactlog.robot import RobotModel, RobotSpec, compute_terms, load_robot
+from contactlog.robot.scales import log_scales, robot_scales
 
 INFO = ReconstructionInfo("synthetic", "synthetic", "measured", "exact", 0.0, True)
 ROBOTS = ["rail", "anymal"]
@@ -134,7 +137,11 @@ def test_apex_10cm_kinematics_says_air(
     assert isinstance(params, ProbParams)
     est = run_estimator("prob", robot, log.terms, log.state, params)
     # The known answer at the apex (v = 0): P_gap = Phi(-0.1 / sigma_phi) with
-    # sigma_phi^2 = e^T J S_q J^T e + 0.2^2, J from pinocchio directly.
+    # sigma_phi^2 = e^T J S_q J^T e + sigma_pi^2, J from pinocchio directly, and the
+    # effective (scaled) spreads the estimate reports.
+    used = est.parameters
+    leg_length = 0.5 if name == "rail" else 0.6854
+    assert used["terrain.sigma"] == pytest.approx(0.3 * leg_length, rel=1e-3)
     q = log.state.q[0]
     data = robot.model.createData()
     pin.computeJointJacobians(robot.model, data, q)
@@ -143,12 +150,12 @@ def test_apex_10cm_kinematics_says_air(
         J = pin.getFrameJacobian(
             robot.model, data, leg.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )[2]
-        s_q = np.full(robot.nv, 0.02)
+        s_q = np.full(robot.nv, float(used["sigma_q_joint"]))
         if robot.base_kind == "rail":
-            s_q[robot.base_v_idx] = 0.04
+            s_q[robot.base_v_idx] = used["sigma_q_base_linear"]
         else:
-            s_q[:3] = 0.04
-        sigma = np.sqrt(np.sum((J * s_q) ** 2) + 0.2**2)
+            s_q[:3] = used["sigma_q_base_linear"]
+        sigma = np.sqrt(np.sum((J * s_q) ** 2) + float(used["terrain.sigma"]) ** 2)
         gap = data.oMf[leg.frame_id].translation[2] - robot.foot_radius
         assert gap == pytest.approx(0.1, abs=1e-9)
         expected = norm.cdf(-gap / sigma)
@@ -256,7 +263,6 @@ def test_filter_known_two_steps() -> None:
 
 
 def test_transition_from_contact_known_values() -> None:
-    params = ProbParams(stance_duration=0.5, takeoff_acceleration=40.0)
     dt = np.array([0.0025])
     sigma = np.array([0.1])
     # v = 0: l_stay = N(0; 0, s), l_leave = (Phi(0) - Phi(-aF dt / s)) / (aF dt).
@@ -265,11 +271,11 @@ def test_transition_from_contact_known_values() -> None:
     l_leave = (0.5 - norm.cdf(-a / 0.1)) / a
     pi = 0.0025 / 0.5
     expected = l_leave * pi / (l_leave * pi + l_stay * (1 - pi))
-    got = transition_from_contact(np.array([0.0]), sigma, dt, params)
+    got = transition_from_contact(np.array([0.0]), sigma, dt, 40.0, 0.5)
     assert got[0] == pytest.approx(expected, rel=1e-9)
     # A foot moving up at 0.8 a_F dt has probably left; one pressed down has not.
     fast = transition_from_contact(
-        np.array([0.08, -0.08]), np.full(2, 0.02), np.full(2, 0.0025), params
+        np.array([0.08, -0.08]), np.full(2, 0.02), np.full(2, 0.0025), 40.0, 0.5
     )
     l_leave_up = (norm.cdf(4.0) - norm.cdf(-1.0)) / a
     l_stay_up = norm.pdf(4.0) / 0.02
@@ -445,7 +451,8 @@ def _reference_footholds(  # noqa: PLR0917
         np.full((T, F), switch)
         if switch is not None
         else prob.transition_from_contact(
-            previous_step(prep.v_e), previous_step(prep.sigma_v), dt, params
+            previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
+            params.takeoff_acceleration, params.stance_duration,
         )
     )
     log_n = np.full(F, math.log(params.initial_probability))
@@ -469,7 +476,8 @@ def _reference_footholds(  # noqa: PLR0917
             land = np.full(F, switch)
         else:
             land = prob.transition_from_air(
-                height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k], params
+                height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k],
+                params.impact,
             )
         prior = dt[k] / params.stance_duration
         land = np.clip(np.where(np.isfinite(land), land, prior), floor, 1.0 - floor)
@@ -495,7 +503,9 @@ def _reference_footholds(  # noqa: PLR0917
 
 
 @pytest.mark.parametrize("source", ["same", "nearest"])
-def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) -> None:
+def test_blocked_footholds_recursion_equals_the_step_by_step_one(
+    sim: ModuleType, anymal: RobotModel, source: str
+) -> None:
     T, F = 600, 4
     t = np.arange(T) * 0.0025
     phase = np.arange(F)[None, :] * 0.7
@@ -509,20 +519,24 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
         llr={}, force=None, contact_point=pts, sigma_pf=np.full((T, F), 0.03), v_e=vz,
         sigma_v=np.full((T, F), 0.3), notes=(),
     )
-    params = estimator_params(
+    given = estimator_params(
         "prob", {"terrain": {"model": "footholds", "source": source, "roughness": 0.02}}
     )
-    assert isinstance(params, ProbParams)
+    assert isinstance(given, ProbParams)
+    params, _ = resolve_params(given, robot_scales(anymal, sample_rate=400.0))
+    noise = prob_noise(anymal, sim.static_log(anymal, sim.standing_q(anymal), 2, [0]).state,
+                       params)
     e = np.array([0.0, 0.0, 1.0])
     sig_q = np.array([0.02])
     dt = np.full((T, F), 0.0025)
     t_leave = prob.transition_from_contact(
-        previous_step(prep.v_e), previous_step(prep.sigma_v), dt, params
+        previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
+        params.takeoff_acceleration, params.stance_duration,
     )
     prior = dt / params.stance_duration
     floor = params.transition_floor
     t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
-    *fast, n_bad = prob_estimator.footholds_filter(prep, params, e, dt, llr_static, t_leave)
+    *fast, n_bad = prob_estimator.footholds_filter(prep, params, noise, dt, llr_static, t_leave)
     assert n_bad == 0
     ref = _reference_footholds(prep, params, e, sig_q, dt, llr_static, False)
     touchdowns = np.sum(np.diff((ref[0] > 0.5).astype(int), axis=0) == 1)
@@ -577,8 +591,9 @@ def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
         state.a[40:50] = np.nan
         assert state.tau is not None
         state.tau[45:60] = np.nan
-    params = estimator_params("prob", overrides)
-    assert isinstance(params, ProbParams)
+    given = estimator_params("prob", overrides)
+    assert isinstance(given, ProbParams)
+    params, _ = resolve_params(given, log_scales(robot, state.q, state.t))
     module = prob_measurements.foot_terms_kernel()
     assert module is not None
     calls: list[int] = []

@@ -40,7 +40,7 @@ def test_markdown_without_truth_says_no_evaluation(case: Any) -> None:
     text = render_markdown(_report(case, with_truth=False))
     assert NO_EVALUATION_MESSAGE in text
     assert "## Summary" not in text
-    assert "**prob**" in text
+    assert "### prob" in text
 
 
 def test_summary_table(case: Any) -> None:

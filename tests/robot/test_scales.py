@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from contactlog.robot import RobotSpec, load_robot
-from contactlog.robot.scales import leg_lengths, robot_scales, stance_torques
+from contactlog.robot.scales import leg_lengths, log_scales, robot_scales, stance_torques
 
 
 def test_rail_leg_scales_are_its_table_i_masses_and_link_lengths() -> None:
@@ -40,3 +40,21 @@ def test_quadruped_scales_are_positive_and_per_foot(preset: str) -> None:
     assert np.ptp(leg_lengths(robot)) < 1e-9  # four equal legs
     assert scales.torque >= 0.25 * scales.weight_per_foot * scales.leg_length - 1e-12
     assert scales.sample_rate is None and scales.dt is None
+
+
+def test_log_scales_take_the_median_stance_and_the_sample_rate() -> None:
+    robot = load_robot(RobotSpec(preset="rail_leg"))
+    q = np.tile(robot.neutral(), (5, 1))
+    hip, knee = (robot.model.joints[robot.model.getJointId(n)].idx_q for n in ("hip", "knee"))
+    q[:, hip] = [0.6, 0.6, 0.6, 0.0, 0.6]
+    q[:, knee] = [-1.2, -1.2, np.nan, -1.2, -1.2]
+    q[:, 0] = 0.3  # the rail height does not enter the nominal stance
+    t = np.array([0.0, 0.001, 0.002, 0.003, 0.004])
+    scales = log_scales(robot, q, t)
+    q_nominal = robot.neutral()
+    q_nominal[hip], q_nominal[knee] = 0.6, -1.2
+    assert scales.torque == pytest.approx(robot_scales(robot, q_nominal).torque)
+    assert scales.sample_rate == pytest.approx(1000.0)
+    assert scales.value("per_step") == pytest.approx(scales.angular_rate * 0.001)
+    assert scales.value("time") * scales.value("angular_rate") == pytest.approx(1.0)
+    assert log_scales(robot, q[:1], t[:1]).sample_rate is None

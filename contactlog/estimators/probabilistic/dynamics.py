@@ -18,7 +18,7 @@ from contactlog.estimators._common import (
     sl_matvec,
     sl_spd_inverse,
 )
-from contactlog.estimators.params import ProbParams
+from contactlog.estimators.probabilistic.noise import DynamicsNoise
 
 __all__ = [
     "DynamicsTerm",
@@ -80,20 +80,21 @@ def dynamics_term(  # noqa: PLR0917
     drift: FloatArray,
     a_l: FloatArray,
     tau_l: FloatArray,
-    params: ProbParams,
+    noise: DynamicsNoise,
     extra_torque_cov: FloatArray | None = None,
 ) -> DynamicsTerm:
     """The dynamics measurement model of one leg, method.md 2.1, paper eq. 4-7.
 
     `L_dyn(F) = N(a_hat_l; a_free, M^-1 S_d M^-T + S_a)`,
     `L_dyn(N) = N(a_hat_l; a_contact, M^-1 (S_d + J_fl^T S_lambda J_fl) M^-T + S_a)`,
-    with `S_lambda = diag((k lambda_hat)^2) + floor^2`; `extra_torque_cov (n, n, T)` is
-    added to `S_d`. Steps last (see `free_acceleration`); `drift = J_fb a_b + Jdot_f v`.
+    with `S_d = sigma_d^2 I`, `S_a = sigma_qdd^2 I`, `S_lambda = diag((k lambda_hat)^2) +
+    floor^2` (`noise`); `extra_torque_cov (n, n, T)` is added to `S_d`. Steps last (see
+    `free_acceleration`); `drift = J_fb a_b + Jdot_f v`.
     """
     n = M_l.shape[0]
     M_inv = sl_spd_inverse(M_l)
     a_free = free_acceleration(M_inv, tau_l, Mlb_ab, h_l)
-    if params.force_rows == "z":
+    if noise.z_only:
         J_fl = J_fl.copy()
         J_fl[:2] = 0.0
         drift = drift.copy()
@@ -101,15 +102,15 @@ def dynamics_term(  # noqa: PLR0917
     B = sl_matmul_nt(M_inv, J_fl)
     force = contact_force(J_fl, B, drift, a_free)
     a_contact = contact_acceleration(a_free, B, force)
-    S_lam = (params.force_noise_scale * force) ** 2 + params.force_noise_floor**2
+    S_lam = (noise.force_scale * force) ** 2 + noise.force_floor**2
     # M^-1 S_d M^-T with S_d = sigma_d^2 I (+ extra), and M^-1 J^T S_lambda J M^-T = B S B^T.
-    cov_F = sl_matmul(M_inv, M_inv) * params.sigma_d**2
+    cov_F = sl_matmul(M_inv, M_inv) * noise.sigma_d**2
     if extra_torque_cov is not None:
         cov_F += sl_matmul(sl_matmul(M_inv, extra_torque_cov), M_inv)
     cov_N = cov_F + sl_matmul_nt(B * S_lam[None, :, :], B)
     for i in range(n):
-        cov_F[i, i] += params.sigma_qdd**2
-        cov_N[i, i] += params.sigma_qdd**2
+        cov_F[i, i] += noise.sigma_qdd**2
+        cov_N[i, i] += noise.sigma_qdd**2
     log_ratio = sl_gaussian_logpdf(a_l - a_contact, cov_N) - sl_gaussian_logpdf(
         a_l - a_free, cov_F
     )

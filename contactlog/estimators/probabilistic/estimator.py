@@ -17,7 +17,6 @@ from contactlog.estimators._common import (
     previous_step,
     schmitt_trigger,
     step_durations,
-    unit_axis,
 )
 from contactlog.estimators.params import ConstantTransitionParams, ProbParams, flatten_params
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
@@ -27,12 +26,13 @@ from contactlog.estimators.probabilistic.measurements import (
     prepare_measurements,
     rowwise,
 )
+from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
 from contactlog.estimators.probabilistic.transitions import (
     transition_from_air,
     transition_from_contact,
 )
 from contactlog.estimators.result import ContactEstimate
-from contactlog.estimators.terrain import Terrain, make_terrain
+from contactlog.estimators.terrain import FlatTerrain, Terrain
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
@@ -63,54 +63,59 @@ def estimate_prob(
     params: ProbParams,
     name: str = "prob",
 ) -> ContactEstimate:
-    """Run the probabilistic estimator (method.md 1-3) on one log: p, terms, transitions, force."""
+    """Run the probabilistic estimator (method.md 1-3) on one log: p, terms, transitions, force.
+
+    `params` must be resolved (`contactlog.estimators.defaults.resolve_params`; `run_estimator`
+    does it): every noise level is a number here.
+    """
     T, F = terms.steps, len(robot.legs)
-    e = unit_axis(params.impact_axis)
-    prep = prepare_measurements(robot, terms, state, params)
+    switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
+    noise = prob_noise(robot, state, params, switch)
+    tr, e = noise.transitions, noise.e
+    prep = prepare_measurements(robot, terms, state, params, noise)
     notes = list(prep.notes)
     dt = step_durations(state.t)[:, None] * np.ones((1, F))
-    floor = params.transition_floor
-    switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
+    prior = dt / tr.stance_duration
     llr_static = sum(prep.llr.values(), np.zeros((T, F)))
     terms_out: dict[str, FloatArray] = {k: expit(v) for k, v in prep.llr.items()}
-    if switch is not None:
-        t_leave = np.full((T, F), switch)
+    if tr.switch is not None:
+        t_leave = np.full((T, F), tr.switch)
     else:
         t_leave = rowwise(
-            lambda v, s, d: transition_from_contact(v, s, d, params),
+            lambda v, s, d: transition_from_contact(
+                v, s, d, tr.takeoff_acceleration, tr.stance_duration
+            ),
             previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
         )
         if not (state.has_base_velocity or robot.base_kind != "floating"):
-            t_leave = np.clip(dt / params.stance_duration, 0.0, 1.0)
+            t_leave = np.clip(prior, 0.0, 1.0)
+    t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), tr.floor, 1.0 - tr.floor)
     if params.use_kinematics and params.terrain.model == "footholds":
-        prior = dt / params.stance_duration
-        t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
         p, llr_kin, t_land, n_bad = footholds_filter(
-            prep, params, e, dt, llr_static, t_leave
+            prep, params, noise, dt, llr_static, t_leave
         )
         terms_out["kinematics"] = expit(llr_kin)
         if n_bad:
             notes.append(f"{n_bad} foot-steps with non-finite inputs treated as no data")
     else:
-        terrain = make_terrain(params.terrain)
-        ground_e, spread, llr_kin = _static_kinematics(prep, terrain, e)
+        ground_e, spread, llr_kin = _static_kinematics(prep, noise.terrain, e)
         llr_total = llr_static
         if params.use_kinematics:
             llr_kin = clamp_log_ratio(llr_kin, params.clamp_kinematics)
             terms_out["kinematics"] = expit(llr_kin)
             llr_total = llr_static + llr_kin
-        if switch is not None:
-            t_land = np.full((T, F), switch)
+        if tr.switch is not None:
+            t_land = np.full((T, F), tr.switch)
         else:
             t_land = rowwise(
-                lambda m, sp, g, sg, v, sv, d: transition_from_air(m, sp, g, sg, v, sv, d, params),
+                lambda m, sp, g, sg, v, sv, d: transition_from_air(
+                    m, sp, g, sg, v, sv, d, params.impact
+                ),
                 previous_step(along_axis(prep.contact_point, e)), previous_step(prep.sigma_pf),
                 previous_step(ground_e), previous_step(spread), previous_step(prep.v_e),
                 previous_step(prep.sigma_v), dt,
             )
-        prior = dt / params.stance_duration
-        t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
-        t_land = np.clip(np.where(np.isfinite(t_land), t_land, prior), floor, 1.0 - floor)
+        t_land = np.clip(np.where(np.isfinite(t_land), t_land, prior), tr.floor, 1.0 - tr.floor)
         bad = ~np.isfinite(llr_total)
         if np.any(bad):
             notes.append(f"{int(bad.sum())} foot-steps with non-finite inputs treated as no data")
@@ -135,14 +140,14 @@ def estimate_prob(
 def footholds_filter(  # noqa: PLR0917
     prep: Measurements,
     params: ProbParams,
-    e: FloatArray,
+    noise: ProbNoise,
     dt: FloatArray,
     llr_static: FloatArray,
     t_leave_all: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
     """The recursion with the `footholds` terrain: the ground is where feet last touched down.
 
-    Until a foot's first estimated touch-down its ground is the flat plane
+    Until a foot's first estimated touch-down its ground is the flat plane `noise.terrain`
     (`terrain.height`, `terrain.sigma`); afterwards the height of the last touch-down
     (of this foot, or of the nearest foot in xy) with spread `terrain.roughness`.
     The ground only changes at estimated touch-downs, so the steps are taken in blocks:
@@ -152,19 +157,21 @@ def footholds_filter(  # noqa: PLR0917
     recursion (tests/estimators/test_probabilistic.py compares the two).
     """
     T, F = llr_static.shape
-    tp = params.terrain
+    tp, tr, plane = params.terrain, noise.transitions, noise.terrain
+    if not isinstance(plane, FlatTerrain):  # pragma: no cover - make_terrain's contract
+        msg = "the footholds terrain starts from a flat plane"
+        raise TypeError(msg)
     pts = prep.contact_point
-    height = along_axis(pts, e)
+    height = along_axis(pts, noise.e)
     var_q = prep.sigma_pf**2
-    hold_h = np.full(F, tp.height)
+    hold_h = np.full(F, plane.height)
     hold_xy = np.full((F, 2), np.nan)
-    hold_s = np.full(F, tp.sigma)
+    hold_s = np.full(F, plane.sigma)
     p_out = np.empty((T, F))
     llr_kin = np.empty((T, F))
     t_land = np.empty((T, F))
-    floor = params.transition_floor
-    switch = params.switch_probability if isinstance(params, ConstantTransitionParams) else None
-    prior_all = dt / params.stance_duration
+    floor, switch = tr.floor, tr.switch
+    prior_all = dt / tr.stance_duration
     n_bad = 0
     h_prev, spf_prev = previous_step(height), previous_step(prep.sigma_pf)
     v_prev, sv_prev = previous_step(prep.v_e), previous_step(prep.sigma_v)
@@ -188,7 +195,8 @@ def footholds_filter(  # noqa: PLR0917
             land = np.full(g_h.shape, switch)
         else:
             land = transition_from_air(
-                h_prev[sl], spf_prev[sl], g_h, g_s, v_prev[sl], sv_prev[sl], dt[sl], params
+                h_prev[sl], spf_prev[sl], g_h, g_s, v_prev[sl], sv_prev[sl], dt[sl],
+                params.impact,
             )
         land = np.clip(np.where(np.isfinite(land), land, prior_all[sl]), floor, 1.0 - floor)
         llr = llr_static[sl] + lk
@@ -208,7 +216,7 @@ def footholds_filter(  # noqa: PLR0917
         if rows.size:
             up = rising[last]
             hold_h = np.where(up, height[k + last], hold_h)
-            hold_s = np.where(up, tp.roughness, hold_s)
+            hold_s = np.where(up, noise.roughness, hold_s)
             hold_xy[up] = pts[k + last, up, :2]
         k += n
     return p_out, llr_kin, t_land, n_bad

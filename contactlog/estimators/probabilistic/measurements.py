@@ -25,17 +25,12 @@ from contactlog.estimators._common import (
     generalized_torque,
     sl_matmul_nt,
     sl_matvec,
-    unit_axis,
 )
 from contactlog.estimators.params import ProbParams
 from contactlog.estimators.probabilistic.dynamics import dynamics_term
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio
 from contactlog.estimators.probabilistic.kinematics import differential_log_ratio
-from contactlog.estimators.probabilistic.noise import (
-    Availability,
-    availability,
-    coordinate_spreads,
-)
+from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
@@ -68,21 +63,27 @@ class Measurements:
 
 
 def prepare_measurements(
-    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, params: ProbParams
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    noise: ProbNoise | None = None,
 ) -> Measurements:
-    """Dynamics and differential terms, foot positions and velocities along e, per foot."""
+    """Dynamics and differential terms, foot positions and velocities along e, per foot.
+
+    `params` are resolved (their clamps and switches are read here); `noise` holds their
+    noise levels (`prob_noise(robot, state, params)` when not given).
+    """
     T, F = terms.steps, len(robot.legs)
-    avail = availability(robot, state, params)
+    noise = noise if noise is not None else prob_noise(robot, state, params)
+    avail = noise.avail
     tau_gen = (
         generalized_torque(robot, state.tau) if avail.use_dyn and state.tau is not None else None
     )
     a_f, Ma = terms.accelerations(state.a) if tau_gen is not None else (None, None)
     base_set = set(robot.base_v_idx.tolist())
-    sig_q, sig_v = coordinate_spreads(robot, params)
     loop = _FootLoop(
-        e=unit_axis(params.impact_axis),
-        sig_q=sig_q,
-        sig_v=sig_v,
+        noise=noise,
         # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
         # joints should a user's leg override name joints off the chain).
         supports=tuple(
@@ -102,25 +103,23 @@ def prepare_measurements(
     force = np.zeros((T, F, 3))
     module = foot_terms_kernel()
     if module is not None and all(leg.n == 3 for leg in robot.legs):
-        var_tf = _foot_terms_compiled(module, robot, terms, state, params, loop,
+        var_tf = _foot_terms_compiled(module, robot, terms, state, loop,
                                       (llr_dyn, force, llr_diff))
-        return _assemble(robot, terms, params, avail, llr_dyn, force, llr_diff,
+        return _assemble(robot, terms, params, noise, llr_dyn, force, llr_diff,
                          var_tf[..., 0], var_tf[..., 1])
     var = np.empty((2, F, T))  # e^T J S J^T e for S = S_q and S = S_v, per foot
     for start in range(0, T, _CHUNK):
         sl = slice(start, min(start + _CHUNK, T))
-        _foot_terms(robot, terms, state, params, loop, sl,
+        _foot_terms(robot, terms, state, loop, sl,
                     (llr_dyn[sl], force[sl], llr_diff[sl], var[:, :, sl]))
-    return _assemble(robot, terms, params, avail, llr_dyn, force, llr_diff, var[0].T, var[1].T)
+    return _assemble(robot, terms, params, noise, llr_dyn, force, llr_diff, var[0].T, var[1].T)
 
 
 @dataclass(frozen=True)
 class _FootLoop:
     """What `_foot_terms` needs besides the steps: set up once per log."""
 
-    e: FloatArray
-    sig_q: FloatArray
-    sig_v: FloatArray
+    noise: ProbNoise
     supports: tuple[NDArray[np.intp], ...]
     base_cols: tuple[NDArray[np.intp], ...]
     tau_gen: FloatArray | None
@@ -141,7 +140,6 @@ def _foot_terms_compiled(  # noqa: PLR0917
     robot: RobotModel,
     terms: RigidBodyTerms,
     state: RobotState,
-    params: ProbParams,
     loop: _FootLoop,
     out: tuple[FloatArray, FloatArray, FloatArray],
 ) -> FloatArray:
@@ -152,16 +150,16 @@ def _foot_terms_compiled(  # noqa: PLR0917
     dyn = loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None
     bases, supports = _padded(loop.base_cols), _padded(loop.supports)
     var = np.empty((T, F, 2))
+    nz, dn = loop.noise, loop.noise.dynamics
     module.run(
         T, F, nv, bases.shape[1], supports.shape[1],
         c(terms.M), c(terms.h), c(terms.J_f), c(terms.v_f),
         *((c(loop.a_f), c(loop.Ma), c(state.a), c(loop.tau_gen)) if dyn
           else (None, None, None, None)),
         np.array([leg.v_idx for leg in robot.legs], dtype=np.int64), bases, supports,
-        loop.sig_q**2, loop.sig_v**2, loop.e, dyn, loop.use_diff,
-        params.sigma_d, params.sigma_qdd, params.force_noise_scale, params.force_noise_floor,
-        params.base_acceleration_sigma if loop.no_imu else 0.0, params.force_rows == "z",
-        params.sigma_jacobian, params.joint_speed_limit, *out, var,
+        nz.sig_q**2, nz.sig_v**2, nz.e, dyn, loop.use_diff,
+        dn.sigma_d, dn.sigma_qdd, dn.force_scale, dn.force_floor, dn.base_acceleration,
+        dn.z_only, nz.sigma_jacobian, nz.joint_speed_limit, *out, var,
     )
     return var
 
@@ -178,7 +176,6 @@ def _foot_terms(  # noqa: PLR0917
     robot: RobotModel,
     terms: RigidBodyTerms,
     state: RobotState,
-    params: ProbParams,
     loop: _FootLoop,
     sl: slice,
     out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
@@ -186,14 +183,15 @@ def _foot_terms(  # noqa: PLR0917
     """The steps `sl` of every foot's dynamics and differential terms and spreads, into
     `out = (llr_dyn (n, F), force (n, F, 3), llr_diff (n, F), var (2, F, n))`."""
     llr_dyn, force, llr_diff, var = out
+    nz = loop.noise
     M = terms.M[sl]
     J3 = terms.J_f[sl].reshape(M.shape[0], -1, robot.nv)  # rows 3k, 3k+1, 3k+2: foot k
     xyz = np.arange(3)
     for k, leg in enumerate(robot.legs):
         sup = loop.supports[k]
         J_sup = gather_steps_last(J3, 3 * k + xyz, sup)  # (3, m, n): the non-zero columns
-        Je = along_rows(J_sup, loop.e)  # (m, n)
-        np.matmul(np.stack((loop.sig_q[sup] ** 2, loop.sig_v[sup] ** 2)), Je * Je, out=var[:, k])
+        Je = along_rows(J_sup, nz.e)  # (m, n)
+        np.matmul(np.stack((nz.sig_q[sup] ** 2, nz.sig_v[sup] ** 2)), Je * Je, out=var[:, k])
         J_fl = J_sup[:, _as_slice(np.searchsorted(sup, leg.v_idx))]  # a view if a run
         if loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None:
             legs = leg.v_idx
@@ -208,15 +206,14 @@ def _foot_terms(  # noqa: PLR0917
             extra = None
             if loop.no_imu:
                 Mb = gather_steps_last(M, legs, loop.base_cols[k])
-                extra = params.base_acceleration_sigma**2 * sl_matmul_nt(Mb, Mb)
-            dyn = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau_l, params, extra)
+                extra = nz.dynamics.base_acceleration**2 * sl_matmul_nt(Mb, Mb)
+            dyn = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau_l, nz.dynamics, extra)
             llr_dyn[:, k] = dyn.log_ratio
             force[:, k] = dyn.force
         if loop.use_diff:
             v_f = gather_steps_last(terms.v_f[sl], np.array([k]), xyz)[0]
             llr_diff[:, k] = differential_log_ratio(
-                v_f, J_sup, J_fl, loop.sig_v[sup], params.sigma_jacobian,
-                params.joint_speed_limit,
+                v_f, J_sup, J_fl, nz.sig_v[sup], nz.sigma_jacobian, nz.joint_speed_limit
             )
 
 
@@ -224,7 +221,7 @@ def _assemble(  # noqa: PLR0917
     robot: RobotModel,
     terms: RigidBodyTerms,
     params: ProbParams,
-    avail: Availability,
+    noise: ProbNoise,
     llr_dyn: FloatArray,
     force: FloatArray | None,
     llr_diff: FloatArray,
@@ -232,7 +229,7 @@ def _assemble(  # noqa: PLR0917
     var_v: FloatArray,
 ) -> Measurements:
     """The clamped terms and the spreads along e, from the per-foot loop's (T, F) outputs."""
-    e = unit_axis(params.impact_axis)
+    e, avail = noise.e, noise.avail
     llr: dict[str, FloatArray] = {}
     if avail.use_dyn:
         llr["dynamics"] = clamp_log_ratio(llr_dyn, params.clamp_dynamics)
@@ -246,7 +243,7 @@ def _assemble(  # noqa: PLR0917
         contact_point=terms.oMf_translation - robot.foot_radius * e,
         sigma_pf=np.sqrt(var_q),
         v_e=along_axis(terms.v_f, e),
-        sigma_v=np.sqrt(var_v + params.sigma_jacobian**2 + avail.extra_v**2),
+        sigma_v=np.sqrt(var_v + noise.sigma_jacobian**2 + avail.extra_v**2),
         notes=avail.notes,
     )
 

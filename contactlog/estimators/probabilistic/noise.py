@@ -1,9 +1,11 @@
 """The one home of the probabilistic estimator's noise parameters on their way to the terms.
 
-Every spread the terms use is looked up here: the per-coordinate spreads of `q` and `v`
-(`S_q`, `S_v` of method.md 2), and what a missing torque, base velocity or IMU changes
-(docs/estimators.md, "Degrading gracefully"). The terms themselves never read a parameter
-object for a noise level.
+`prob_noise` turns resolved parameters (`contactlog.estimators.defaults.resolve_params`:
+given, calibrated or scaled to the robot) into the typed numbers each equation takes: the
+per-coordinate spreads of `q` and `v` (`S_q`, `S_v` of method.md 2), the dynamics noise
+(2.1), the transition constants (3), the terrain (2.3), and what a missing torque, base
+velocity or IMU changes (docs/estimators.md, "Degrading gracefully"). The equation functions
+never read a parameter object for a noise level.
 """
 
 from __future__ import annotations
@@ -13,14 +15,54 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from contactlog.estimators._common import coordinate_sigmas
-from contactlog.estimators.params import ProbParams
+from contactlog.estimators._common import coordinate_sigmas, unit_axis
+from contactlog.estimators.params import ProbParams, required
+from contactlog.estimators.terrain import Terrain, make_terrain
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 
-__all__ = ["Availability", "availability", "coordinate_spreads"]
+__all__ = [
+    "Availability",
+    "DynamicsNoise",
+    "ProbNoise",
+    "TransitionNoise",
+    "availability",
+    "prob_noise",
+]
 
 FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class DynamicsNoise:
+    """The noise of the dynamics term (method.md 2.1), standard deviations."""
+
+    sigma_d: float
+    """`S_d = sigma_d^2 I` on the leg joints, N m."""
+    sigma_qdd: float
+    """`S_a = sigma_qdd^2 I` on the leg joints, rad/s^2."""
+    force_scale: float
+    """`k` in `S_lambda = diag((k lambda_hat)^2) + floor^2`."""
+    force_floor: float
+    """`floor` in `S_lambda`, N."""
+    z_only: bool
+    """Keep only the z row of the contact (slipping feet)."""
+    base_acceleration: float
+    """Spread of the unknown base acceleration without an IMU (0 with one)."""
+
+
+@dataclass(frozen=True)
+class TransitionNoise:
+    """The constants of the transition model (method.md 3)."""
+
+    stance_duration: float
+    """T_s, s: the switching prior is `dt / T_s`."""
+    takeoff_acceleration: float
+    """a_F, m/s^2."""
+    floor: float
+    """Transition probabilities are kept in `[floor, 1 - floor]`."""
+    switch: float | None
+    """A constant T(F|N) = T(N|F) (the constant-transition ablation), or None."""
 
 
 @dataclass(frozen=True)
@@ -35,6 +77,29 @@ class Availability:
     notes: tuple[str, ...]
 
 
+@dataclass(frozen=True)
+class ProbNoise:
+    """Every number the probabilistic estimator's terms take, for one robot and log."""
+
+    avail: Availability
+    e: FloatArray
+    """The impact axis, unit vector."""
+    sig_q: FloatArray
+    """(nv,) spread of each coordinate of q (S_q)."""
+    sig_v: FloatArray
+    """(nv,) spread of each coordinate of v (S_v)."""
+    dynamics: DynamicsNoise
+    sigma_jacobian: float
+    """s_J, m/s."""
+    joint_speed_limit: float
+    """vmax, rad/s."""
+    transitions: TransitionNoise
+    terrain: Terrain
+    """The static terrain (`footholds` starts from it)."""
+    roughness: float
+    """footholds: spread around the last foothold, m."""
+
+
 def availability(robot: RobotModel, state: RobotState, params: ProbParams) -> Availability:
     """Graceful degradation: the terms a missing torque, base velocity or IMU switches off."""
     floating = robot.base_kind == "floating"
@@ -43,27 +108,65 @@ def availability(robot: RobotModel, state: RobotState, params: ProbParams) -> Av
     if params.use_dynamics and state.tau is None:
         notes.append("no joint torques: dynamics term off, no contact force estimate")
     use_diff = params.use_differential and (state.has_base_velocity or not floating)
+    base_velocity = required(params.base_velocity_sigma, "base_velocity_sigma")
     if params.use_differential and not use_diff:
         notes.append(
             "no base velocity: differential term off; T(F|N) is the prior dt/T_s and "
-            f"T(N|F) widens the foot velocity by {params.base_velocity_sigma} m/s"
+            f"T(N|F) widens the foot velocity by {base_velocity:.3g} m/s"
         )
-    extra_v = 0.0 if (state.has_base_velocity or not floating) else params.base_velocity_sigma
+    extra_v = 0.0 if (state.has_base_velocity or not floating) else base_velocity
     no_imu = floating and not state.has_imu
     if no_imu and use_dyn:
         notes.append(
             "no IMU: base acceleration unknown, dynamics noise widened by "
-            f"{params.base_acceleration_sigma} (m/s^2, rad/s^2) on the base coordinates"
+            f"{required(params.base_acceleration_sigma, 'base_acceleration_sigma'):.3g} "
+            "(m/s^2, rad/s^2) on the base coordinates"
         )
     return Availability(use_dyn, use_diff, no_imu, extra_v, tuple(notes))
 
 
-def coordinate_spreads(robot: RobotModel, params: ProbParams) -> tuple[FloatArray, FloatArray]:
-    """Per velocity coordinate, the spreads of `q` and of `v` (S_q, S_v of method.md 2)."""
+def prob_noise(
+    robot: RobotModel, state: RobotState, params: ProbParams, switch: float | None = None
+) -> ProbNoise:
+    """The numbers of the terms from resolved `params` (see the module docstring)."""
+    avail = availability(robot, state, params)
     sig_q = coordinate_sigmas(
-        robot, params.sigma_q_joint, params.sigma_q_base_linear, params.sigma_q_base_angular
+        robot, params.sigma_q_joint,
+        required(params.sigma_q_base_linear, "sigma_q_base_linear"), params.sigma_q_base_angular,
     )
     sig_v = coordinate_sigmas(
-        robot, params.sigma_qd_joint, params.sigma_qd_base_linear, params.sigma_qd_base_angular
+        robot, required(params.sigma_qd_joint, "sigma_qd_joint"),
+        required(params.sigma_qd_base_linear, "sigma_qd_base_linear"),
+        required(params.sigma_qd_base_angular, "sigma_qd_base_angular"),
     )
-    return sig_q, sig_v
+    tp = params.terrain
+    return ProbNoise(
+        avail=avail,
+        e=unit_axis(params.impact_axis),
+        sig_q=sig_q,
+        sig_v=sig_v,
+        dynamics=DynamicsNoise(
+            sigma_d=required(params.sigma_d, "sigma_d"),
+            sigma_qdd=required(params.sigma_qdd, "sigma_qdd"),
+            force_scale=params.force_noise_scale,
+            force_floor=required(params.force_noise_floor, "force_noise_floor"),
+            z_only=params.force_rows == "z",
+            base_acceleration=(
+                required(params.base_acceleration_sigma, "base_acceleration_sigma")
+                if avail.no_imu else 0.0
+            ),
+        ),
+        sigma_jacobian=required(params.sigma_jacobian, "sigma_jacobian"),
+        joint_speed_limit=required(params.joint_speed_limit, "joint_speed_limit"),
+        transitions=TransitionNoise(
+            stance_duration=required(params.stance_duration, "stance_duration"),
+            takeoff_acceleration=required(params.takeoff_acceleration, "takeoff_acceleration"),
+            floor=params.transition_floor,
+            switch=switch,
+        ),
+        terrain=make_terrain(
+            tp, required(tp.sigma, "terrain.sigma"),
+            required(tp.outside_sigma, "terrain.outside_sigma"),
+        ),
+        roughness=required(tp.roughness, "terrain.roughness"),
+    )

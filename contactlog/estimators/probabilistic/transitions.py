@@ -8,7 +8,7 @@ from scipy.special import expit, log_ndtr
 
 from contactlog.estimators._common import LOG_2PI
 from contactlog.estimators.impact import impact_probability, impact_probability_mc
-from contactlog.estimators.params import ProbParams
+from contactlog.estimators.params import ImpactParams
 
 __all__ = ["transition_from_air", "transition_from_contact"]
 
@@ -25,16 +25,21 @@ def _log_diff_ndtr(x1: FloatArray, x2: FloatArray) -> FloatArray:
 
 
 def transition_from_contact(
-    v: FloatArray, sigma_v: FloatArray, dt: FloatArray, params: ProbParams
+    v: FloatArray,
+    sigma_v: FloatArray,
+    dt: FloatArray,
+    takeoff_acceleration: float,
+    stance_duration: float,
 ) -> FloatArray:
     """T(F | N), method.md 3.1, paper eq. 11-15.
 
     `l_stay = N(v; 0, sigma_v^2)`, `l_leave = [Phi(v / s) - Phi((v - a_F dt) / s)] / (a_F dt)`,
-    `pi = dt / T_s`, `T(F | N) = l_leave pi / (l_leave pi + l_stay (1 - pi))`.
+    `pi = dt / T_s`, `T(F | N) = l_leave pi / (l_leave pi + l_stay (1 - pi))`, with
+    `a_F = takeoff_acceleration` and `T_s = stance_duration`.
     """
-    aFdt = params.takeoff_acceleration * dt
+    aFdt = takeoff_acceleration * dt
     z = v / sigma_v
-    prior = np.clip(dt / params.stance_duration, 1e-12, 1.0 - 1e-12)
+    prior = np.clip(dt / stance_duration, 1e-12, 1.0 - 1e-12)
     # logit = log l_leave + log pi - log l_stay - log(1 - pi); the four logs of
     # sigma_v, a_F dt, pi and 1 - pi taken as one.
     logit = (
@@ -54,10 +59,9 @@ def transition_from_air(  # noqa: PLR0917
     mu_vf: FloatArray,
     sigma_vf: FloatArray,
     dt: FloatArray,
-    params: ProbParams,
+    imp: ImpactParams,
 ) -> FloatArray:
     """T(N | F), method.md 3.2, paper eq. 16-17: the impact probability (deterministic or MC)."""
-    imp = params.impact
     if imp.method == "montecarlo":
         return impact_probability_mc(
             mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt, imp.samples, imp.seed
