@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from contactlog.errors import ConfigError
 from contactlog.robot.model import RobotSpec
@@ -199,9 +199,22 @@ class Config(_Section):
     estimators: dict[str, Any] = Field(
         default_factory=dict, description="Estimator parameters, by estimator name."
     )
+    calibration: Literal["auto", "off"] = Field(
+        "auto",
+        description="auto: estimate the noise levels the estimators need from the log itself "
+        "(values given under `estimators` still win); off: scaled defaults only.",
+    )
     ground_truth: dict[str, Any] = Field(
         default_factory=dict, description="Ground-truth labelling parameters."
     )
+
+    @field_validator("calibration", mode="before")
+    @classmethod
+    def _yaml_switch(cls, value: Any) -> Any:
+        """YAML reads a bare `off` (and `on`) as a boolean: take it as meant."""
+        if isinstance(value, bool):
+            return "auto" if value else "off"
+        return value
 
 
 def _one_line(err: ValidationError) -> str:

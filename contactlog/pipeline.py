@@ -9,9 +9,12 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from contactlog.calibration import Calibration
+from contactlog.calibration import calibrate as find_noise_levels
 from contactlog.config import Config, apply_overrides
 from contactlog.errors import UsageError
-from contactlog.estimators.params import EstimatorParams, params_from_config
+from contactlog.estimators.defaults import CalibratedValue
+from contactlog.estimators.params import EstimatorParams, ProbParams, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate_all
@@ -29,7 +32,9 @@ __all__ = [
     "PreparedLog",
     "analyze_log",
     "analyze_prepared",
+    "calibrated_values",
     "evaluate_estimates",
+    "given_prob_params",
     "prepare_log",
     "reconstruction_notes",
     "run_estimators",
@@ -56,6 +61,9 @@ class PreparedLog:
     scales: RobotScales
     """The robot's scales on this log (nominal stance = the log's median joint angles, the
     log's sample rate): what every default with a unit is a multiple of."""
+    calibration: Calibration | None = None
+    """The noise levels found in the log (`calibration: auto`) or read from a params file;
+    None with `calibration: off`."""
 
 
 @dataclass(frozen=True)
@@ -93,14 +101,28 @@ def prepare_log(
     start: float | None = None,
     end: float | None = None,
     progress: Progress = _noop,
+    calibrate_until: float | None = None,
+    params: Path | None = None,
+    calibrate: bool = True,
 ) -> PreparedLog:
-    """Read, reconstruct and run the rigid-body pass once for `path`."""
+    """Read, reconstruct and run the rigid-body pass once for `path`, and calibrate.
+
+    The calibration (`contactlog.calibration`) runs when the configuration says
+    `calibration: auto` (the default), on the first `calibrate_until` seconds if given;
+    `params` (a file of `contactlog calibrate --out`) replaces it by the values stored there;
+    `calibrate=False` skips it whatever the configuration says.
+    """
     began = time.perf_counter()
     path = Path(path)
     cfg = resolve_config(path, config)
     if overrides:
         cfg = apply_overrides(cfg, list(overrides))
     robot = load_robot(cfg.robot.spec())
+    calibration = None
+    if params is not None:  # before the log is read: a wrong file fails fast
+        from contactlog.calibration.files import read_params
+
+        calibration = read_params(params, robot.name)
     progress(f"reading {path.name}")
     recording = read_recording(path, cfg, start=start, end=end)
     for warning in recording.warnings:
@@ -111,9 +133,36 @@ def prepare_log(
     terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
     log.info("rigid-body pass: %s loop", terms.backend)
     scales = log_scales(robot, state.q, state.t)
+    if calibration is None and calibrate and cfg.calibration == "auto":
+        progress("calibrating the noise levels")
+        calibration = find_noise_levels(
+            robot, terms, state, given_prob_params(cfg), until_s=calibrate_until
+        )
+        log.info("calibration: %d values in %.3f s", len(calibration.values),
+                 calibration.seconds)
     return PreparedLog(
-        path, cfg, robot, recording, state, terms, time.perf_counter() - began, scales
+        path, cfg, robot, recording, state, terms, time.perf_counter() - began, scales,
+        calibration,
     )
+
+
+def given_prob_params(cfg: Config) -> ProbParams:
+    """The probabilistic estimator's parameters as the configuration gives them."""
+    given = params_from_config("prob", cfg.estimators)
+    if not isinstance(given, ProbParams):  # pragma: no cover - the registry's contract
+        msg = "estimators.prob: not the probabilistic estimator's parameters"
+        raise UsageError(msg)
+    return given
+
+
+def calibrated_values(prepared: PreparedLog, name: str) -> Mapping[str, CalibratedValue] | None:
+    """The calibrated values estimator `name` uses on `prepared`: none when the calibration is
+    off (also when an override turned it off after `prepare_log`), unless they came from a
+    params file."""
+    cal = prepared.calibration
+    if cal is None or (cal.source is None and prepared.config.calibration == "off"):
+        return None
+    return cal.for_estimator(name)
 
 
 def run_estimators(
@@ -138,7 +187,7 @@ def run_estimators(
         progress(f"estimator {name}")
         estimates.append(
             run_estimator(name, prepared.robot, prepared.terms, prepared.state, chosen,
-                          scales=prepared.scales)
+                          scales=prepared.scales, calibrated=calibrated_values(prepared, name))
         )
     return tuple(estimates), tuple(notes)
 
@@ -205,6 +254,8 @@ def analyze_log(
     start: float | None = None,
     end: float | None = None,
     progress: Progress = _noop,
+    calibrate_until: float | None = None,
+    params: Path | None = None,
 ) -> Analysis:
     """The whole analysis of one log, as `contactlog analyze` runs it."""
     _check_names(estimators)
@@ -214,5 +265,6 @@ def analyze_log(
     for name in estimators:  # parameter errors before the log is read, not after
         params_from_config(name, cfg.estimators)
     GroundTruthParams.from_config(cfg.ground_truth)
-    prepared = prepare_log(path, cfg, start=start, end=end, progress=progress)
+    prepared = prepare_log(path, cfg, start=start, end=end, progress=progress,
+                           calibrate_until=calibrate_until, params=params)
     return analyze_prepared(prepared, estimators, progress=progress)

@@ -23,7 +23,7 @@ from contactlog.estimators.params import deep_merge, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, run_estimator
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate
 from contactlog.groundtruth import GroundTruthParams, ground_truth
-from contactlog.pipeline import PreparedLog
+from contactlog.pipeline import PreparedLog, calibrated_values
 
 __all__ = [
     "DEFAULT_GRIDS",
@@ -157,7 +157,7 @@ def tune(
             params = params_from_config(estimator, section)
             estimate = run_estimator(
                 estimator, prepared.robot, prepared.terms, prepared.state, params,
-                scales=prepared.scales,
+                scales=prepared.scales, calibrated=calibrated_values(prepared, estimator),
             )
             evaluations.append(evaluate(estimate, labels, prepared.state.valid, eval_params))
         trials.append(_score(values, evaluations))

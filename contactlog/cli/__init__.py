@@ -9,6 +9,7 @@ import typer
 from contactlog import __version__
 from contactlog.cli._common import configure_logging
 from contactlog.cli.analyze import analyze
+from contactlog.cli.calibrate import calibrate_command
 from contactlog.cli.compare import compare
 from contactlog.cli.inspect import inspect_log
 from contactlog.cli.robots import robots
@@ -64,6 +65,7 @@ def _global(
 app.command("simulate")(simulate)
 app.command("inspect")(inspect_log)
 app.command("analyze")(analyze)
+app.command("calibrate")(calibrate_command)
 app.command("compare")(compare)
 app.command("tune")(tune_command)
 app.command("view")(view)

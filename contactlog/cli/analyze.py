@@ -64,9 +64,19 @@ def analyze(
         float | None, typer.Option(help="End, s from the first joint-state sample.")
     ] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the PNG figures.")] = False,
+    params: Annotated[
+        Path | None,
+        typer.Option("--params", help="Calibrated parameters from `contactlog calibrate --out` "
+                     "(instead of calibrating this log); values in the configuration still win."),
+    ] = None,
+    calibrate_until: Annotated[
+        float | None,
+        typer.Option("--calibrate-until", metavar="SECONDS",
+                     help="Calibrate on the first SECONDS of the log only."),
+    ] = None,
 ) -> None:
     """Run the contact estimators on LOG, evaluate them against its ground truth, write reports."""
-    from contactlog.report.markdown import summary_table
+    from contactlog.report.markdown import calibration_summary, summary_table
     from contactlog.report.outputs import default_out_dir, write_analysis
 
     if rerun is not None and rerun.suffix != ".rrd":
@@ -78,10 +88,17 @@ def analyze(
     if not log_path.exists():
         msg = f"{log_path}: no such log file or folder"
         raise UsageError(msg)
+    if params is not None and calibrate_until is not None:
+        msg = "--params and --calibrate-until: give one (a params file is already calibrated)"
+        raise UsageError(msg)
+    if calibrate_until is not None and calibrate_until <= 0:
+        msg = f"--calibrate-until {calibrate_until}: give a positive number of seconds"
+        raise UsageError(msg)
     cfg = load_config(config) if config is not None else None
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
-    analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show)
+    analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show,
+                           calibrate_until=calibrate_until, params=params)
     out_dir = out if out is not None else default_out_dir(log_path)
     show(f"writing {out_dir}")
     outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures)
@@ -91,6 +108,7 @@ def analyze(
         f"robot {analysis.prepared.robot.name}, analysed in {analysis.wall_s:.2f} s"
     )
     echo(summary_table(outputs.report))
+    echo(calibration_summary(outputs.report))
     for note in outputs.report.notes:
         echo(f"note: {note}")
     top = ", ".join(str(f) for f in outputs.files if f.parent == Path("."))

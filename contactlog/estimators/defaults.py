@@ -163,7 +163,8 @@ def resolve_params(
 ) -> tuple[P, dict[str, ParameterSource]]:
     """`params` with every unset parameter filled, and where each value came from.
 
-    Given (in the configuration) wins over calibrated, calibrated over the scaled default.
+    Given (in the configuration) wins over calibrated, calibrated over the scaled default; a
+    calibrated key without a scaled rule (`terrain.height`) replaces its fixed default.
     Returns the resolved parameters and, per flattened key (`terrain.sigma`), its
     `ParameterSource`. A combination that is inconsistent once filled (e.g. a given
     `force_off` above the scaled `force_on`) is a `ConfigError` naming `estimators.<name>`.
@@ -201,4 +202,11 @@ def resolve_params(
         if key not in sources:
             given = _was_given(params, key)
             sources[key] = ParameterSource("given" if given else "default")
+    extra = {k: v for k, v in calibrated.items()
+             if k not in rules and k in sources and sources[k].kind == "default"}
+    if extra:  # dimensionless or positional defaults the log calibrated (terrain.height)
+        for key, found in extra.items():
+            _put(data, key, found.value)
+            sources[key] = ParameterSource("calibrated", found.detail)
+        resolved = cast(P, cls.model_validate(data))
     return resolved, sources

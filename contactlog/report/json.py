@@ -12,6 +12,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from contactlog import __version__
+from contactlog.calibration import Calibration
 from contactlog.errors import DataError
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import (
@@ -28,6 +29,8 @@ from contactlog.report.atomic import atomic_write_bytes
 from contactlog.report.model import (
     REPORT_FORMAT,
     REPORT_FORMAT_VERSION,
+    CalibratedBlock,
+    CalibrationBlock,
     DelayBlock,
     EstimatorBlock,
     EvaluationBlock,
@@ -204,6 +207,8 @@ def build_report(
     notes: Sequence[str] = (),
     label: str | None = None,
     scales: Mapping[str, float | int | None] | None = None,
+    calibration: Calibration | None = None,
+    calibration_mode: str = "off",
 ) -> Report:
     """Assemble the report; `evaluations[name]` lists that estimate's scores, default truth first.
 
@@ -240,6 +245,8 @@ def build_report(
         timing=TimingBlock(
             wall_s=_num(wall_s) or 0.0,
             realtime_factor=_num(duration_s / wall_s) if wall_s > 0 else None,
+            calibration_s=(None if calibration is None or calibration.source is not None
+                           else _num(calibration.seconds)),
         ),
         ground_truth=GroundTruthBlock(
             available=truth is not None and truth.primary is not None,
@@ -259,6 +266,25 @@ def build_report(
         notes=all_notes,
         config=_plain(dict(config or {})),
         scales=None if scales is None else {k: _plain(v) for k, v in scales.items()},
+        calibration=_calibration(calibration, calibration_mode),
+    )
+
+
+def _calibration(cal: Calibration | None, mode: str) -> CalibrationBlock:
+    """The calibration block: what was found (or that none ran)."""
+    if cal is None or mode == "off":
+        return CalibrationBlock(mode="off", source=None, until_s=None, seconds_used=0.0,
+                                confident_steps={}, passes=0, values={}, notes=[])
+    return CalibrationBlock(
+        mode="file" if cal.source is not None else "auto",
+        source=cal.source,
+        until_s=_num(cal.until_s),
+        seconds_used=_num(cal.seconds_used) or 0.0,
+        confident_steps={"contact": cal.counts[0], "air": cal.counts[1]},
+        passes=cal.passes,
+        values={k: CalibratedBlock(value=_num(v.value) or 0.0, detail=v.detail)
+                for k, v in cal.values.items()},
+        notes=list(cal.notes),
     )
 
 

@@ -8,7 +8,13 @@ from pathlib import Path
 from contactlog.report.atomic import atomic_write_text
 from contactlog.report.model import EventBlock, Report, SamplesBlock
 
-__all__ = ["fmt_delay", "render_markdown", "summary_table", "write_markdown"]
+__all__ = [
+    "calibration_summary",
+    "fmt_delay",
+    "render_markdown",
+    "summary_table",
+    "write_markdown",
+]
 
 
 def _g(x: object) -> str:
@@ -184,6 +190,7 @@ def render_markdown(report: Report) -> str:
         else:
             lines.append("Parameters: defaults.")
         lines.append("")
+    lines += _calibration_lines(report)
     if report.evaluation.possible:
         lines += [
             "## Matching rule",
@@ -205,6 +212,38 @@ def render_markdown(report: Report) -> str:
     rtf = "" if t.realtime_factor is None else f", {t.realtime_factor:.1f}x real time"
     lines += [f"Analysis took {t.wall_s:.2f} s{rtf}.", ""]
     return "\n".join(lines)
+
+
+def calibration_summary(report: Report) -> str:
+    """One line on the calibration, for the terminal."""
+    cal = report.calibration
+    if cal is None or cal.mode == "off":
+        return "calibration: off (scaled defaults and given values only)"
+    if cal.mode == "file":
+        return f"calibration: {len(cal.values)} values read from {cal.source}"
+    part = "the whole log" if cal.until_s is None else f"its first {cal.until_s:g} s"
+    took = report.timing.calibration_s
+    return (f"calibration: {len(cal.values)} values found in {part} "
+            f"({cal.confident_steps.get('contact', 0)} contact and "
+            f"{cal.confident_steps.get('air', 0)} air foot-steps"
+            + ("" if took is None else f", {took:.2f} s") + ")")
+
+
+def _calibration_lines(report: Report) -> list[str]:
+    """The report's calibration section."""
+    cal = report.calibration
+    if cal is None:
+        return []
+    lines = ["## Calibration", "", calibration_summary(report)[0].upper()
+             + calibration_summary(report)[1:] + ".", ""]
+    if cal.values:
+        lines += _grid(["parameter", "value", "how"],
+                       [[k, _g(v.value), v.detail] for k, v in cal.values.items()])
+        lines.append("")
+    lines.extend(f"- {n}" for n in cal.notes)
+    if cal.notes:
+        lines.append("")
+    return lines
 
 
 def write_markdown(path: str | Path, report: Report) -> Path:

@@ -9,6 +9,8 @@ from pydantic import BaseModel, ConfigDict, Field
 __all__ = [
     "REPORT_FORMAT",
     "REPORT_FORMAT_VERSION",
+    "CalibratedBlock",
+    "CalibrationBlock",
     "DelayBlock",
     "EstimatorBlock",
     "EvaluationBlock",
@@ -141,6 +143,9 @@ class TimingBlock(_Block):
 
     wall_s: float = Field(ge=0.0)
     realtime_factor: Number = Field(description="log duration / wall time; > 1 is faster")
+    calibration_s: Number = Field(
+        default=None, description="of wall_s, the time the calibration took (null: none ran)"
+    )
 
 
 class GroundTruthBlock(_Block):
@@ -163,6 +168,30 @@ class EvaluationBlock(_Block):
     window_after_s: float | None
 
 
+class CalibratedBlock(_Block):
+    """One value the calibration found."""
+
+    value: float
+    detail: str = Field(description="how it was found")
+
+
+class CalibrationBlock(_Block):
+    """What the self-calibration found in the log (docs/estimators.md, "Calibration")."""
+
+    mode: Literal["auto", "off", "file"] = Field(
+        description="auto: found in this log; file: read from `--params`; off: none"
+    )
+    source: str | None = Field(description="the params file (mode file)")
+    until_s: float | None = Field(description="only the first until_s seconds were used")
+    seconds_used: float = Field(ge=0.0)
+    confident_steps: dict[str, int] = Field(
+        description="foot-steps the first pass was confident about: contact, air"
+    )
+    passes: int = Field(ge=0)
+    values: dict[str, CalibratedBlock] = Field(description="estimators.prob key -> value")
+    notes: list[str]
+
+
 class Report(_Block):
     """A contactlog analysis report (report.json)."""
 
@@ -177,6 +206,9 @@ class Report(_Block):
     estimators: dict[str, EstimatorBlock]
     notes: list[str]
     config: dict[str, Any] = Field(description="the configuration the run used")
+    calibration: CalibrationBlock | None = Field(
+        default=None, description="the self-calibration; null in reports of older versions"
+    )
     scales: dict[str, float | int | None] | None = Field(
         default=None,
         description="the robot's scales on this log, which the scaled defaults multiply "

@@ -60,7 +60,19 @@ def build_analysis_report(analysis: Analysis, label: str | None = None) -> Repor
         notes=analysis.notes,
         label=label,
         scales=analysis.prepared.scales.as_dict(),
+        calibration=analysis.prepared.calibration,
+        calibration_mode=_calibration_mode(analysis),
     )
+
+
+def _calibration_mode(analysis: Analysis) -> str:
+    """auto, file or off: what the estimates of this analysis used."""
+    cal = analysis.prepared.calibration
+    if cal is None:
+        return "off"
+    if cal.source is not None:
+        return "file"
+    return "auto" if analysis.prepared.config.calibration == "auto" else "off"
 
 
 def write_analysis(

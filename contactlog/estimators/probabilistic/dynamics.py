@@ -21,9 +21,11 @@ from contactlog.estimators._common import (
 from contactlog.estimators.probabilistic.noise import DynamicsNoise
 
 __all__ = [
+    "DynamicsHypotheses",
     "DynamicsTerm",
     "contact_acceleration",
     "contact_force",
+    "dynamics_hypotheses",
     "dynamics_term",
     "free_acceleration",
 ]
@@ -72,6 +74,48 @@ def contact_acceleration(a_free: FloatArray, B: FloatArray, force: FloatArray) -
     return a_free + sl_matvec(B, force)
 
 
+@dataclass(frozen=True)
+class DynamicsHypotheses:
+    """The two hypotheses of the dynamics term for one leg (method.md 2.1), steps last."""
+
+    M_inv: FloatArray
+    """(n, n, T) `M_l^-1`."""
+    B: FloatArray
+    """(n, 3, T) `M_l^-1 J_fl^T` (z rows only with `z_only`)."""
+    a_free: FloatArray
+    """(n, T) the free foot's leg acceleration (eq. 5, F_f = 0)."""
+    force: FloatArray
+    """(3, T) lambda_hat (eq. 6)."""
+    a_contact: FloatArray
+    """(n, T) the foot in contact's leg acceleration (eq. 5)."""
+
+
+def dynamics_hypotheses(  # noqa: PLR0917
+    M_l: FloatArray,
+    h_l: FloatArray,
+    J_fl: FloatArray,
+    Mlb_ab: FloatArray,
+    drift: FloatArray,
+    tau_l: FloatArray,
+    z_only: bool = False,
+) -> DynamicsHypotheses:
+    """`a_free`, `lambda_hat` and `a_contact` of one leg: method.md 2.1, paper eq. 5-6.
+
+    `z_only` keeps only the z row of the contact (the paper's advice for slipping feet).
+    """
+    M_inv = sl_spd_inverse(M_l)
+    a_free = free_acceleration(M_inv, tau_l, Mlb_ab, h_l)
+    if z_only:
+        J_fl = J_fl.copy()
+        J_fl[:2] = 0.0
+        drift = drift.copy()
+        drift[:2] = 0.0
+    B = sl_matmul_nt(M_inv, J_fl)
+    force = contact_force(J_fl, B, drift, a_free)
+    a_contact = contact_acceleration(a_free, B, force)
+    return DynamicsHypotheses(M_inv=M_inv, B=B, a_free=a_free, force=force, a_contact=a_contact)
+
+
 def dynamics_term(  # noqa: PLR0917
     M_l: FloatArray,
     h_l: FloatArray,
@@ -92,16 +136,8 @@ def dynamics_term(  # noqa: PLR0917
     `free_acceleration`); `drift = J_fb a_b + Jdot_f v`.
     """
     n = M_l.shape[0]
-    M_inv = sl_spd_inverse(M_l)
-    a_free = free_acceleration(M_inv, tau_l, Mlb_ab, h_l)
-    if noise.z_only:
-        J_fl = J_fl.copy()
-        J_fl[:2] = 0.0
-        drift = drift.copy()
-        drift[:2] = 0.0
-    B = sl_matmul_nt(M_inv, J_fl)
-    force = contact_force(J_fl, B, drift, a_free)
-    a_contact = contact_acceleration(a_free, B, force)
+    hyp = dynamics_hypotheses(M_l, h_l, J_fl, Mlb_ab, drift, tau_l, noise.z_only)
+    M_inv, B, force = hyp.M_inv, hyp.B, hyp.force
     S_lam = (noise.force_scale * force) ** 2 + noise.force_floor**2
     # M^-1 S_d M^-T with S_d = sigma_d^2 I (+ extra), and M^-1 J^T S_lambda J M^-T = B S B^T.
     cov_F = sl_matmul(M_inv, M_inv) * noise.sigma_d**2
@@ -111,8 +147,7 @@ def dynamics_term(  # noqa: PLR0917
     for i in range(n):
         cov_F[i, i] += noise.sigma_qdd**2
         cov_N[i, i] += noise.sigma_qdd**2
-    log_ratio = sl_gaussian_logpdf(a_l - a_contact, cov_N) - sl_gaussian_logpdf(
-        a_l - a_free, cov_F
+    log_ratio = sl_gaussian_logpdf(a_l - hyp.a_contact, cov_N) - sl_gaussian_logpdf(
+        a_l - hyp.a_free, cov_F
     )
     return DynamicsTerm(log_ratio=log_ratio, force=np.ascontiguousarray(force.T))
-

@@ -35,7 +35,17 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["Measurements", "foot_terms_kernel", "prepare_measurements", "rowwise"]
+__all__ = [
+    "DynamicsInputs",
+    "FootLoop",
+    "LegBlocks",
+    "Measurements",
+    "foot_loop",
+    "foot_terms_kernel",
+    "leg_blocks",
+    "prepare_measurements",
+    "rowwise",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -76,29 +86,7 @@ def prepare_measurements(
     """
     T, F = terms.steps, len(robot.legs)
     noise = noise if noise is not None else prob_noise(robot, state, params)
-    avail = noise.avail
-    tau_gen = (
-        generalized_torque(robot, state.tau) if avail.use_dyn and state.tau is not None else None
-    )
-    a_f, Ma = terms.accelerations(state.a) if tau_gen is not None else (None, None)
-    base_set = set(robot.base_v_idx.tolist())
-    loop = _FootLoop(
-        noise=noise,
-        # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
-        # joints should a user's leg override name joints off the chain).
-        supports=tuple(
-            np.union1d(robot.support_v_idx(leg.frame_id), leg.v_idx) for leg in robot.legs
-        ),
-        base_cols=tuple(
-            np.array([j for j in leg.other_v_idx.tolist() if j in base_set], dtype=np.intp)
-            for leg in robot.legs
-        ),
-        tau_gen=tau_gen,
-        a_f=a_f,
-        Ma=Ma,
-        use_diff=avail.use_diff,
-        no_imu=avail.no_imu,
-    )
+    loop = foot_loop(robot, terms, state, noise)
     llr_dyn, llr_diff = np.zeros((T, F)), np.zeros((T, F))
     force = np.zeros((T, F, 3))
     module = foot_terms_kernel()
@@ -116,11 +104,12 @@ def prepare_measurements(
 
 
 @dataclass(frozen=True)
-class _FootLoop:
-    """What `_foot_terms` needs besides the steps: set up once per log."""
+class FootLoop:
+    """What the per-foot loop needs besides the steps: set up once per log."""
 
     noise: ProbNoise
     supports: tuple[NDArray[np.intp], ...]
+    """Per foot, the Jacobian columns that can be non-zero."""
     base_cols: tuple[NDArray[np.intp], ...]
     tau_gen: FloatArray | None
     """(T, nv) generalized torques; None when the dynamics term is off."""
@@ -128,6 +117,35 @@ class _FootLoop:
     Ma: FloatArray | None
     use_diff: bool
     no_imu: bool
+
+
+def foot_loop(
+    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, noise: ProbNoise
+) -> FootLoop:
+    """The per-log set-up of the per-foot loop (supports, torques, foot accelerations)."""
+    avail = noise.avail
+    tau_gen = (
+        generalized_torque(robot, state.tau) if avail.use_dyn and state.tau is not None else None
+    )
+    a_f, Ma = terms.accelerations(state.a) if tau_gen is not None else (None, None)
+    base_set = set(robot.base_v_idx.tolist())
+    return FootLoop(
+        noise=noise,
+        # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
+        # joints should a user's leg override name joints off the chain).
+        supports=tuple(
+            np.union1d(robot.support_v_idx(leg.frame_id), leg.v_idx) for leg in robot.legs
+        ),
+        base_cols=tuple(
+            np.array([j for j in leg.other_v_idx.tolist() if j in base_set], dtype=np.intp)
+            for leg in robot.legs
+        ),
+        tau_gen=tau_gen,
+        a_f=a_f,
+        Ma=Ma,
+        use_diff=avail.use_diff,
+        no_imu=avail.no_imu,
+    )
 
 
 def foot_terms_kernel() -> ModuleType | None:
@@ -140,7 +158,7 @@ def _foot_terms_compiled(  # noqa: PLR0917
     robot: RobotModel,
     terms: RigidBodyTerms,
     state: RobotState,
-    loop: _FootLoop,
+    loop: FootLoop,
     out: tuple[FloatArray, FloatArray, FloatArray],
 ) -> FloatArray:
     """`_foot_terms` for every step at once in C++, for legs of three joints: fills
@@ -172,11 +190,82 @@ def _padded(rows: tuple[NDArray[np.intp], ...]) -> NDArray[np.int64]:
     return out
 
 
+@dataclass(frozen=True)
+class DynamicsInputs:
+    """One leg's inputs of the dynamics term (method.md 2.1) over some steps, steps last."""
+
+    M_l: FloatArray
+    """(n, n, s) leg block of M."""
+    h_l: FloatArray
+    tau_l: FloatArray
+    a_l: FloatArray
+    """(n, s) measured leg accelerations."""
+    Mlb_ab: FloatArray
+    """(n, s) `M_lb a_b`."""
+    drift: FloatArray
+    """(3, s) `J_fb a_b + Jdot_f v`."""
+    extra: FloatArray | None
+    """(n, n, s) torque covariance added for an unknown base acceleration (no IMU)."""
+
+
+@dataclass(frozen=True)
+class LegBlocks:
+    """One foot's inputs of the dynamics and differential terms over some steps, steps last."""
+
+    J_sup: FloatArray
+    """(3, m, s) the columns of J_f that can be non-zero (`support`)."""
+    support: NDArray[np.intp]
+    J_fl: FloatArray
+    """(3, n, s) the leg's columns of J_f."""
+    v_f: FloatArray
+    """(3, s) the foot's world velocity."""
+    dynamics: DynamicsInputs | None
+    """None when the dynamics term is off (no torques)."""
+
+
+def leg_blocks(
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    loop: FootLoop,
+    *,
+    k: int,
+    rows: slice | NDArray[np.intp],
+) -> LegBlocks:
+    """Foot `k`'s term inputs on the steps `rows` (a slice, or indices as the calibration
+    takes them): the gathers of `_foot_terms`, one place for both."""
+    M = terms.M[rows]
+    J3 = terms.J_f[rows].reshape(M.shape[0], 3 * len(robot.legs), robot.nv)  # foot k: 3k..3k+2
+    xyz = np.arange(3)
+    leg = robot.legs[k]
+    sup = loop.supports[k]
+    J_sup = gather_steps_last(J3, 3 * k + xyz, sup)  # (3, m, n): the non-zero columns
+    J_fl = J_sup[:, _as_slice(np.searchsorted(sup, leg.v_idx))]  # a view if a run
+    dyn = None
+    if loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None:
+        legs = leg.v_idx
+        M_l = gather_steps_last(M, legs, legs)
+        a_l, h_l, tau_l, Ma_l = (
+            _rows_steps_last(x[rows], legs) for x in (state.a, terms.h, loop.tau_gen, loop.Ma)
+        )
+        a_f = gather_steps_last(loop.a_f[rows], np.array([k]), xyz)[0]
+        extra = None
+        if loop.no_imu:
+            Mb = gather_steps_last(M, legs, loop.base_cols[k])
+            extra = loop.noise.dynamics.base_acceleration**2 * sl_matmul_nt(Mb, Mb)
+        dyn = DynamicsInputs(
+            M_l=M_l, h_l=h_l, tau_l=tau_l, a_l=a_l, Mlb_ab=Ma_l - sl_matvec(M_l, a_l),
+            drift=a_f - sl_matvec(J_fl, a_l), extra=extra,
+        )
+    v_f = gather_steps_last(terms.v_f[rows], np.array([k]), xyz)[0]
+    return LegBlocks(J_sup=J_sup, support=sup, J_fl=J_fl, v_f=v_f, dynamics=dyn)
+
+
 def _foot_terms(  # noqa: PLR0917
     robot: RobotModel,
     terms: RigidBodyTerms,
     state: RobotState,
-    loop: _FootLoop,
+    loop: FootLoop,
     sl: slice,
     out: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
 ) -> None:
@@ -184,36 +273,21 @@ def _foot_terms(  # noqa: PLR0917
     `out = (llr_dyn (n, F), force (n, F, 3), llr_diff (n, F), var (2, F, n))`."""
     llr_dyn, force, llr_diff, var = out
     nz = loop.noise
-    M = terms.M[sl]
-    J3 = terms.J_f[sl].reshape(M.shape[0], -1, robot.nv)  # rows 3k, 3k+1, 3k+2: foot k
-    xyz = np.arange(3)
-    for k, leg in enumerate(robot.legs):
-        sup = loop.supports[k]
-        J_sup = gather_steps_last(J3, 3 * k + xyz, sup)  # (3, m, n): the non-zero columns
-        Je = along_rows(J_sup, nz.e)  # (m, n)
+    for k in range(len(robot.legs)):
+        b = leg_blocks(robot, terms, state, loop, k=k, rows=sl)
+        Je = along_rows(b.J_sup, nz.e)  # (m, n)
+        sup = b.support
         np.matmul(np.stack((nz.sig_q[sup] ** 2, nz.sig_v[sup] ** 2)), Je * Je, out=var[:, k])
-        J_fl = J_sup[:, _as_slice(np.searchsorted(sup, leg.v_idx))]  # a view if a run
-        if loop.tau_gen is not None and loop.a_f is not None and loop.Ma is not None:
-            legs = leg.v_idx
-            M_l = gather_steps_last(M, legs, legs)
-            a_l, h_l, tau_l, Ma_l = (
-                _rows_steps_last(x[sl], legs)
-                for x in (state.a, terms.h, loop.tau_gen, loop.Ma)
+        if b.dynamics is not None:
+            d = b.dynamics
+            dyn = dynamics_term(
+                d.M_l, d.h_l, b.J_fl, d.Mlb_ab, d.drift, d.a_l, d.tau_l, nz.dynamics, d.extra
             )
-            Mlb_ab = Ma_l - sl_matvec(M_l, a_l)
-            a_f = gather_steps_last(loop.a_f[sl], np.array([k]), xyz)[0]
-            drift = a_f - sl_matvec(J_fl, a_l)
-            extra = None
-            if loop.no_imu:
-                Mb = gather_steps_last(M, legs, loop.base_cols[k])
-                extra = nz.dynamics.base_acceleration**2 * sl_matmul_nt(Mb, Mb)
-            dyn = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau_l, nz.dynamics, extra)
             llr_dyn[:, k] = dyn.log_ratio
             force[:, k] = dyn.force
         if loop.use_diff:
-            v_f = gather_steps_last(terms.v_f[sl], np.array([k]), xyz)[0]
             llr_diff[:, k] = differential_log_ratio(
-                v_f, J_sup, J_fl, nz.sig_v[sup], nz.sigma_jacobian, nz.joint_speed_limit
+                b.v_f, b.J_sup, b.J_fl, nz.sig_v[sup], nz.sigma_jacobian, nz.joint_speed_limit
             )
 
 
@@ -261,7 +335,7 @@ def rowwise(fn: Callable[..., FloatArray], *arrays: FloatArray) -> FloatArray:
 def _rows_steps_last(x: FloatArray, idx: NDArray[np.intp]) -> FloatArray:
     """Columns `idx` of `x (T, n)`, steps last: `(len(idx), T)`."""
     rows = np.zeros(1, dtype=np.intp)
-    return np.asarray(gather_steps_last(x.reshape(x.shape[0], 1, -1), rows, idx)[0])
+    return np.asarray(gather_steps_last(x.reshape(x.shape[0], 1, x.shape[1]), rows, idx)[0])
 
 
 def _as_slice(idx: NDArray[np.intp]) -> slice | NDArray[np.intp]:

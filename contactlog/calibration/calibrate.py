@@ -1,0 +1,243 @@
+"""`calibrate`: the noise levels of one log, by maximum likelihood on confident phases.
+
+The procedure (docs/estimators.md, "Calibration"):
+
+1. Run the probabilistic estimator with the parameters as configured (unset ones scaled to
+   the robot).
+2. Take the steps it is confident about (`phases.confident_phases`: p > 0.95 or < 0.05, away
+   from the phase transitions).
+3. On those, fit each noise of the filter's own model by maximum likelihood (`fits.py`): the
+   foot-velocity noise on feet at rest, the dynamics noise on legs in the air, the swing-speed
+   prior on feet in the air, the ground's height and spread on feet at rest, the stance
+   duration from the first pass's stances.
+4. With `passes` > 1, run the estimator again with those values and fit once more (the
+   default is one pass: a second moved no value by more than a few per cent on the sample
+   logs and doubled the cost).
+
+It reads the robot model, the rigid-body terms and the reconstructed state only: what the
+estimators read. The ground truth (foot forces, contact flags) is not among its inputs, so
+it cannot shape the numbers the evaluation then scores. With `until_s` it sees only the
+first seconds of the log (the state and terms are cut there before anything else), so that
+an online user can reproduce the numbers from the start of a run. Deterministic.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from contactlog.calibration.fits import (
+    Fitted,
+    fit_dynamics,
+    fit_foot_velocity,
+    fit_ground,
+    fit_swing_speed,
+    velocity_groups,
+)
+from contactlog.calibration.phases import ConfidentPhases, confident_phases
+from contactlog.errors import DataError
+from contactlog.estimators.defaults import CalibratedValue, resolve_params, scaled_default
+from contactlog.estimators.params import ProbParams
+from contactlog.estimators.probabilistic.estimator import estimate_prob
+from contactlog.estimators.probabilistic.measurements import foot_loop, leg_blocks
+from contactlog.estimators.probabilistic.noise import prob_noise
+from contactlog.reconstruct.state import RobotState
+from contactlog.robot.model import RobotModel
+from contactlog.robot.scales import RobotScales, log_scales
+from contactlog.robot.terms import RigidBodyTerms
+
+__all__ = ["CALIBRATED_KEYS", "PROB_FAMILY", "Calibration", "calibrate"]
+
+FloatArray = NDArray[np.float64]
+
+CALIBRATED_KEYS: tuple[str, ...] = (
+    "sigma_qd_joint",
+    "sigma_qd_base_linear",
+    "sigma_qd_base_angular",
+    "sigma_jacobian",
+    "sigma_d",
+    "sigma_qdd",
+    "joint_speed_limit",
+    "stance_duration",
+    "terrain.height",
+    "terrain.sigma",
+)
+"""What the calibration can find, as `estimators.prob` keys."""
+
+PROB_FAMILY: tuple[str, ...] = ("prob", "constant-transition", "dynamics-only", "force-threshold")
+"""The estimators that share the probabilistic estimator's parameters (and so its calibration)."""
+
+BOUND = 20.0
+"""A calibrated noise stays within a factor BOUND of its scaled default either way."""
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What the calibration found in one log."""
+
+    values: Mapping[str, CalibratedValue]
+    """`estimators.prob` key -> value and how it was found."""
+    until_s: float | None
+    """Only the first `until_s` seconds were used (None: the whole log)."""
+    seconds_used: float
+    """Duration of the part of the log that was used, s."""
+    counts: tuple[int, int]
+    """Confident (contact, air) foot-steps of the last pass, before subsampling."""
+    passes: int
+    seconds: float
+    """Wall time of the calibration, s."""
+    notes: tuple[str, ...] = ()
+    source: str | None = None
+    """The params file it was read from (`analyze --params`); None: found in this log."""
+
+    def for_estimator(self, name: str) -> Mapping[str, CalibratedValue]:
+        """The calibrated values that apply to estimator `name` (none for GM)."""
+        return self.values if name in PROB_FAMILY else {}
+
+
+def _head_state(state: RobotState, n: int) -> RobotState:
+    return dataclasses.replace(
+        state, t=state.t[:n], q=state.q[:n], v=state.v[:n], a=state.a[:n],
+        tau=None if state.tau is None else state.tau[:n], valid=state.valid[:n],
+    )
+
+
+def _head_terms(terms: RigidBodyTerms, n: int) -> RigidBodyTerms:
+    return dataclasses.replace(
+        terms, M=terms.M[:n], h=terms.h[:n], g=terms.g[:n], CTv=terms.CTv[:n],
+        oMf_translation=terms.oMf_translation[:n], J_f=terms.J_f[:n], dJv_f=terms.dJv_f[:n],
+        v_f=terms.v_f[:n], a_f=None if terms.a_f is None else terms.a_f[:n],
+        Ma=None if terms.Ma is None else terms.Ma[:n],
+    )
+
+
+def _bounded(key: str, value: float, scales: RobotScales) -> float:
+    """`value` kept within a factor `BOUND` of the scaled default of `key` (if it has one)."""
+    if key == "terrain.height":
+        return value
+    ref = scaled_default(ProbParams, key, scales)
+    return float(np.clip(value, ref / BOUND, ref * BOUND))
+
+
+def _fits(  # noqa: PLR0917
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams,
+    phases: ConfidentPhases,
+    scales: RobotScales,
+) -> tuple[dict[str, Fitted], list[str]]:
+    """Every fit on the confident phases of one pass, with resolved `params` as the start."""
+    noise = prob_noise(robot, state, params)
+    loop = foot_loop(robot, terms, state, noise)
+    F = len(robot.legs)
+    contact = [leg_blocks(robot, terms, state, loop, k=k, rows=phases.contact[k]) for k in range(F)]
+    air = [leg_blocks(robot, terms, state, loop, k=k, rows=phases.air[k]) for k in range(F)]
+    start = {key: float(value) for key, value in params.model_dump().items()
+             if isinstance(value, float)}
+    groups = velocity_groups(robot)
+    out: dict[str, Fitted] = {}
+    notes: list[str] = []
+    if noise.avail.use_diff:
+        vel = fit_foot_velocity(contact, groups, start)
+        if vel is not None:
+            out["velocity"] = vel
+            sig = {**start, **vel.values}
+            swing = fit_swing_speed(air, groups, sig, start["joint_speed_limit"])
+            if swing is not None:
+                out["swing"] = swing
+        else:
+            notes.append("too few confident contact steps for the foot-velocity noise")
+    if noise.avail.use_dyn:
+        dyn = fit_dynamics(air, start)
+        if dyn is None:
+            notes.append("too few confident air steps for the dynamics noise")
+        else:
+            out["dynamics"] = dyn
+    e = noise.e
+    heights = np.concatenate(
+        [(terms.oMf_translation[phases.contact[k], k] - robot.foot_radius * e) @ e
+         for k in range(F)]
+    )
+    var_q = np.concatenate([  # sigma_pf^2 = e^T J_f S_q J_f^T e (method.md 2.3)
+        np.tensordot(terms.J_f[phases.contact[k], k], e, axes=([1], [0])) ** 2 @ noise.sig_q**2
+        for k in range(F)
+    ])
+    # sigma_pf over the whole log, to keep the ground's spread at least the foot's.
+    var_all = np.tensordot(terms.J_f, e, axes=([2], [0])) ** 2 @ noise.sig_q**2
+    sigma_pf_max = float(np.sqrt(np.nanpercentile(var_all, 99.9)))
+    ground = fit_ground(heights, np.sqrt(var_q), sigma_pf_max, 0.02 * scales.leg_length)
+    if ground is not None:
+        out["ground"] = ground
+    if phases.stance_durations.size >= 3:
+        out["stance"] = Fitted(
+            {"stance_duration": float(np.median(phases.stance_durations))},
+            int(phases.stance_durations.size), "median",
+        )
+    return out, notes
+
+
+_HOW = {
+    "velocity": "feet at rest (contact)",
+    "swing": "feet in the air",
+    "dynamics": "legs in the air",
+    "ground": "feet at rest (contact)",
+    "stance": "stance phases",
+}
+
+
+def calibrate(
+    robot: RobotModel,
+    terms: RigidBodyTerms,
+    state: RobotState,
+    params: ProbParams | None = None,
+    *,
+    until_s: float | None = None,
+    passes: int = 1,
+) -> Calibration:
+    """The noise levels of this log (see the module docstring); `params` as configured."""
+    began = time.perf_counter()
+    given = params if params is not None else ProbParams()
+    if until_s is not None:
+        if until_s <= 0:
+            msg = f"--calibrate-until {until_s}: give a positive number of seconds"
+            raise DataError(msg)
+        n = int(np.searchsorted(state.t, state.t[0] + until_s, side="right"))
+        state, terms = _head_state(state, n), _head_terms(terms, n)
+    if state.steps < 2:
+        msg = "the calibration needs at least two samples; give a longer --calibrate-until"
+        raise DataError(msg)
+    scales = log_scales(robot, state.q, state.t)
+    found: dict[str, CalibratedValue] = {}
+    notes: list[str] = []
+    phases = None
+    for i in range(passes):
+        resolved, _ = resolve_params(given, scales, found)
+        first = estimate_prob(robot, terms, state, resolved)
+        phases = confident_phases(first.probability, first.contact, state.t, state.valid)
+        fits, notes = _fits(robot, terms, state, resolved, phases, scales)
+        for name, fit in fits.items():
+            for key, value in fit.values.items():
+                detail = (f"{fit.method} of {fit.samples} {_HOW[name]} in "
+                          f"{state.t[-1] - state.t[0]:.3g} s of log"
+                          + (f", pass {i + 1}" if passes > 1 else ""))
+                found[key] = CalibratedValue(_bounded(key, value, scales), detail)
+    counts = (0, 0) if phases is None else phases.counts
+    if counts[0] == 0 or counts[1] == 0:
+        kind = "contact" if counts[0] == 0 else "air"
+        notes.append(f"the first pass found no confident {kind} steps; what needs them keeps "
+                     "its scaled default")
+    return Calibration(
+        values=dict(sorted(found.items())),
+        until_s=until_s,
+        seconds_used=float(state.t[-1] - state.t[0]),
+        counts=counts,
+        passes=passes,
+        seconds=time.perf_counter() - began,
+        notes=tuple(dict.fromkeys(notes)),
+    )
