@@ -76,7 +76,11 @@ def analyze(
     ] = None,
 ) -> None:
     """Run the contact estimators on LOG, evaluate them against its ground truth, write reports."""
-    from contactlog.report.markdown import calibration_summary, summary_table
+    from contactlog.report.markdown import (
+        blind_term_warnings,
+        calibration_summary,
+        summary_table,
+    )
     from contactlog.report.outputs import default_out_dir, write_analysis
 
     if rerun is not None and rerun.suffix != ".rrd":
@@ -109,6 +113,8 @@ def analyze(
     )
     echo(summary_table(outputs.report))
     echo(calibration_summary(outputs.report))
+    for line in blind_term_warnings(outputs.report):
+        echo(line)
     for note in outputs.report.notes:
         echo(f"note: {note}")
     top = ", ".join(str(f) for f in outputs.files if f.parent == Path("."))

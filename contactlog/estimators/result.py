@@ -9,7 +9,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ContactEstimate", "ParameterSource", "SourceKind"]
+__all__ = ["BlindTerm", "ContactEstimate", "ParameterSource", "SourceKind"]
 
 FloatArray = NDArray[np.float64]
 
@@ -25,6 +25,18 @@ class ParameterSource:
     kind: SourceKind
     detail: str = ""
     """E.g. "0.15 x stance torque (13.7 N m)", or how the calibration found it."""
+
+
+@dataclass(frozen=True)
+class BlindTerm:
+    """A measurement term that told the filter almost nothing on this log, and why."""
+
+    term: str
+    """"dynamics", "differential" or "kinematics"."""
+    fraction: float
+    """Share of the valid foot-steps whose alone-posterior stayed within [0.4, 0.6]."""
+    reason: str
+    """E.g. "torque noise 2 N m against joint torques of at most 0.9 N m"."""
 
 
 @dataclass(frozen=True)
@@ -55,3 +67,5 @@ class ContactEstimate:
     """The effective parameter values, flattened (`terrain.sigma`), for the report."""
     sources: Mapping[str, ParameterSource] = field(default_factory=dict)
     """Per key of `parameters`: where its value came from."""
+    blind_terms: tuple[BlindTerm, ...] = ()
+    """The terms whose alone-posterior stayed near 0.5 for almost the whole log."""

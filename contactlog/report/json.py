@@ -29,6 +29,7 @@ from contactlog.report.atomic import atomic_write_bytes
 from contactlog.report.model import (
     REPORT_FORMAT,
     REPORT_FORMAT_VERSION,
+    BlindTermBlock,
     CalibratedBlock,
     CalibrationBlock,
     DelayBlock,
@@ -155,6 +156,8 @@ def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBl
         str(k): ParameterSourceBlock(source=v.kind, detail=v.detail)
         for k, v in est.sources.items()
     }
+    blind = [BlindTermBlock(term=b.term, fraction=_num(b.fraction) or 0.0, reason=b.reason)
+             for b in est.blind_terms]
     if not evals:
         return EstimatorBlock(
             evaluated=False,
@@ -169,6 +172,7 @@ def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBl
             against={},
             parameters=params,
             parameter_sources=sources,
+            blind_terms=blind,
             notes=notes,
         )
     main, *others = evals
@@ -187,6 +191,7 @@ def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBl
         against={ev.truth_source: _scores(ev) for ev in others},
         parameters=params,
         parameter_sources=sources,
+        blind_terms=blind,
         notes=notes,
     )
 

@@ -9,6 +9,7 @@ from contactlog.report.atomic import atomic_write_text
 from contactlog.report.model import EventBlock, Report, SamplesBlock
 
 __all__ = [
+    "blind_term_warnings",
     "calibration_summary",
     "fmt_delay",
     "render_markdown",
@@ -276,3 +277,9 @@ def summary_table(report: Report) -> str:
     out.insert(1, "  ".join("-" * w for w in widths))
     out.append(f"(against {report.ground_truth.default} ground truth; mean ± std)")
     return "\n".join(out)
+
+
+def blind_term_warnings(report: Report) -> list[str]:
+    """One line per blind term of every estimator, for the terminal."""
+    return [f"warning: {name}: {b.term} term blind on {100 * b.fraction:.0f} % of the log: "
+            f"{b.reason}" for name, est in report.estimators.items() for b in est.blind_terms]

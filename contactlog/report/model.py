@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field
 __all__ = [
     "REPORT_FORMAT",
     "REPORT_FORMAT_VERSION",
+    "BlindTermBlock",
     "CalibratedBlock",
     "CalibrationBlock",
     "DelayBlock",
@@ -107,6 +108,14 @@ class ParameterSourceBlock(_Block):
     detail: str = Field(description="how it was made, e.g. '0.15 x stance torque (13.7 N m)'")
 
 
+class BlindTermBlock(_Block):
+    """A measurement term whose alone-posterior stayed within 0.4-0.6 for almost the whole log."""
+
+    term: str
+    fraction: float = Field(ge=0.0, le=1.0, description="share of valid foot-steps in 0.4-0.6")
+    reason: str = Field(description="its noise against the signal it measures")
+
+
 class EstimatorBlock(_Block):
     """One estimator: scores against the default ground truth (null without one), and more."""
 
@@ -125,6 +134,9 @@ class EstimatorBlock(_Block):
     parameters: dict[str, ParamValue] = Field(description="every effective parameter value")
     parameter_sources: dict[str, ParameterSourceBlock] = Field(
         default_factory=dict, description="per key of `parameters`: where its value came from"
+    )
+    blind_terms: list[BlindTermBlock] = Field(
+        default_factory=list, description="terms that told the filter almost nothing, and why"
     )
     notes: list[str]
 

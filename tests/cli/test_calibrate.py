@@ -77,6 +77,23 @@ def test_calibration_off_uses_the_scaled_defaults(trot_log: Path, tmp_path: Path
     assert "calibrated" not in kinds and "scaled" in kinds
 
 
+def test_a_blind_term_is_named_in_the_terminal_and_the_report(
+    trot_log: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "o"
+    result = runner.invoke(app, ["analyze", str(trot_log), "--no-figures", "-e", "prob",
+                                 "--set", "estimators.prob.sigma_d=20000", "--set",
+                                 "estimators.prob.sigma_qdd=100000", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "warning: prob: dynamics term blind on 100 % of the log: torque noise 2e+04 N m" in (
+        result.output
+    )
+    blind = json.loads((out / "report.json").read_text())["estimators"]["prob"]["blind_terms"]
+    assert [b["term"] for b in blind] == ["dynamics"]
+    assert "against joint torques of at most" in blind[0]["reason"]
+    assert "dynamics term blind" in (out / "report.md").read_text()
+
+
 def _scrambled(rec: Recording, rng: np.random.Generator) -> Recording:
     assert rec.truth is not None and rec.foot_forces is not None
     truth = ContactTruth(rec.truth.feet, rng.permutation(rec.truth.contact),

@@ -19,6 +19,7 @@ from contactlog.estimators._common import (
     step_durations,
 )
 from contactlog.estimators.params import ConstantTransitionParams, ProbParams, flatten_params
+from contactlog.estimators.probabilistic.diagnostics import blind_terms
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
 from contactlog.estimators.probabilistic.kinematics import gap_function, kinematics_log_ratio
 from contactlog.estimators.probabilistic.measurements import (
@@ -122,6 +123,14 @@ def estimate_prob(
             llr_total = np.where(bad, 0.0, llr_total)
         p = forward_filter(llr_total, t_leave, t_land, params.initial_probability)
     contact = schmitt_trigger(p, params.threshold_on, params.threshold_off)
+    plane_e, plane_s, _ = _static_kinematics(prep, noise.terrain, e)
+    blind = blind_terms(
+        terms_out, robot, terms, state, noise, prep,
+        gap=along_axis(prep.contact_point, e) - plane_e,
+        sigma_phi=np.sqrt(prep.sigma_pf**2 + plane_s**2),
+    )
+    notes.extend(f"{b.term} term blind on {100 * b.fraction:.0f} % of the log: {b.reason}"
+                 for b in blind)
     return ContactEstimate(
         name=name,
         feet=robot.feet,
@@ -134,6 +143,7 @@ def estimate_prob(
         force=prep.force,
         notes=tuple(notes),
         parameters=flatten_params(params),
+        blind_terms=blind,
     )
 
 
