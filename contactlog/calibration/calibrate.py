@@ -162,12 +162,12 @@ def _fits(  # noqa: PLR0917
     e = noise.e
     heights = np.concatenate(
         [(terms.oMf_translation[phases.contact[k], k] - robot.foot_radius * e) @ e
-         for k in range(F)]
+         for k in range(F)] + [np.zeros(0)]
     )
     var_q = np.concatenate([  # sigma_pf^2 = e^T J_f S_q J_f^T e (method.md 2.3)
         np.tensordot(terms.J_f[phases.contact[k], k], e, axes=([1], [0])) ** 2 @ noise.sig_q**2
         for k in range(F)
-    ])
+    ] + [np.zeros(0)])
     # sigma_pf over the whole log, to keep the ground's spread at least the foot's.
     var_all = np.tensordot(terms.J_f, e, axes=([2], [0])) ** 2 @ noise.sig_q**2
     sigma_pf_max = float(np.sqrt(np.nanpercentile(var_all, 99.9)))

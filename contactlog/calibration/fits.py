@@ -79,12 +79,11 @@ def fit_foot_velocity(
     group is `sigma^2 I`, the same as `s_J^2 I`: only the sum is in the data. Then `s_J` keeps
     its starting value where the sum allows and the base-linear noise takes the rest.
     """
-    r = np.concatenate([b.v_f.T for b in blocks if b.v_f.shape[1]], axis=0)
-    if r.shape[0] < 30:
+    used = [b for b in blocks if b.v_f.shape[1]]
+    if sum(b.v_f.shape[1] for b in used) < 30:
         return None
-    G = np.concatenate(
-        [_group_products(b.J_sup, b.support, groups) for b in blocks if b.v_f.shape[1]], axis=1
-    )
+    r = np.concatenate([b.v_f.T for b in used], axis=0)
+    G = np.concatenate([_group_products(b.J_sup, b.support, groups) for b in used], axis=1)
     iso = np.broadcast_to(np.eye(3), G.shape[1:])
     present = [g for g in range(3) if np.any(G[g])]
     merged = BASE_LINEAR in present and np.allclose(G[BASE_LINEAR], iso, atol=1e-9)
@@ -130,9 +129,9 @@ def fit_dynamics(blocks: Sequence[LegBlocks], start: dict[str, float]) -> Fitted
             extra = sl_matmul(sl_matmul(hyp.M_inv, d.extra), hyp.M_inv)
             C0 = np.moveaxis(extra, -1, 0)[ok]
         C0s.append(C0)
-    r_all = np.concatenate(rs, axis=0)
-    if r_all.shape[0] < 30:
+    if sum(r.shape[0] for r in rs) < 30:
         return None
+    r_all = np.concatenate(rs, axis=0)
     A = np.concatenate(As, axis=0)
     G = np.stack((A, np.broadcast_to(np.eye(n), A.shape)))
     theta0 = np.array([start["sigma_d"] ** 2, start["sigma_qdd"] ** 2])
@@ -149,11 +148,9 @@ def fit_swing_speed(
 ) -> Fitted | None:
     """`joint_speed_limit` (vmax) from feet in the air, given the velocity noise `sigmas`."""
     usable = [b for b in blocks if b.v_f.shape[1]]
-    if not usable:
+    if sum(b.v_f.shape[1] for b in usable) < 30:
         return None
     r = np.concatenate([b.v_f.T for b in usable], axis=0)
-    if r.shape[0] < 30:
-        return None
     var = np.array([sigmas["sigma_qd_joint"], sigmas["sigma_qd_base_linear"],
                     sigmas["sigma_qd_base_angular"]]) ** 2
     C0 = np.concatenate(

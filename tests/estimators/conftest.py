@@ -117,8 +117,10 @@ def simulate(  # noqa: PLR0917
     contacts: Callable[[int], Sequence[int]],
     f_ext: dict[int, FloatArray] | None = None,
     v0: FloatArray | None = None,
+    dt: float = DT,
 ) -> SimLog:
-    """Semi-implicit Euler at 400 Hz; the logged a is the exact forward-dynamics acceleration."""
+    """Semi-implicit Euler at 1/dt (400 Hz); the logged a is the exact forward-dynamics
+    acceleration."""
     nq, nv, F = robot.nq, robot.nv, len(robot.legs)
     Q = np.empty((steps, nq))
     V = np.empty((steps, nv))
@@ -129,7 +131,7 @@ def simulate(  # noqa: PLR0917
     q = q0.copy()
     v = np.zeros(nv) if v0 is None else v0.copy()
     for i in range(steps):
-        t = i * DT
+        t = i * dt
         tau = controller(t, q, v)
         on = list(contacts(i))
         a, forces = step_dynamics(robot, q, v, tau, on, f_ext)
@@ -139,9 +141,9 @@ def simulate(  # noqa: PLR0917
         if f_ext:
             for k, f in f_ext.items():
                 FF[i, k] = f
-        v = v + DT * a
-        q = pin.integrate(robot.model, q, DT * v)
-    t = np.arange(steps) * DT
+        v = v + dt * a
+        q = pin.integrate(robot.model, q, dt * v)
+    t = np.arange(steps) * dt
     state = RobotState(t=t, q=Q, v=V, a=A, tau=TAU, valid=np.ones(steps, bool), info=INFO)
     terms = compute_terms(robot, Q, V, A, t=t)
     return SimLog(robot, state, terms, C, FF)
@@ -209,18 +211,24 @@ def standing_q(robot: RobotModel) -> FloatArray:
     return q
 
 
-def takeoff_log(
-    robot: RobotModel, stance: int = 40, steps: int = 80, lift: float = 50.0
+def takeoff_log(  # noqa: PLR0917
+    robot: RobotModel,
+    stance: int = 40,
+    steps: int = 80,
+    lift: float = 50.0,
+    gains: tuple[float, float] = (150.0, 5.0),
+    dt: float = DT,
 ) -> SimLog:
     """All feet on the ground; at step `stance` foot 0 lifts off with `lift` m/s^2 upward.
 
     The lifting leg's torques are solved every step so that its foot's world acceleration
-    is exactly (0, 0, lift) under the constrained dynamics of the remaining contacts.
+    is exactly (0, 0, lift) under the constrained dynamics of the remaining contacts; the
+    others hold their stance with the PD `gains` (kp N m/rad, kd N m s/rad).
     """
     q = standing_q(robot)
     F = len(robot.legs)
     tau0, _ = stance_torques(robot, q, list(range(F)))
-    hold = pd(robot, q, 150.0, 5.0, tau0)
+    hold = pd(robot, q, gains[0], gains[1], tau0)
     leg = [robot.joint_names.index(j) for j in robot.legs[0].joints]
     rows = _rows(robot)
     target = np.array([0.0, 0.0, lift])[rows]
@@ -238,7 +246,7 @@ def takeoff_log(
 
     def control(t: float, q_: FloatArray, v_: FloatArray) -> FloatArray:
         tau = hold(t, q_, v_)
-        if t < stance * DT - 1e-9:
+        if t < stance * dt - 1e-9:
             return tau
         a0 = foot_acc(q_, v_, tau)
         B = np.empty((len(rows), len(leg)))
@@ -252,7 +260,7 @@ def takeoff_log(
     def contacts(i: int) -> list[int]:
         return list(range(F)) if i < stance else rest
 
-    return simulate(robot, q, steps, control, contacts)
+    return simulate(robot, q, steps, control, contacts, dt=dt)
 
 
 def lifted_q(robot: RobotModel, height: float) -> FloatArray:
