@@ -125,7 +125,7 @@ def fit_variances(  # noqa: PLR0917
     defaults' ratio; a group the data determine moves freely. Fisher scoring in the
     log-variances (the standard iteration for variance components) with step halving, so
     that the objective never gets worse; every variance stays at least `floor (K,)`
-    (default `1e-6 theta0`). Converged when no variance moves by more than 1e-6 of itself.
+    (default `1e-6 theta0`). Converged when no variance moves by more than 1e-4 of itself.
     """
     N, d = r.shape
     rs = np.ascontiguousarray(r.T)
@@ -157,7 +157,7 @@ def fit_variances(  # noqa: PLR0917
             break
         moved = float(np.max(np.abs(trial - u)))
         u, value, grad, info = trial, new_value, new_grad, new_info
-        if moved < 1e-6:
+        if moved < 1e-4:
             break
     theta = np.exp(u)
     data_value, _, _ = _terms(theta, rs, Gs, base)

@@ -50,20 +50,22 @@ def confident_phases(  # noqa: PLR0917
     usable: NDArray[np.bool_],
     level: float = 0.95,
     trim: float = 0.2,
-    most: int = 300,
+    most: int = 600,
 ) -> ConfidentPhases:
     """Steps of confident contact and air per foot, from a first pass `p`, `flag` (T, F).
 
     A step counts when `p > level` (contact) or `p < 1 - level` (air), it is `usable`
     (valid, and inside `--calibrate-until`), and it lies in the central `1 - 2 trim` of its
     phase of the flag: the transitions, where the models are least true, are left out.
-    Each foot keeps at most `most` steps of each kind, evenly spaced.
+    Each kind keeps at most `most` steps over all feet (an equal share per foot), evenly
+    spaced: the cost bound.
     """
     T, F = p.shape
     contact: list[IntArray] = []
     air: list[IntArray] = []
     durations: list[float] = []
     n_contact = n_air = 0
+    share = max(most // max(F, 1), 1)
     for k in range(F):
         central = np.zeros(T, dtype=bool)
         for a, b, on in _runs(flag[:, k]):
@@ -76,8 +78,8 @@ def confident_phases(  # noqa: PLR0917
         f = np.flatnonzero(sure & (p[:, k] < 1.0 - level))
         n_contact += c.size
         n_air += f.size
-        contact.append(_evenly(c, most))
-        air.append(_evenly(f, most))
+        contact.append(_evenly(c, share))
+        air.append(_evenly(f, share))
     return ConfidentPhases(
         contact=tuple(contact),
         air=tuple(air),

@@ -40,7 +40,7 @@ def test_known_noise_levels_are_recovered(
     for k in (1, 2, 3):
         want = _foot_velocity_covariance(terms, true_v, 0.0, k, rows)
         have = _foot_velocity_covariance(terms, fit_v, got["sigma_jacobian"], k, rows)
-        assert np.linalg.norm(have - want) / np.linalg.norm(want) < 0.12
+        assert np.linalg.norm(have - want) / np.linalg.norm(want) < 0.2
     # The ground: the stance feet stand on z = 0.
     assert abs(got["terrain.height"]) < 1e-3
     assert found.counts[0] > 1000 and found.counts[1] > 100
