@@ -131,14 +131,17 @@ def _fits(  # noqa: PLR0917
     params: ProbParams,
     phases: ConfidentPhases,
     scales: RobotScales,
+    prior: ProbParams,
 ) -> tuple[dict[str, Fitted], list[str]]:
-    """Every fit on the confident phases of one pass, with resolved `params` as the start."""
+    """Every fit on the confident phases of one pass (the terms evaluated with `params`),
+    started from and weakly pulled towards `prior` (the uncalibrated parameters: the same
+    in every pass, so that repeated passes cannot drift where the data say nothing)."""
     noise = prob_noise(robot, state, params)
     loop = foot_loop(robot, terms, state, noise)
     F = len(robot.legs)
     contact = [leg_blocks(robot, terms, state, loop, k=k, rows=phases.contact[k]) for k in range(F)]
     air = [leg_blocks(robot, terms, state, loop, k=k, rows=phases.air[k]) for k in range(F)]
-    start = {key: float(value) for key, value in params.model_dump().items()
+    start = {key: float(value) for key, value in prior.model_dump().items()
              if isinstance(value, float)}
     groups = velocity_groups(robot)
     out: dict[str, Fitted] = {}
@@ -176,10 +179,18 @@ def _fits(  # noqa: PLR0917
         out["ground"] = ground
     if phases.stance_durations.size >= 3:
         out["stance"] = Fitted(
-            {"stance_duration": float(np.median(phases.stance_durations))},
-            int(phases.stance_durations.size), "median",
+            {"stance_duration": _weighted_median(phases.stance_durations)},
+            int(phases.stance_durations.size), "duration-weighted median",
         )
     return out, notes
+
+
+def _weighted_median(durations: FloatArray) -> float:
+    """The median of the stance durations weighted by themselves: the stance a random
+    contact step belongs to. Short blips of a first pass weigh what they last."""
+    order = np.sort(durations)
+    cum = np.cumsum(order)
+    return float(order[np.searchsorted(cum, 0.5 * cum[-1])])
 
 
 _HOW = {
@@ -216,11 +227,12 @@ def calibrate(
     found: dict[str, CalibratedValue] = {}
     notes: list[str] = []
     phases = None
+    prior, _ = resolve_params(given, scales)
     for i in range(passes):
         resolved, _ = resolve_params(given, scales, found)
         first = estimate_prob(robot, terms, state, resolved)
         phases = confident_phases(first.probability, first.contact, state.t, state.valid)
-        fits, notes = _fits(robot, terms, state, resolved, phases, scales)
+        fits, notes = _fits(robot, terms, state, resolved, phases, scales, prior)
         for name, fit in fits.items():
             for key, value in fit.values.items():
                 detail = (f"{fit.method} of {fit.samples} {_HOW[name]} in "

@@ -1,0 +1,255 @@
+"""The every-robot acceptance benchmark of issue 12: defaults only, realistic simulated logs.
+
+Run (held-out seeds, every robot; logs are simulated once into --work and reused):
+
+    nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots-logs \
+        --update-docs docs/results.md
+
+Development (the seeds and robots the defaults were chosen on; never the reported ones):
+
+    nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots-logs --dev
+
+Each log is simulated with `contactlog simulate SCENARIO --robot R --seed S --duration 20
+--noise real` (20 s, 5 seeds per robot and gait), then `prob` and `gm` run with their
+defaults (scaled to the robot, the calibration on: no --set) and are scored against the
+simulator's exact contact flags. The bars, per robot and gait: prob touch-down mean
+<= 10 ms, take-off mean within +-15 ms, F1 >= 0.95 on every seed, no false contacts, and prob
+at least as good as GM on F1 and false contacts. A row that misses a bar says which.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from contactlog.evaluate import Evaluation
+from contactlog.pipeline import analyze_prepared, prepare_log
+
+
+@dataclass(frozen=True)
+class LogSpec:
+    """One robot and gait of the benchmark."""
+
+    robot: str
+    scenario: str
+    label: str
+    extra: tuple[str, ...] = ()
+
+
+LOGS: tuple[LogSpec, ...] = (
+    LogSpec("rail_leg_small", "rail-leg", "hop"),
+    LogSpec("solo12", "trot", "trot"),
+    LogSpec("solo12", "walk", "walk"),
+    LogSpec("go1", "trot", "trot"),
+    LogSpec("go1", "walk", "walk"),
+    LogSpec("go2", "trot", "trot"),
+    LogSpec("go2", "walk", "walk"),
+    LogSpec("anymal_b", "trot", "trot"),
+    LogSpec("anymal_b", "walk", "walk"),
+    LogSpec("anymal_b", "walk", "walk, added mass", ("--added-mass", "base=3.0,LF_shank=0.2")),
+    LogSpec("anymal_c", "trot", "trot"),
+    LogSpec("anymal_c", "walk", "walk"),
+)
+
+DEV_ROBOTS = ("anymal_b", "go1", "solo12")
+"""The robots the defaults were chosen on (with `DEV_SEEDS` only)."""
+DEV_SEEDS = (0, 1, 2)
+REPORT_SEEDS = (100, 101, 102, 103, 104)
+"""The seeds of the reported table: never looked at while choosing the defaults."""
+
+TRUTH = "simulator"
+BARS = {"touchdown_ms": 10.0, "takeoff_ms": 15.0, "f1": 0.95}
+
+
+@dataclass(frozen=True)
+class Score:
+    """One estimator on one log."""
+
+    touchdowns_ms: list[float]
+    takeoffs_ms: list[float]
+    failures: int
+    missed: int
+    f1: float | None
+    labelled_touchdowns: int
+    unmatched_touchdowns: int
+
+
+def _score(ev: Evaluation) -> Score:
+    delays = {"touchdown": [], "takeoff": []}  # type: dict[str, list[float]]
+    for m in ev.events:
+        if m.kind in delays and m.delay_ms is not None:
+            delays[m.kind].append(float(m.delay_ms))
+    return Score(delays["touchdown"], delays["takeoff"], ev.failures, ev.missed,
+                 ev.samples.f1, ev.touchdown.labelled, ev.touchdown.unmatched)
+
+
+def _log_path(work: Path, spec: LogSpec, seed: int, noise: str) -> Path:
+    tag = spec.label.replace(", ", "-").replace(" ", "-")
+    return work / f"{spec.robot}_{tag}_{noise}_s{seed}.mcap"
+
+
+def simulate(work: Path, spec: LogSpec, seed: int, noise: str, duration: float) -> Path:
+    """The log of `spec` with `seed`, simulated once (the `contactlog simulate` command)."""
+    path = _log_path(work, spec, seed, noise)
+    if path.exists():
+        return path
+    cmd = [sys.executable, "-c", "from contactlog.cli import main; main()", "simulate",
+           spec.scenario, "--robot", spec.robot, "--seed", str(seed), "--duration",
+           str(duration), "--noise", noise, "--out", str(path), *spec.extra]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ), check=False)
+    if done.returncode != 0:
+        msg = f"simulating {path.name} failed: {done.stderr.strip() or done.stdout.strip()}"
+        raise SystemExit(msg)
+    return path
+
+
+def analyse(path: Path, overrides: Sequence[str]) -> dict[str, Score]:
+    """prob and gm on one log, defaults unless `overrides` (development only)."""
+    prepared = prepare_log(path, overrides=[f"ground_truth.source={TRUTH}", *overrides])
+    analysis = analyze_prepared(prepared, ("prob", "gm"))
+    return {name: _score(evals[0]) for name, evals in analysis.evaluations.items()}
+
+
+def _mean(x: Sequence[float]) -> float | None:
+    return float(np.mean(x)) if x else None
+
+
+def _fmt(x: Sequence[float]) -> str:
+    if not x:
+        return "-"
+    return f"{np.mean(x):.1f} ± {np.std(x, ddof=1) if len(x) > 1 else 0.0:.1f}"
+
+
+def row(spec: LogSpec, scores: list[dict[str, Score]], dev: bool) -> dict[str, object]:
+    """The table row of one robot and gait over its seeds, with the bars it misses."""
+    out: dict[str, object] = {"robot": spec.robot, "gait": spec.label,
+                              "set": "development robot" if dev else "held-out robot"}
+    misses: list[str] = []
+    for name in ("prob", "gm"):
+        td = [d for s in scores for d in s[name].touchdowns_ms]
+        to = [d for s in scores for d in s[name].takeoffs_ms]
+        f1 = [s[name].f1 if s[name].f1 is not None else 0.0 for s in scores]
+        out[name] = {"touchdown": _fmt(td), "takeoff": _fmt(to),
+                     "touchdown_mean": _mean(td), "takeoff_mean": _mean(to),
+                     "failures": sum(s[name].failures for s in scores),
+                     "missed": sum(s[name].missed for s in scores),
+                     "unmatched": sum(s[name].unmatched_touchdowns for s in scores),
+                     "f1_mean": float(np.mean(f1)), "f1_min": float(np.min(f1))}
+    p, g = out["prob"], out["gm"]
+    assert isinstance(p, dict) and isinstance(g, dict)
+    if p["touchdown_mean"] is None or p["touchdown_mean"] > BARS["touchdown_ms"]:
+        misses.append("touch-down")
+    if p["takeoff_mean"] is None or abs(p["takeoff_mean"]) > BARS["takeoff_ms"]:
+        misses.append("take-off")
+    if p["failures"]:
+        misses.append("false contacts")
+    if p["f1_min"] < BARS["f1"]:
+        misses.append("F1")
+    if p["f1_mean"] < g["f1_mean"] or p["failures"] > g["failures"]:
+        misses.append("worse than GM")
+    out["misses"] = misses
+    return out
+
+
+def table(rows: list[dict[str, object]], seeds: Sequence[int]) -> str:
+    """The rows as a Markdown table."""
+    head = ("| robot | gait | set | prob touch-down ms | prob take-off ms | prob fails | "
+            "prob F1 (min) | GM touch-down ms | GM fails | GM F1 (min) | bars |")
+    lines = [head, "|" + "---|" * 11]
+    for r in rows:
+        p, g = r["prob"], r["gm"]
+        assert isinstance(p, dict) and isinstance(g, dict)
+        misses = r["misses"]
+        assert isinstance(misses, list)
+        lines.append(
+            f"| {r['robot']} | {r['gait']} | {r['set']} | {p['touchdown']} | {p['takeoff']} | "
+            f"{p['failures']} | {p['f1_mean']:.3f} ({p['f1_min']:.3f}) | {g['touchdown']} | "
+            f"{g['failures']} | {g['f1_mean']:.3f} ({g['f1_min']:.3f}) | "
+            + ("all met" if not misses else "misses: " + ", ".join(misses)) + " |"
+        )
+    total = sum(int(r["prob"]["failures"]) for r in rows)  # type: ignore[index]
+    lines.append("")
+    lines.append(f"Seeds {', '.join(map(str, seeds))}; false contacts of prob in total: {total}.")
+    return "\n".join(lines)
+
+
+def update_docs(path: Path, text: str) -> None:
+    """Replace the block between the benchmark's markers in `path` (append it if absent)."""
+    begin, end = "<!-- benchmarks/robots.py: begin -->", "<!-- benchmarks/robots.py: end -->"
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    block = f"{begin}\n{text}\n{end}"
+    if begin in old and end in old:
+        new = old[: old.index(begin)] + block + old[old.index(end) + len(end):]
+    else:
+        new = old.rstrip("\n") + "\n\n" + block + "\n"
+    path.write_text(new, encoding="utf-8")
+
+
+def main() -> None:
+    """Simulate what is missing, analyse, print the table."""
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--work", type=Path, required=True, help="Folder of the simulated logs.")
+    parser.add_argument("--dev", action="store_true",
+                        help="The development set: seeds 0-2 of the development robots.")
+    parser.add_argument("--seeds", type=int, nargs="*", help="Override the seeds.")
+    parser.add_argument("--robots", nargs="*", help="Only these robots.")
+    parser.add_argument("--noise", default="real", help="The simulator's noise profile.")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--set", dest="overrides", action="append", default=[],
+                        help="A configuration override (development only: the reported "
+                             "table uses none).")
+    parser.add_argument("--update-docs", type=Path, help="Write the table into this file.")
+    args = parser.parse_args()
+    args.work.mkdir(parents=True, exist_ok=True)
+    seeds = tuple(args.seeds) if args.seeds else (DEV_SEEDS if args.dev else REPORT_SEEDS)
+    robots = set(args.robots or (DEV_ROBOTS if args.dev else {s.robot for s in LOGS}))
+    if args.update_docs and (args.dev or args.overrides or set(seeds) & set(DEV_SEEDS)):
+        raise SystemExit("--update-docs reports held-out seeds with the defaults only")
+    began = time.perf_counter()
+    rows = []
+    results: dict[str, object] = {}
+    for spec in LOGS:
+        if spec.robot not in robots:
+            continue
+        scores = []
+        for seed in seeds:
+            path = simulate(args.work, spec, seed, args.noise, args.duration)
+            scores.append(analyse(path, args.overrides))
+            results[path.name] = {k: asdict(v) for k, v in scores[-1].items()}
+        r = row(spec, scores, spec.robot in DEV_ROBOTS)
+        rows.append(r)
+        print(f"{spec.robot} {spec.label}: {r['misses'] or 'all bars met'}", file=sys.stderr)
+    text = table(rows, seeds)
+    (args.work / ("dev.json" if args.dev else "report.json")).write_text(
+        json.dumps({"rows": rows, "logs": results}, indent=1))
+    print(text)
+    print(f"({time.perf_counter() - began:.0f} s)", file=sys.stderr)
+    if args.update_docs:
+        cmd = ("nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots-logs "
+               f"--update-docs {args.update_docs}")
+        update_docs(args.update_docs, "\n".join([
+            "## Every robot with the defaults (issue 12)", "",
+            f"    {cmd}", "",
+            f"{args.duration:g} s logs, `--noise {args.noise}`, 5 seeds per robot and gait, "
+            "defaults only (scaled to the robot, calibration on), scored against the "
+            "simulator's exact contact flags. The defaults were chosen on seeds "
+            f"{', '.join(map(str, DEV_SEEDS))} of {', '.join(DEV_ROBOTS)} (the development "
+            "robots); the seeds below were never looked at, and the other robots are held "
+            "out entirely. Delays are mean ± std over all events of the 5 seeds; fails are "
+            "false contacts in air phases, summed; F1 is the mean (and the minimum) over "
+            "the seeds.", "", text,
+        ]))
+
+
+if __name__ == "__main__":
+    main()
