@@ -256,8 +256,153 @@ PyObject* run(PyObject*, PyObject* args) {
   Py_RETURN_NONE;
 }
 
+// ---- The momentum term's filter (probabilistic/momentum.py, docs/estimators.md 2.1m) ----
+// A second implementation of momentum_filter_reference, which stays the definition: the
+// forward algorithm of method.md 1 with, per foot, the augmented state (z, f) of each
+// hypothesis tracked by a Kalman filter and merged every step (m4-m5). The parity test
+// holds the two together.
+
+// log Phi(x), as scipy.special.log_ndtr (erfc in the bulk, the asymptotic series far left).
+double log_ndtr(double x) {
+  constexpr double kSqrt1_2 = 0.70710678118654752440;
+  if (x > 6.0) return std::log1p(-0.5 * std::erfc(x * kSqrt1_2));
+  if (x > -20.0) return std::log(0.5 * std::erfc(-x * kSqrt1_2));
+  const double r = 1.0 / (x * x);
+  const double series = 1.0 - r * (1.0 - 3.0 * r * (1.0 - 5.0 * r * (1.0 - 7.0 * r * (1.0 - 9.0 * r))));
+  return -0.5 * x * x - std::log(-x) - 0.5 * kLog2Pi + std::log(series);
+}
+
+struct Belief {
+  double z, f, zz, zf, ff;
+};
+
+// predict_within: f' = rho f + w (var q), z' = a z + (1 - a) f'.
+Belief predict_within(const Belief& b, double a, double rho, double q) {
+  const double c = 1.0 - a;
+  Belief o{};
+  o.f = rho * b.f;
+  o.ff = rho * rho * b.ff + q;
+  const double zf0 = rho * b.zf;
+  o.zf = a * zf0 + c * o.ff;
+  o.zz = a * a * b.zz + 2.0 * a * c * zf0 + c * c * o.ff;
+  o.z = a * b.z + c * o.f;
+  return o;
+}
+
+// predict_switch: z carries over, f' ~ N(mean, var).
+Belief predict_switch(const Belief& b, double a, double mean, double var) {
+  const double c = 1.0 - a;
+  return Belief{a * b.z + c * mean, mean, a * a * b.zz + c * c * var, c * var, var};
+}
+
+Belief collapse(double w1, const Belief& b1, double w2, const Belief& b2) {
+  Belief o{};
+  o.z = w1 * b1.z + w2 * b2.z;
+  o.f = w1 * b1.f + w2 * b2.f;
+  const double dz1 = b1.z - o.z, df1 = b1.f - o.f, dz2 = b2.z - o.z, df2 = b2.f - o.f;
+  o.zz = w1 * (b1.zz + dz1 * dz1) + w2 * (b2.zz + dz2 * dz2);
+  o.zf = w1 * (b1.zf + dz1 * df1) + w2 * (b2.zf + dz2 * df2);
+  o.ff = w1 * (b1.ff + df1 * df1) + w2 * (b2.ff + df2 * df2);
+  return o;
+}
+
+// update with y = z + n, n ~ N(0, R): the posterior; `inn2` and `S` of the predictive
+// density N(y; z, S), and for `positive` (f > 0) log of the truncation factor
+// Phi(f+ / sd+) / Phi(f- / sd-) (0 where both are 1 to double precision).
+void update(Belief& b, double y, double R, bool positive, double& inn2, double& S,
+            double& trunc) {
+  S = b.zz + R;
+  const double inn = y - b.z, kz = b.zz / S, kf = b.zf / S;
+  Belief o{b.z + kz * inn, b.f + kf * inn, b.zz - kz * b.zz, b.zf - kz * b.zf, b.ff - kf * b.zf};
+  inn2 = inn * inn;
+  trunc = 0.0;
+  if (positive) {
+    const double x1 = o.f / std::sqrt(o.ff), x0 = b.f / std::sqrt(b.ff);
+    if (x1 < 8.5 || x0 < 8.5) trunc = log_ndtr(x1) - log_ndtr(x0);
+  }
+  b = o;
+}
+
+PyObject* momentum_filter(PyObject*, PyObject* args) {
+  Py_ssize_t T, F;
+  PyObject *o_y, *o_R, *o_V, *o_a, *o_q, *o_rho, *o_llr, *o_leave, *o_land, *o_start;
+  PyObject *o_p, *o_out, *o_states;
+  double scale, limit;
+  if (!PyArg_ParseTuple(args, "nnOOOOOOdOOOdOOOO", &T, &F, &o_y, &o_R, &o_V, &o_a, &o_q,
+                        &o_rho, &scale, &o_llr, &o_leave, &o_land, &limit, &o_start, &o_p,
+                        &o_out, &o_states))
+    return nullptr;
+  if (T < 0 || F < 0) {
+    PyErr_SetString(PyExc_ValueError, "bad sizes");
+    return nullptr;
+  }
+  Buffer y, R, V, a, q, rho, llr, leave, land, start, p, out, states;
+  if (!y.get(o_y, T * F, false, "y") || !R.get(o_R, T * F, false, "white") ||
+      !V.get(o_V, T * F, false, "model") || !a.get(o_a, T, false, "a") ||
+      !q.get(o_q, T, false, "force_var") || !rho.get(o_rho, T, false, "error_decay") ||
+      !llr.get(o_llr, T * F, false, "log_ratio") || !leave.get(o_leave, T * F, false, "t_leave") ||
+      !land.get(o_land, T * F, false, "t_land") || !start.get(o_start, 11 * F, false, "start") ||
+      !p.get(o_p, T * F, true, "p") || !out.get(o_out, T * F, true, "llr") ||
+      !states.get(o_states, T * 11 * F, true, "states", true))
+    return nullptr;
+  const double *py = y.d(), *pR = R.d(), *pV = V.d(), *pa = a.d(), *pq = q.d(), *prho = rho.d();
+  const double *pllr = llr.d(), *pleave = leave.d(), *pland = land.d(), *pst = start.d();
+  double *pp = p.d(), *pout = out.d(), *pstates = states.d();
+  const double s2 = scale * scale;
+  Py_BEGIN_ALLOW_THREADS;
+  for (Py_ssize_t k = 0; k < F; ++k) {
+    double logit = pst[k];
+    Belief con{pst[F + k], pst[2 * F + k], pst[3 * F + k], pst[4 * F + k], pst[5 * F + k]};
+    Belief air{pst[6 * F + k], pst[7 * F + k], pst[8 * F + k], pst[9 * F + k], pst[10 * F + k]};
+    bool was_finite = true;
+    for (Py_ssize_t t = 0; t < T; ++t) {
+      const Py_ssize_t i = t * F + k;
+      const double at = pa[t], r = prho[t], tl = pleave[i], tf = pland[i];
+      const double e = std::exp(-std::fabs(logit)), inv = 1.0 / (1.0 + e);
+      const double pn = logit >= 0.0 ? inv : e * inv, pf = logit >= 0.0 ? e * inv : inv;
+      const double w_stay_n = pn * (1.0 - tl), w_land = pf * tf;
+      const double w_stay_f = pf * (1.0 - tf), w_leave = pn * tl;
+      const double prior_n = w_stay_n + w_land, prior_f = w_stay_f + w_leave;
+      Belief c2 = collapse(w_stay_n / prior_n, predict_within(con, at, 1.0, pq[t]),
+                           w_land / prior_n, predict_switch(air, at, 0.0, s2));
+      Belief a2 = collapse(w_stay_f / prior_f, predict_within(air, at, r, (1.0 - r * r) * pV[i]),
+                           w_leave / prior_f, predict_switch(con, at, 0.0, pV[i]));
+      const bool finite = std::isfinite(py[i]);
+      if (t > 0 && finite && !was_finite) {  // the observer restarted: z is exactly 0
+        c2.z = c2.zz = c2.zf = 0.0;
+        a2.z = a2.zz = a2.zf = 0.0;
+      }
+      was_finite = finite;
+      double term = 0.0;
+      if (finite) {
+        double inn_n, S_n, tr_n, inn_f, S_f, tr_f;
+        update(c2, py[i], pR[i], true, inn_n, S_n, tr_n);
+        update(a2, py[i], pR[i], false, inn_f, S_f, tr_f);
+        term = -0.5 * (std::log(S_n / S_f) + inn_n / S_n - inn_f / S_f) + tr_n;
+        term = term > limit ? limit : (term < -limit ? -limit : term);
+      }
+      logit = std::log(prior_n / prior_f) + pllr[i] + term;
+      logit = logit > 700.0 ? 700.0 : (logit < -700.0 ? -700.0 : logit);
+      con = c2;
+      air = a2;
+      pp[i] = 1.0 / (1.0 + std::exp(-logit));
+      pout[i] = term;
+      if (pstates != nullptr) {
+        double* s = pstates + t * 11 * F + k;
+        const double vals[11] = {logit, con.z, con.f, con.zz, con.zf, con.ff,
+                                 air.z, air.f, air.zz, air.zf, air.ff};
+        for (int j = 0; j < 11; ++j) s[j * F] = vals[j];
+      }
+    }
+  }
+  Py_END_ALLOW_THREADS;
+  Py_RETURN_NONE;
+}
+
 PyMethodDef methods[] = {
     {"run", run, METH_VARARGS, "The per-foot measurement terms over all steps, into outputs."},
+    {"momentum_filter", momentum_filter, METH_VARARGS,
+     "The forward filter with the momentum term's augmented state inside (2.1m)."},
     {nullptr, nullptr, 0, nullptr},
 };
 

@@ -83,6 +83,12 @@ _PROB: dict[str, ScaledDefault] = {
     "terrain.sigma": ScaledDefault(0.3, "length", "w_pi: flat terrain's spread"),
     "terrain.roughness": ScaledDefault(0.07, "length", "footholds: roughness"),
     "terrain.outside_sigma": ScaledDefault(0.3, "length", "heightmap: spread outside the grid"),
+    # The momentum source of the dynamics term (docs/estimators.md, 2.1m).
+    "momentum_gain": ScaledDefault(13.0, "angular_rate", "K: momentum observer's gain"),
+    "sigma_momentum": ScaledDefault(0.05, "torque", "momentum: model error in the residual"),
+    "momentum_force_scale": ScaledDefault(1.0, "weight", "momentum: normal-force prior s_N"),
+    "momentum_force_time": ScaledDefault(0.5, "time", "momentum: contact-force change tau_f"),
+    "momentum_error_time": ScaledDefault(1.0, "time", "momentum: model-error correlation"),
 }
 
 SCALED_DEFAULTS: dict[type[BaseModel], dict[str, ScaledDefault]] = {
@@ -112,6 +118,8 @@ REAL_FACTORS: dict[str, float] = {
     "sigma_d": 4.0,
     "sigma_jacobian": 2.0,
     "gain": 0.6,
+    "momentum_gain": 0.6,
+    "sigma_momentum": 4.0,
 }
 """The `real` profile: factors on the scaled defaults (the paper's section IV: "the
 covariances of the noises are assumed to be high" on the robot). Calibrated and given values

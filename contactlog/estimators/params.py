@@ -19,6 +19,7 @@ __all__ = [
     "PROFILES",
     "ConstantTransitionParams",
     "DynamicsOnlyParams",
+    "DynamicsSource",
     "EstimatorParams",
     "ForceThresholdParams",
     "GMParams",
@@ -35,6 +36,10 @@ __all__ = [
 
 Profile = Literal["sim", "real"]
 PROFILES: tuple[str, ...] = ("sim", "real")
+
+DynamicsSource = Literal["acceleration", "momentum"]
+"""What the dynamics term measures: the accelerations (method.md 2.1) or the momentum
+observer's residual (docs/estimators.md, 2.1m)."""
 
 Scaled = float | None
 """A parameter with a unit: None until resolved (scaled default or calibrated value)."""
@@ -181,6 +186,29 @@ class ProbParams(_EstimatorParams):
     )
     base_velocity_sigma: Scaled = _scaled(
         "No base velocity: spread of the unknown base velocity, m/s.", gt=0.0
+    )
+    dynamics_source: DynamicsSource = Field(
+        default="acceleration",
+        description="The dynamics term's measurement: the measured accelerations (method.md "
+        "2.1), or the momentum observer's residual, which needs no accelerations "
+        "(docs/estimators.md, 2.1m).",
+    )
+    momentum_gain: Scaled = _scaled(
+        "momentum: K, the observer's gain (the residual's bandwidth), 1/s.", gt=0.0
+    )
+    sigma_momentum: Scaled = _scaled(
+        "momentum: model error in the residual (slow, not attenuated by the observer), N m.",
+        gt=0.0,
+    )
+    momentum_force_scale: Scaled = _scaled(
+        "momentum: s_N, scale of the half-normal prior on a new contact's normal force, N.",
+        gt=0.0,
+    )
+    momentum_force_time: Scaled = _scaled(
+        "momentum: tau_f, a contact force random-walks by about s_N in this time, s.", gt=0.0
+    )
+    momentum_error_time: Scaled = _scaled(
+        "momentum: tau_b, correlation time of the model error in the residual, s.", gt=0.0
     )
     terrain: TerrainParams = Field(default_factory=TerrainParams)
     impact: ImpactParams = Field(default_factory=ImpactParams)

@@ -27,6 +27,12 @@ from contactlog.estimators.probabilistic.measurements import (
     prepare_measurements,
     rowwise,
 )
+from contactlog.estimators.probabilistic.momentum import (
+    MomentumInputs,
+    initial_state,
+    input_rows,
+    momentum_filter,
+)
 from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
 from contactlog.estimators.probabilistic.transitions import (
     transition_from_air,
@@ -38,7 +44,7 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["estimate_prob", "footholds_filter"]
+__all__ = ["estimate_prob", "footholds_filter", "momentum_alone"]
 
 FloatArray = NDArray[np.float64]
 
@@ -91,9 +97,10 @@ def estimate_prob(
         if not (state.has_base_velocity or robot.base_kind != "floating"):
             t_leave = np.clip(prior, 0.0, 1.0)
     t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), tr.floor, 1.0 - tr.floor)
+    llr_mom = np.zeros((T, F)) if prep.momentum is not None else None
     if params.use_kinematics and params.terrain.model == "footholds":
         p, llr_kin, t_land, n_bad = footholds_filter(
-            prep, params, noise, dt, llr_static, t_leave
+            prep, params, noise, dt, llr_static, t_leave, momentum_llr=llr_mom
         )
         terms_out["kinematics"] = expit(llr_kin)
         if n_bad:
@@ -121,7 +128,15 @@ def estimate_prob(
         if np.any(bad):
             notes.append(f"{int(bad.sum())} foot-steps with non-finite inputs treated as no data")
             llr_total = np.where(bad, 0.0, llr_total)
-        p = forward_filter(llr_total, t_leave, t_land, params.initial_probability)
+        if prep.momentum is not None and llr_mom is not None:  # the term is inside (2.1m)
+            res = momentum_filter(prep.momentum, llr_total, t_leave, t_land,
+                                  params.clamp_dynamics,
+                                  initial_state(prep.momentum, params.initial_probability))
+            p, llr_mom[:] = res.p, res.log_ratio
+        else:
+            p = forward_filter(llr_total, t_leave, t_land, params.initial_probability)
+    if prep.momentum is not None:
+        terms_out = {"dynamics": momentum_alone(prep.momentum, prior, params), **terms_out}
     contact = schmitt_trigger(p, params.threshold_on, params.threshold_off)
     plane_e, plane_s, _ = _static_kinematics(prep, noise.terrain, e)
     blind = blind_terms(
@@ -147,6 +162,15 @@ def estimate_prob(
     )
 
 
+def momentum_alone(inputs: MomentumInputs, prior: FloatArray, params: ProbParams) -> FloatArray:
+    """The momentum term's alone-posterior: its lag model needs the recursion (2.1m, m5), so
+    this is the filter with this term only and the switching prior `dt / T_s` both ways."""
+    T, F = inputs.y.shape
+    res = momentum_filter(inputs, np.zeros((T, F)), prior, prior, params.clamp_dynamics,
+                          initial_state(inputs, params.initial_probability))
+    return res.p
+
+
 def footholds_filter(  # noqa: PLR0917
     prep: Measurements,
     params: ProbParams,
@@ -154,6 +178,7 @@ def footholds_filter(  # noqa: PLR0917
     dt: FloatArray,
     llr_static: FloatArray,
     t_leave_all: FloatArray,
+    momentum_llr: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
     """The recursion with the `footholds` terrain: the ground is where feet last touched down.
 
@@ -165,6 +190,8 @@ def footholds_filter(  # noqa: PLR0917
     including its first touch-down, the footholds are updated there, and the next block
     starts after it from the carried p and contact flag. This is exactly the step-by-step
     recursion (tests/estimators/test_probabilistic.py compares the two).
+    With `dynamics_source: momentum` (`prep.momentum`) the recursion is `momentum_filter`,
+    which carries the term's beliefs across the blocks; its log ratio fills `momentum_llr`.
     """
     T, F = llr_static.shape
     tp, tr, plane = params.terrain, noise.transitions, noise.terrain
@@ -186,6 +213,8 @@ def footholds_filter(  # noqa: PLR0917
     h_prev, spf_prev = previous_step(height), previous_step(prep.sigma_pf)
     v_prev, sv_prev = previous_step(prep.v_e), previous_step(prep.sigma_v)
     p_state = np.full(F, params.initial_probability)
+    mom = prep.momentum
+    carry = initial_state(mom, params.initial_probability) if mom is not None else None
     in_contact = np.zeros(F, dtype=bool)
     k = 0
     while k < T:
@@ -213,7 +242,12 @@ def footholds_filter(  # noqa: PLR0917
         bad = ~np.isfinite(llr)
         if np.any(bad):  # as in the static branch: a non-finite input is no data, not certainty
             llr = np.where(bad, 0.0, llr)
-        p = forward_filter(llr, t_leave_all[sl], land, p_state)
+        if mom is not None:
+            res = momentum_filter(input_rows(mom, sl), llr, t_leave_all[sl], land,
+                                  params.clamp_dynamics, carry, keep_states=True)
+            p = res.p
+        else:
+            p = forward_filter(llr, t_leave_all[sl], land, p_state)
         flag = schmitt_trigger(p, params.threshold_on, params.threshold_off, in_contact)
         before = np.concatenate((in_contact[None], flag[:-1]), axis=0)
         rising = flag & ~before
@@ -223,6 +257,10 @@ def footholds_filter(  # noqa: PLR0917
         p_out[k : k + n], llr_kin[k : k + n], t_land[k : k + n] = p[:n], lk[:n], land[:n]
         n_bad += int(np.count_nonzero(bad[:n]))
         p_state, in_contact = p[last], flag[last]
+        if mom is not None and res.states is not None:
+            carry = res.states[last]
+            if momentum_llr is not None:
+                momentum_llr[k : k + n] = res.log_ratio[:n]
         if rows.size:
             up = rising[last]
             hold_h = np.where(up, height[k + last], hold_h)

@@ -10,6 +10,7 @@ The result, `Measurements`, is what the filter (`estimator.py`) consumes.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from types import ModuleType
@@ -30,6 +31,7 @@ from contactlog.estimators.params import ProbParams
 from contactlog.estimators.probabilistic.dynamics import dynamics_term
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio
 from contactlog.estimators.probabilistic.kinematics import differential_log_ratio
+from contactlog.estimators.probabilistic.momentum import MomentumInputs, momentum_inputs
 from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
@@ -70,6 +72,10 @@ class Measurements:
     sigma_v: FloatArray
     """(T, F) spread of `v_e` (method.md 3.1's sigma_v)."""
     notes: tuple[str, ...]
+    momentum: MomentumInputs | None = None
+    """`dynamics_source: momentum`: the residual's normal force and noise, whose term the
+    filter evaluates inside its recursion (`momentum.momentum_filter`); "dynamics" is then
+    not in `llr`."""
 
 
 def prepare_measurements(
@@ -93,14 +99,18 @@ def prepare_measurements(
     if module is not None and all(leg.n == 3 for leg in robot.legs):
         var_tf = _foot_terms_compiled(module, robot, terms, state, loop,
                                       (llr_dyn, force, llr_diff))
-        return _assemble(robot, terms, params, noise, llr_dyn, force, llr_diff,
-                         var_tf[..., 0], var_tf[..., 1])
+        return _with_momentum(_assemble(robot, terms, params, noise, llr_dyn, force, llr_diff,
+                                        var_tf[..., 0], var_tf[..., 1]),
+                              robot, terms, state, loop)
     var = np.empty((2, F, T))  # e^T J S J^T e for S = S_q and S = S_v, per foot
     for start in range(0, T, _CHUNK):
         sl = slice(start, min(start + _CHUNK, T))
         _foot_terms(robot, terms, state, loop, sl,
                     (llr_dyn[sl], force[sl], llr_diff[sl], var[:, :, sl]))
-    return _assemble(robot, terms, params, noise, llr_dyn, force, llr_diff, var[0].T, var[1].T)
+    return _with_momentum(
+        _assemble(robot, terms, params, noise, llr_dyn, force, llr_diff, var[0].T, var[1].T),
+        robot, terms, state, loop,
+    )
 
 
 @dataclass(frozen=True)
@@ -127,7 +137,9 @@ def foot_loop(
     tau_gen = (
         generalized_torque(robot, state.tau) if avail.use_dyn and state.tau is not None else None
     )
-    a_f, Ma = terms.accelerations(state.a) if tau_gen is not None else (None, None)
+    # The momentum source reads no accelerations (probabilistic/momentum.py).
+    a_f, Ma = (terms.accelerations(state.a) if tau_gen is not None and noise.momentum is None
+               else (None, None))
     base_set = set(robot.base_v_idx.tolist())
     return FootLoop(
         noise=noise,
@@ -289,6 +301,19 @@ def _foot_terms(  # noqa: PLR0917
             llr_diff[:, k] = differential_log_ratio(
                 b.v_f, b.J_sup, b.J_fl, nz.sig_v[sup], nz.sigma_jacobian, nz.joint_speed_limit
             )
+
+
+def _with_momentum(
+    prep: Measurements, robot: RobotModel, terms: RigidBodyTerms, state: RobotState,
+    loop: FootLoop,
+) -> Measurements:
+    """`dynamics_source: momentum`: the residual's inputs instead of the dynamics log ratio
+    (the per-foot loops skipped the term: the loop has no accelerations)."""
+    if loop.noise.momentum is None or not loop.noise.avail.use_dyn:
+        return prep
+    inputs = momentum_inputs(robot, terms, state, loop.noise, loop.supports)
+    llr = {k: v for k, v in prep.llr.items() if k != "dynamics"}
+    return dataclasses.replace(prep, llr=llr, force=inputs.force, momentum=inputs)
 
 
 def _assemble(  # noqa: PLR0917

@@ -24,6 +24,7 @@ from contactlog.robot.model import RobotModel
 __all__ = [
     "Availability",
     "DynamicsNoise",
+    "MomentumNoise",
     "ProbNoise",
     "TransitionNoise",
     "availability",
@@ -49,6 +50,27 @@ class DynamicsNoise:
     """Keep only the z row of the contact (slipping feet)."""
     base_acceleration: float
     """Spread of the unknown base acceleration without an IMU (0 with one)."""
+
+
+@dataclass(frozen=True)
+class MomentumNoise:
+    """The momentum source of the dynamics term (docs/estimators.md, 2.1m)."""
+
+    gain: float
+    """K, the observer's gain, 1/s."""
+    sigma_model: float
+    """Model error in the residual (slow: the observer passes it), N m."""
+    sigma_torque: float
+    """White torque noise per sample (`sigma_d`; the observer attenuates it), N m."""
+    force_scale: float
+    """s_N, the half-normal prior's scale of a new contact's normal force, N."""
+    force_time: float
+    """tau_f, s: a contact force random-walks by about s_N in this time."""
+    error_time: float
+    """tau_b, s: the model error's correlation time."""
+    base_acceleration: float
+    """Without a base velocity: the spread of the base's unknown acceleration, whose momentum
+    change the residual then misses (0 with a base velocity)."""
 
 
 @dataclass(frozen=True)
@@ -98,6 +120,8 @@ class ProbNoise:
     """The static terrain (`footholds` starts from it)."""
     roughness: float
     """footholds: spread around the last foothold, m."""
+    momentum: MomentumNoise | None = None
+    """The momentum source's noise; None with `dynamics_source: acceleration`."""
 
 
 def availability(robot: RobotModel, state: RobotState, params: ProbParams) -> Availability:
@@ -116,7 +140,15 @@ def availability(robot: RobotModel, state: RobotState, params: ProbParams) -> Av
         )
     extra_v = 0.0 if (state.has_base_velocity or not floating) else base_velocity
     no_imu = floating and not state.has_imu
-    if no_imu and use_dyn:
+    momentum = params.dynamics_source == "momentum"
+    if momentum and use_dyn and floating and not state.has_base_velocity:
+        notes.append(
+            "no base velocity: the momentum residual misses the base's momentum change, "
+            "dynamics noise widened by "
+            f"{required(params.base_acceleration_sigma, 'base_acceleration_sigma'):.3g} m/s^2 "
+            "on the base's linear coordinates"
+        )
+    if no_imu and use_dyn and not momentum:  # the momentum source reads no accelerations
         notes.append(
             "no IMU: base acceleration unknown, dynamics noise widened by "
             f"{required(params.base_acceleration_sigma, 'base_acceleration_sigma'):.3g} "
@@ -140,6 +172,21 @@ def prob_noise(
         required(params.sigma_qd_base_angular, "sigma_qd_base_angular"),
     )
     tp = params.terrain
+    momentum = None
+    if params.dynamics_source == "momentum":
+        floating_no_velocity = robot.base_kind == "floating" and not state.has_base_velocity
+        momentum = MomentumNoise(
+            gain=required(params.momentum_gain, "momentum_gain"),
+            sigma_model=required(params.sigma_momentum, "sigma_momentum"),
+            sigma_torque=required(params.sigma_d, "sigma_d"),
+            force_scale=required(params.momentum_force_scale, "momentum_force_scale"),
+            force_time=required(params.momentum_force_time, "momentum_force_time"),
+            error_time=required(params.momentum_error_time, "momentum_error_time"),
+            base_acceleration=(
+                required(params.base_acceleration_sigma, "base_acceleration_sigma")
+                if floating_no_velocity else 0.0
+            ),
+        )
     return ProbNoise(
         avail=avail,
         e=unit_axis(params.impact_axis),
@@ -169,4 +216,5 @@ def prob_noise(
             required(tp.outside_sigma, "terrain.outside_sigma"),
         ),
         roughness=required(tp.roughness, "terrain.roughness"),
+        momentum=momentum,
     )
