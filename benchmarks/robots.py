@@ -30,8 +30,13 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+import yaml
 
+from contactlog.config import Config, parse_config
+from contactlog.errors import ConfigError
 from contactlog.evaluate import Evaluation
+from contactlog.io.discover import embedded_config_text
+from contactlog.io.read import resolve_config
 from contactlog.pipeline import analyze_prepared, prepare_log
 
 
@@ -97,24 +102,47 @@ def _log_path(work: Path, spec: LogSpec, seed: int, noise: str) -> Path:
     return work / f"{spec.robot}_{tag}_{noise}_s{seed}.mcap"
 
 
-def simulate(work: Path, spec: LogSpec, seed: int, noise: str, duration: float) -> Path:
-    """The log of `spec` with `seed`, simulated once (the `contactlog simulate` command)."""
+def simulate(  # noqa: PLR0917
+    work: Path, spec: LogSpec, seed: int, noise: str, duration: float, sim_path: str | None
+) -> Path:
+    """The log of `spec` with `seed`, simulated once (the `contactlog simulate` command;
+    `sim_path` is put first on its PYTHONPATH, to simulate with another checkout)."""
     path = _log_path(work, spec, seed, noise)
     if path.exists():
         return path
     cmd = [sys.executable, "-c", "from contactlog.cli import main; main()", "simulate",
            spec.scenario, "--robot", spec.robot, "--seed", str(seed), "--duration",
            str(duration), "--noise", noise, "--out", str(path), *spec.extra]
-    done = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ), check=False)
+    env = dict(os.environ)
+    if sim_path:
+        env["PYTHONPATH"] = sim_path
+    # Run from the log folder: `python -c` puts the working directory first on sys.path.
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=work, check=False)
     if done.returncode != 0:
         msg = f"simulating {path.name} failed: {done.stderr.strip() or done.stdout.strip()}"
         raise SystemExit(msg)
     return path
 
 
+def _config(path: Path) -> Config:
+    """The log's configuration; keys this checkout does not know (a newer simulator's
+    `simulation` section) are left out."""
+    try:
+        return resolve_config(path, None)
+    except ConfigError:
+        found = embedded_config_text(path)
+        if found is None:
+            raise
+        text, source, root = found
+        data = yaml.safe_load(text)
+        known = {k: v for k, v in data.items() if k in Config.model_fields}
+        return parse_config(known, source, root)
+
+
 def analyse(path: Path, overrides: Sequence[str]) -> dict[str, Score]:
     """prob and gm on one log, defaults unless `overrides` (development only)."""
-    prepared = prepare_log(path, overrides=[f"ground_truth.source={TRUTH}", *overrides])
+    prepared = prepare_log(path, _config(path),
+                           overrides=[f"ground_truth.source={TRUTH}", *overrides])
     analysis = analyze_prepared(prepared, ("prob", "gm"))
     return {name: _score(evals[0]) for name, evals in analysis.evaluations.items()}
 
@@ -209,6 +237,8 @@ def main() -> None:
                         help="A configuration override (development only: the reported "
                              "table uses none).")
     parser.add_argument("--update-docs", type=Path, help="Write the table into this file.")
+    parser.add_argument("--sim-path", help="PYTHONPATH of the `contactlog simulate` runs "
+                        "(another checkout's simulator); default: this one.")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
     seeds = tuple(args.seeds) if args.seeds else (DEV_SEEDS if args.dev else REPORT_SEEDS)
@@ -223,7 +253,7 @@ def main() -> None:
             continue
         scores = []
         for seed in seeds:
-            path = simulate(args.work, spec, seed, args.noise, args.duration)
+            path = simulate(args.work, spec, seed, args.noise, args.duration, args.sim_path)
             scores.append(analyse(path, args.overrides))
             results[path.name] = {k: asdict(v) for k, v in scores[-1].items()}
         r = row(spec, scores, spec.robot in DEV_ROBOTS)

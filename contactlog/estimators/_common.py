@@ -18,6 +18,7 @@ __all__ = [
     "along_rows",
     "compiled_loops",
     "coordinate_sigmas",
+    "delayed",
     "gather_steps_last",
     "generalized_torque",
     "previous_step",
@@ -108,6 +109,18 @@ def along_rows(J: FloatArray, e: FloatArray) -> FloatArray:
     if axis.size == 1 and e[axis[0]] == 1.0:
         return np.asarray(J[int(axis[0])], dtype=np.float64)
     return np.asarray(np.tensordot(e, J, axes=1), dtype=np.float64)
+
+
+def delayed(x: FloatArray, t: FloatArray, delay: float) -> FloatArray:
+    """`x (T, ...)` read `delay` seconds earlier: linear interpolation on the stamps `t`; before
+    the first sample, the first sample. `delay <= 0` returns `x` itself."""
+    if delay <= 0.0 or t.size < 2:
+        return x
+    when = t - delay
+    j = np.clip(np.searchsorted(t, when, side="right") - 1, 0, t.size - 2)
+    w = np.clip((when - t[j]) / (t[j + 1] - t[j]), 0.0, 1.0)
+    w = w.reshape((-1,) + (1,) * (x.ndim - 1))
+    return np.asarray((1.0 - w) * x[j] + w * x[j + 1], dtype=np.float64)
 
 
 def previous_step(x: FloatArray) -> FloatArray:

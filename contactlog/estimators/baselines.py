@@ -6,13 +6,7 @@ import numpy as np
 from scipy.special import expit
 
 from contactlog.errors import DataError
-from contactlog.estimators._common import (
-    generalized_torque,
-    schmitt_trigger,
-    sl_matvec,
-    steps_last,
-    unit_axis,
-)
+from contactlog.estimators._common import schmitt_trigger, unit_axis
 from contactlog.estimators.params import (
     ConstantTransitionParams,
     DynamicsOnlyParams,
@@ -21,6 +15,7 @@ from contactlog.estimators.params import (
     required,
 )
 from contactlog.estimators.probabilistic import clamp_log_ratio, dynamics_term, estimate_prob
+from contactlog.estimators.probabilistic.measurements import foot_loop, leg_blocks
 from contactlog.estimators.probabilistic.noise import prob_noise
 from contactlog.estimators.result import ContactEstimate
 from contactlog.reconstruct.state import RobotState
@@ -34,26 +29,24 @@ def _dynamics(
     robot: RobotModel, terms: RigidBodyTerms, state: RobotState,
     params: ForceThresholdParams | DynamicsOnlyParams, name: str,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Dynamics log ratio (T, F) and lambda_hat (T, F, 3) of every foot (method.md 2.1)."""
+    """Dynamics log ratio (T, F) and lambda_hat (T, F, 3) of every foot (method.md 2.1),
+    with the same inputs as prob's dynamics term (`measurements.leg_blocks`)."""
     if state.tau is None:
         msg = f"{name}: the log has no joint torques (JointState effort); use prob instead"
         raise DataError(msg)
-    tau_gen = generalized_torque(robot, state.tau)
-    noise = prob_noise(robot, state, params).dynamics
+    # These baselines are the dynamics term: it is on whatever use_dynamics says.
+    noise = prob_noise(robot, state, params.model_copy(update={"use_dynamics": True}))
+    loop = foot_loop(robot, terms, state, noise)
     T, F = terms.steps, len(robot.legs)
     llr = np.zeros((T, F))
     force = np.zeros((T, F, 3))
-    a_f, Ma = terms.accelerations(state.a)
-    for k, leg in enumerate(robot.legs):
-        M_l = steps_last(terms.M_l(k))
-        J_fl = steps_last(terms.J_fl(k))
-        a_l = np.ascontiguousarray(state.a[:, leg.v_idx].T)
-        dyn = dynamics_term(
-            M_l, np.ascontiguousarray(terms.h_l(k).T), J_fl,
-            np.ascontiguousarray(Ma[:, leg.v_idx].T) - sl_matvec(M_l, a_l),
-            np.ascontiguousarray(a_f[:, k].T) - sl_matvec(J_fl, a_l), a_l,
-            np.ascontiguousarray(tau_gen[:, leg.v_idx].T), noise,
-        )
+    for k in range(F):
+        b = leg_blocks(robot, terms, state, loop, k=k, rows=slice(0, T))
+        d = b.dynamics
+        if d is None:  # pragma: no cover - tau is present, so the loop has the dynamics
+            continue
+        dyn = dynamics_term(d.M_l, d.h_l, b.J_fl, d.Mlb_ab, d.drift, d.a_l, d.tau_l,
+                            noise.dynamics, d.extra)
         llr[:, k] = dyn.log_ratio
         force[:, k] = dyn.force
     return llr, force

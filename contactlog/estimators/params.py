@@ -160,6 +160,11 @@ class ProbParams(_EstimatorParams):
         "weak evidence of contact, e.g. at a hop's apex (see docs/estimators.md).",
     )
     use_dynamics: bool = Field(default=True, description="Use the dynamics term.")
+    align_dynamics: bool = Field(
+        default=True,
+        description="Read the torques and nonlinear terms as late as the causal "
+        "differentiator delays the measured accelerations (docs/estimators.md).",
+    )
     use_differential: bool = Field(
         default=True, description="Use the differential-kinematics term."
     )

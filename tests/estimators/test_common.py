@@ -89,3 +89,14 @@ def test_compiled_gather_refuses_indices_out_of_range() -> None:
         loops.gather(4, 2, 3, A, np.array([0.0]), np.array([0]), out)
     with pytest.raises(TypeError, match="src must hold float64"):
         loops.gather(4, 2, 3, A.astype(np.int64), np.array([0]), np.array([0]), out)
+
+
+def test_delayed_reads_the_signal_earlier_by_linear_interpolation() -> None:
+    from contactlog.estimators._common import delayed
+
+    t = np.arange(10) * 0.0025
+    x = np.stack((3.0 * t, np.sin(t)), axis=1)
+    out = delayed(x, t, 0.0025 * 1.5)
+    np.testing.assert_allclose(out[2:, 0], 3.0 * (t[2:] - 0.00375), rtol=1e-12)
+    np.testing.assert_array_equal(out[:1], x[:1])  # before the first sample: the first
+    assert delayed(x, t, 0.0) is x

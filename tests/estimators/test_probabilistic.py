@@ -651,3 +651,32 @@ def test_compiled_foot_terms_refuse_bad_inputs() -> None:
     args[19] = True  # the dynamics term needs a_f, Ma, a and tau
     with pytest.raises(ValueError, match="a_f is required"):
         module.run(*args)
+
+
+def test_dynamics_term_reads_torques_as_late_as_the_filtered_accelerations(
+    sim: ModuleType, anymal: RobotModel
+) -> None:
+    """A swinging leg in the air, its accelerations from the causal differentiator (late by
+    its delay): without alignment the torques seem to meet an external force at every
+    sharp change of the swing; read as late as the accelerations, the leg looks free."""
+    from contactlog.reconstruct.differentiate import Differentiator, differentiate
+
+    q = sim.lifted_q(anymal, 0.3)
+    v0 = np.zeros(anymal.nv)
+    v0[anymal.legs[0].v_idx] = [4.0, -8.0, 12.0]  # a fast, lightly damped oscillation
+    log = sim.simulate(anymal, q, 120, sim.pd(anymal, q, 400.0, 1.0), lambda i: [], v0=v0)
+    diff = Differentiator()
+    a = differentiate(log.state.t, log.state.v, diff)
+    info = dataclasses.replace(log.state.info, acceleration_delay_s=diff.delay_s(0.0025))
+    state = dataclasses.replace(log.state, a=a, info=info, valid=np.arange(120) >= 20)
+    terms = compute_terms(anymal, state.q, state.v, state.a, t=state.t)
+    params = {"sigma_d": 1.0, "sigma_qdd": 5.0}
+    late = run_estimator("prob", anymal, terms, state, estimator_params("prob", params))
+    plain = run_estimator("prob", anymal, terms, state,
+                          estimator_params("prob", {**params, "align_dynamics": False}))
+    says_contact = {  # the swinging foot (0); measured: 0.58 plain, 0 aligned
+        name: float(np.mean(est.terms["dynamics"][20:, 0] > 0.5)) for name, est in
+        (("aligned", late), ("plain", plain))
+    }
+    assert says_contact["plain"] > 0.3
+    assert says_contact["aligned"] < 0.05

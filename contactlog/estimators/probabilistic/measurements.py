@@ -21,6 +21,7 @@ from contactlog import native
 from contactlog.estimators._common import (
     along_axis,
     along_rows,
+    delayed,
     gather_steps_last,
     generalized_torque,
     sl_matmul_nt,
@@ -108,6 +109,8 @@ class FootLoop:
     """What the per-foot loop needs besides the steps: set up once per log."""
 
     noise: ProbNoise
+    h: FloatArray
+    """(T, nv) the nonlinear terms `C v + g`, aligned with the measured accelerations."""
     supports: tuple[NDArray[np.intp], ...]
     """Per foot, the Jacobian columns that can be non-zero."""
     base_cols: tuple[NDArray[np.intp], ...]
@@ -124,13 +127,16 @@ def foot_loop(
 ) -> FootLoop:
     """The per-log set-up of the per-foot loop (supports, torques, foot accelerations)."""
     avail = noise.avail
+    delay = noise.dynamics.delay
     tau_gen = (
-        generalized_torque(robot, state.tau) if avail.use_dyn and state.tau is not None else None
+        delayed(generalized_torque(robot, state.tau), state.t, delay)
+        if avail.use_dyn and state.tau is not None else None
     )
     a_f, Ma = terms.accelerations(state.a) if tau_gen is not None else (None, None)
     base_set = set(robot.base_v_idx.tolist())
     return FootLoop(
         noise=noise,
+        h=delayed(terms.h, state.t, delay) if tau_gen is not None else terms.h,
         # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
         # joints should a user's leg override name joints off the chain).
         supports=tuple(
@@ -171,7 +177,7 @@ def _foot_terms_compiled(  # noqa: PLR0917
     nz, dn = loop.noise, loop.noise.dynamics
     module.run(
         T, F, nv, bases.shape[1], supports.shape[1],
-        c(terms.M), c(terms.h), c(terms.J_f), c(terms.v_f),
+        c(terms.M), c(loop.h), c(terms.J_f), c(terms.v_f),
         *((c(loop.a_f), c(loop.Ma), c(state.a), c(loop.tau_gen)) if dyn
           else (None, None, None, None)),
         np.array([leg.v_idx for leg in robot.legs], dtype=np.int64), bases, supports,
@@ -246,7 +252,7 @@ def leg_blocks(
         legs = leg.v_idx
         M_l = gather_steps_last(M, legs, legs)
         a_l, h_l, tau_l, Ma_l = (
-            _rows_steps_last(x[rows], legs) for x in (state.a, terms.h, loop.tau_gen, loop.Ma)
+            _rows_steps_last(x[rows], legs) for x in (state.a, loop.h, loop.tau_gen, loop.Ma)
         )
         a_f = gather_steps_last(loop.a_f[rows], np.array([k]), xyz)[0]
         extra = None

@@ -49,6 +49,10 @@ class DynamicsNoise:
     """Keep only the z row of the contact (slipping feet)."""
     base_acceleration: float
     """Spread of the unknown base acceleration without an IMU (0 with one)."""
+    delay: float
+    """s: how late the measured accelerations are (the causal differentiator's delay,
+    `RobotState.info.acceleration_delay_s`); the torques and `h` are read this much later to
+    match (0: no alignment)."""
 
 
 @dataclass(frozen=True)
@@ -155,6 +159,7 @@ def prob_noise(
                 required(params.base_acceleration_sigma, "base_acceleration_sigma")
                 if avail.no_imu else 0.0
             ),
+            delay=state.info.acceleration_delay_s if params.align_dynamics else 0.0,
         ),
         sigma_jacobian=required(params.sigma_jacobian, "sigma_jacobian"),
         joint_speed_limit=required(params.joint_speed_limit, "joint_speed_limit"),
