@@ -21,10 +21,10 @@ from numpy.typing import NDArray
 
 from contactlog.io import read_recording
 from contactlog.io.recording import Recording
-from contactlog.io.writers import write_log
 from contactlog.reconstruct import ReconstructOptions, RobotState, reconstruct
 from contactlog.reconstruct.quat import quat_conj, quat_mul
-from contactlog.sim.simulate import SimConfig, SimResult, simulate
+from contactlog.sim import SimConfig, SimResult, simulate
+from contactlog.sim.writers import write_log
 
 FloatArray = NDArray[np.float64]
 

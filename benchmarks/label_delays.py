@@ -17,7 +17,7 @@ from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import evaluate
 from contactlog.groundtruth import GroundTruthParams, labels_from_forces, labels_from_truth
 from contactlog.io.recording import ContactTruth, FootForces
-from contactlog.sim.simulate import SimConfig, simulate
+from contactlog.sim import SimConfig, simulate
 
 
 def _fmt(mean: float | None, std: float | None) -> str:

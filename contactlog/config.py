@@ -202,6 +202,11 @@ class Config(_Section):
     ground_truth: dict[str, Any] = Field(
         default_factory=dict, description="Ground-truth labelling parameters."
     )
+    simulation: dict[str, Any] | None = Field(
+        None,
+        description="The scenario that made a simulated log (written by `contactlog simulate`, "
+        "read by `contactlog simulate --config`); the analysis ignores it.",
+    )
 
 
 def _one_line(err: ValidationError) -> str:

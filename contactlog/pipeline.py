@@ -74,6 +74,7 @@ def reconstruction_notes(state: RobotState) -> tuple[str, ...]:
     return (
         f"base pose: {info.base_pose}; base velocity: {info.base_velocity}",
         f"joint velocity: {info.joint_velocity}; joint acceleration: {info.joint_acceleration}",
+        f"joint torque: {info.torque}",
     )
 
 

@@ -3,8 +3,9 @@
     .venv/bin/python scripts/make_sample_logs.py [--out sample_logs]
 
 Writes a 10 s anymal_b trot (MCAP), a 10 s walk (ROS 1 bag), a 10 s rough-terrain walk with
-added mass (ROS 2 sqlite3 bag folder) and a 10 s rail-leg hop (CSV), all at 400 Hz with the
-paper's noise levels, each with its contactlog configuration (see docs/simulation.md).
+added mass (ROS 2 sqlite3 bag folder), a 10 s rail-leg hop (CSV) and a 6 s solo12 trot
+(MCAP), all at 400 Hz with the default (real) sensor profile, seed 0, each with its contactlog
+configuration and its whole scenario (see docs/simulation.md). Demos, not a benchmark.
 """
 
 from __future__ import annotations
@@ -14,18 +15,25 @@ import shutil
 import time
 from pathlib import Path
 
-from contactlog.io.writers import write_log
-from contactlog.sim import SimConfig, parse_added_mass, simulate
+from contactlog.sim import SimConfig, parse_added_mass, simulate, write_log
+from contactlog.sim.truth import MocapParams, SwitchParams
 
+NO_SWITCH = SwitchParams(enabled=False)
+NO_MOCAP = MocapParams(enabled=False)
 SAMPLES: tuple[tuple[str, SimConfig], ...] = (
-    ("trot_anymal_b.mcap", SimConfig(scenario="trot", duration=10.0)),
-    ("walk_anymal_b.bag", SimConfig(scenario="walk", duration=10.0)),
+    ("trot_anymal_b.mcap", SimConfig(scenario="trot", duration=10.0)),  # every topic
+    ("walk_anymal_b.bag", SimConfig(scenario="walk", duration=10.0, switch=NO_SWITCH,
+                                    mocap=NO_MOCAP)),
     ("walk_rough_added_mass", SimConfig(
-        scenario="walk", duration=10.0, terrain="rough",
+        scenario="walk", duration=10.0, terrain="rough", switch=NO_SWITCH, mocap=NO_MOCAP,
         added_mass=parse_added_mass("base=3.0,LF_shank=0.2"),
     )),
     ("rail_leg_hop.csv", SimConfig(scenario="rail-leg", duration=10.0)),
+    ("trot_solo12.mcap", SimConfig(scenario="trot", robot="solo12", duration=6.0,
+                                   switch=NO_SWITCH)),
 )
+"""Each sample shows one format; the ROS 1 bag and db3 folder leave out the contact switches and
+the mocap topics, and the solo12 trot the switches, to keep sample_logs/ at a few MB."""
 
 
 def _remove(path: Path) -> None:

@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from contactlog.cli._common import echo, guarded, log
+from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.config import load_config
 from contactlog.errors import UsageError
 from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
@@ -64,6 +65,7 @@ def analyze(
         float | None, typer.Option(help="End, s from the first joint-state sample.")
     ] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the PNG figures.")] = False,
+    torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
 ) -> None:
     """Run the contact estimators on LOG, evaluate them against its ground truth, write reports."""
     from contactlog.report.markdown import summary_table
@@ -78,10 +80,11 @@ def analyze(
     if not log_path.exists():
         msg = f"{log_path}: no such log file or folder"
         raise UsageError(msg)
+    overrides = [*(set_ or ()), *torque_overrides(torque)]
     cfg = load_config(config) if config is not None else None
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
-    analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show)
+    analysis = analyze_log(log_path, cfg, names, overrides, start=start, end=end, progress=show)
     out_dir = out if out is not None else default_out_dir(log_path)
     show(f"writing {out_dir}")
     outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures)

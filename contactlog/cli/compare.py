@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 import typer
 
 from contactlog.cli._common import echo, guarded
+from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.cli.analyze import progress_printer
 from contactlog.config import load_config
 from contactlog.errors import UsageError
@@ -78,6 +79,7 @@ def compare(
         Path | None,
         typer.Option(help="Write OUT.md, OUT.csv and OUT.tex (OUT without a suffix)."),
     ] = None,
+    torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
 ) -> None:
     """Compare estimators or configurations on one log or many, as the paper's Table III."""
     if metric not in ("touchdown", "takeoff"):
@@ -86,6 +88,7 @@ def compare(
     if fmt not in ("md", "csv", "latex"):
         msg = f"--format {fmt!r}: choose md, csv or latex"
         raise UsageError(msg)
+    overrides = [*(set_ or ()), *torque_overrides(torque)]
     variants: list[tuple[str | None, list[str]]] = [(None, [])]
     if variant:
         variants = [parse_variant(v) for v in variant]
@@ -101,7 +104,7 @@ def compare(
         if not item.exists():
             msg = f"{item}: no such report, output folder or log"
             raise UsageError(msg)
-        prepared = prepare_log(item, cfg, set_ or (), progress=show)
+        prepared = prepare_log(item, cfg, overrides, progress=show)
         for label, overrides in variants:
             analysis = analyze_prepared(prepared, names, overrides, progress=show)
             sources.append(build_analysis_report(analysis, label))

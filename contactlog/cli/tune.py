@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from contactlog.cli._common import echo, guarded, print_table
+from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.cli.analyze import progress_printer
 from contactlog.config import load_config
 from contactlog.pipeline import prepare_log
@@ -37,6 +38,7 @@ def tune_command(
         Path | None, typer.Option(help="Write the winning configuration fragment (YAML) here.")
     ] = None,
     top: Annotated[int, typer.Option(min=1, help="How many trials to print.")] = 10,
+    torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
 ) -> None:
     """Search parameters on labelled logs; print the best trials and write a config fragment."""
     from contactlog.errors import UsageError
@@ -45,10 +47,11 @@ def tune_command(
     if estimator not in ESTIMATORS:
         msg = f"--estimator {estimator!r}: unknown; valid names: {', '.join(ESTIMATORS)}"
         raise UsageError(msg)
+    overrides = [*(set_ or ()), *torque_overrides(torque)]
     values = parse_grid(estimator, grid or [])
     cfg = load_config(config) if config is not None else None
     show = progress_printer()
-    prepared = [prepare_log(p, cfg, set_ or (), progress=show) for p in logs]
+    prepared = [prepare_log(p, cfg, overrides, progress=show) for p in logs]
     result = tune(prepared, estimator, values, progress=show)
     keys = list(values)
     rows = [[*keys, "failures", "td mean ms", "td mean |ms|", "matched", "missed", "F1"]]

@@ -35,7 +35,7 @@ class Series:
     """One signal of one topic, before alignment: stamps and named value arrays."""
 
     role: str
-    """joints, imu, pose, twist, force, truth."""
+    """joints, commands, imu, pose, twist, force, truth."""
     topic: str
     msgtype: str
     stamp_ns: NDArray[np.int64]
@@ -154,6 +154,9 @@ def _joint_state(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) 
             continue
         values[key] = arr[:, : len(names_t)]
     if "position" not in values:
+        if "effort" in values:  # a command topic: efforts only (the commanded torques)
+            return [Series("commands", topic, mt, _stamp(cols)[keep], {"effort": values["effort"]},
+                           names_t, warnings=tuple(warnings))]
         raise DataError(f"{topic}: JointState messages carry no positions; check the topic")
     return [
         Series("joints", topic, mt, _stamp(cols)[keep], values, names_t, warnings=tuple(warnings))
@@ -305,7 +308,7 @@ ADAPTERS: tuple[Adapter, ...] = (
             FieldSpec("effort", "effort", "fv", True),
         ),
         _joint_state,
-        ("joints",),
+        ("joints", "commands"),
     ),
     Adapter(
         ("sensor_msgs/Imu",),

@@ -83,6 +83,16 @@ def read_csv_series(path: Path, cfg: CsvConfig) -> list[Series]:
                     f"{path}: column {missing} is missing; every joint needs a position column"
                 )
         out.append(Series("joints", src, "csv", stamp, values, tuple(names)))
+    commanded = [
+        str(c).split("/")[1] for c in df.columns
+        if str(c).startswith("command/") and str(c).endswith("/effort")
+        and len(str(c).split("/")) == 3
+    ]
+    if commanded:
+        cols = [f"command/{n}/effort" for n in commanded]
+        out.append(Series("commands", src, "csv", stamp,
+                          {"effort": np.asarray(df[cols].to_numpy(dtype=np.float64))},
+                          tuple(commanded)))
     for role, prefix in (("imu", "imu"), ("pose", "odom"), ("twist", "odom")):
         values = {}
         for key, axes in _VEC[role].items():

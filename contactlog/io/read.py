@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 
@@ -39,6 +40,7 @@ _ROLE_OF_KEY = {
     "tf": "pose",
     "contact_truth": "truth",
     "lowstate": "joints",
+    "joint_commands": "commands",
 }
 
 
@@ -136,6 +138,13 @@ def read_series(path: Path, config: Config) -> tuple[list[Series], list[str]]:
         roles: tuple[str, ...] = ("joints", "imu", "force") if key == "lowstate" else (role,)
         if key == "odometry":
             roles = ("pose", "twist")
+        if key == "joint_commands":  # efforts only, or a full JointState: its efforts
+            chosen.extend(
+                replace(s, role="commands")
+                for s in out
+                if s.topic == topic and s.role in ("commands", "joints") and "effort" in s.values
+            )
+            continue
         chosen.extend(
             s
             for s in out
@@ -176,6 +185,33 @@ def _joint_series(series: list[Series], config: Config, path: Path) -> Series:
         scale = np.array([1.0 if n in base else np.pi / 180.0 for n in names])
         values = {k: (v * scale if k in ("position", "velocity") else v) for k, v in values.items()}
     return replace(joints, names=names, values=values)
+
+
+def _commands(
+    series: list[Series],
+    aligned: Callable[[Series], dict[str, FloatArray]],
+    names: tuple[str, ...],
+    rename: Mapping[str, str],
+    warnings: list[str],
+) -> FloatArray | None:
+    """(T, J) commanded torques of the actuated joints `names` (`topics.joint_commands`), on
+    the joint-state clock; a joint the command topic lacks is NaN, with a warning."""
+    cmd = _first(series, "commands")
+    if cmd is None:
+        return None
+    values = aligned(cmd)["effort"]
+    index = {rename.get(n, n): i for i, n in enumerate(cmd.names)}
+    out = np.full((values.shape[0], len(names)), np.nan)
+    missing = [n for n in names if n not in index]
+    for j, name in enumerate(names):
+        if name in index:
+            out[:, j] = values[:, index[name]]
+    if missing:
+        warnings.append(
+            f"{cmd.topic}: no command for joint(s) {', '.join(missing)}; their commanded torque "
+            "is unknown"
+        )
+    return out
 
 
 def _crop(
@@ -289,6 +325,11 @@ def read_recording(
         sources["foot_forces"] = ", ".join(sorted({f"{s.topic}" for s in forces}))
         if any(s.names[0] in UNITREE_FEET and s.msgtype.endswith("LowState") for s in forces):
             sources["foot_forces"] += " (raw Unitree foot_force as z, x foot_force_scale)"
+    command = _commands(series, aligned, tuple(joints.names[i] for i in act), config.joints,
+                        warnings)
+    if command is not None:
+        cmd_s = _first(series, "commands")
+        sources["joint_command"] = f"{cmd_s.topic if cmd_s else '?'} (effort)"
     truth_s = _first(series, "truth")
     truth = None
     if truth_s is not None:
@@ -309,6 +350,7 @@ def read_recording(
         joint_position=pos[:, act_idx],
         joint_velocity=vel[:, act_idx] if vel is not None else None,
         joint_torque=eff[:, act_idx] if eff is not None else None,
+        joint_command=command,
         imu=imu_samples,
         base=base,
         base_joint_position=pos[:, bj] if bj else None,

@@ -74,6 +74,9 @@ class Recording:
     joint_velocity: FloatArray | None = None
     joint_torque: FloatArray | None = None
     """(T, J) measured joint torques (effort), N m or N."""
+    joint_command: FloatArray | None = None
+    """(T, J) commanded joint torques (`topics.joint_commands` effort), `joint_names` order;
+    NaN for a joint the command topic lacks."""
     imu: ImuSamples | None = None
     base: BaseOdometry | None = None
     base_joint_position: FloatArray | None = None

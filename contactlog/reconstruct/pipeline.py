@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
@@ -42,12 +43,15 @@ class ReconstructOptions:
     velocity_filter_hz: float = 2.0
     imu_frame: str | None = None
     """URDF frame the IMU is mounted at (rigidly on the base); None: the base frame itself."""
+    torque: Literal["measured", "commanded", "none"] = "measured"
+    """Joint torques for the estimators: the measured efforts, the commanded ones, or none."""
 
     @classmethod
     def from_config(cls, cfg: ReconstructionConfig) -> ReconstructOptions:
         """Options from the `reconstruction:` section of a configuration."""
         return cls(
-            cfg.differentiator == "causal", cfg.cutoff_hz, cfg.velocity_filter_hz, cfg.imu_frame
+            cfg.differentiator == "causal", cfg.cutoff_hz, cfg.velocity_filter_hz, cfg.imu_frame,
+            cfg.torque,
         )
 
 
@@ -163,7 +167,7 @@ def reconstruct(
         pose_info = "rail joint"
     else:
         pose_info, vel_info = "fixed", "fixed"
-    tau = recording.joint_torque[:, cols] if recording.joint_torque is not None else None
+    tau, torque_info = _torque(recording, opts.torque, cols)
     valid = recording.valid.copy() if recording.valid is not None else np.ones(steps, dtype=bool)
     valid[:warmup] = False
     info = ReconstructionInfo(
@@ -173,6 +177,7 @@ def reconstruct(
         joint_acceleration=diff.describe(dt),
         acceleration_delay_s=diff.delay_s(dt),
         causal=opts.causal,
+        torque=torque_info,
     )
     return RobotState(
         t=t,
@@ -185,6 +190,34 @@ def reconstruct(
         has_base_velocity=has_vel,
         has_imu=has_imu,
     )
+
+
+def _torque(
+    recording: Recording, choice: str, cols: NDArray[np.intp] | slice
+) -> tuple[FloatArray | None, str]:
+    """The (T, J) joint torques that `reconstruction.torque` chooses, and how to describe them."""
+    if choice == "none":
+        return None, "none (reconstruction.torque: none)"
+    if choice == "commanded":
+        if recording.joint_command is None:
+            raise DataError(
+                f"{recording.path}: reconstruction.torque is commanded but the log has no "
+                "commanded torques; set topics.joint_commands (or command/<joint>/effort CSV "
+                "columns), or use --torque measured"
+            )
+        command = recording.joint_command[:, cols]
+        missing = ~np.isfinite(command).all(axis=0)
+        if missing.all():
+            raise DataError(
+                f"{recording.path}: the commanded torques are all NaN; check "
+                "topics.joint_commands"
+            )
+        src = recording.sources.get("joint_command", "joint commands")
+        return command, f"commanded ({src})"
+    if recording.joint_torque is None:
+        return None, "none (the log has no measured efforts)"
+    src = recording.sources.get("joint_torque", "joint states")
+    return recording.joint_torque[:, cols], f"measured ({src})"
 
 
 def _rail_names(robot: RobotModel) -> tuple[str, ...]:

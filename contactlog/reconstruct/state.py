@@ -25,6 +25,8 @@ class ReconstructionInfo:
     """e.g. "causal 2nd-order differentiator, 35 Hz, delay 4.5 ms"."""
     acceleration_delay_s: float
     causal: bool
+    torque: str = "measured"
+    """Which joint torques the estimators get: measured (source), commanded (source), none."""
 
 
 @dataclass(frozen=True)

@@ -97,6 +97,15 @@ PRESETS: dict[str, Preset] = {
             base_joints=("rail",),
             description="The paper's section III leg on a vertical rail (Table I)",
         ),
+        Preset(
+            "rail_leg_small",
+            "bundled:rail_leg_small.urdf",
+            ("foot",),
+            0.01,
+            base="rail",
+            base_joints=("rail",),
+            description="A 1 kg leg with 0.16 m segments on a vertical rail (a small test stand)",
+        ),
     )
 }
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,38 +19,46 @@ __all__ = ["QUADRUPED_TUNING", "QuadrupedController", "QuadrupedTuning", "standi
 FloatArray = NDArray[np.float64]
 
 GRAVITY = 9.81
+LATE_TOUCHDOWN = 0.3
+"""A foot that has not touched down at the scheduled time keeps reaching down for at most this
+fraction of the swing time, then goes to stance anyway."""
 
 
 @dataclass(frozen=True)
 class QuadrupedTuning:
-    """Per-robot controller constants: stance height, knee seeds, swing gains, friction."""
+    """Per-robot controller constants: stance height, knee seeds, gait timing, limits."""
 
     height: float
     """Base height above the ground when standing, m."""
     seed_front: tuple[float, float, float]
     """Initial-guess joint angles of a front leg (ab/ad, hip, knee) for the stance IK."""
     seed_hind: tuple[float, float, float]
-    swing_kp: float
-    """Cartesian swing stiffness, N/m."""
-    swing_kd: float
-    """Cartesian swing damping, N s/m."""
+    swing_bandwidth: float = 8.0
+    """Swing tracking bandwidth `w` in units of the stance pendulum frequency
+    `sqrt(g / height)`: the Cartesian swing law is `Lambda (a_d + w^2 e + 1.6 w de)`."""
+    touchdown_speed: float = 0.15
+    """Vertical foot speed at the planned touch-down, in units of `sqrt(g height)`."""
     stance_kd: float = 0.0
     """Joint damping added in stance, N m s/rad."""
     mu: float = 0.6
-    """Friction coefficient the force distribution respects (the simulation uses 0.9)."""
+    """Friction coefficient the force distribution respects (the feet have about 0.9)."""
     period_scale: float = 1.0
     """Scales the gait period (smaller robots step faster)."""
+    speed_scale: float = 1.0
+    """Scales the gait speed."""
+    torque_limit: float | None = None
+    """N m per joint, when the URDF's effort limits are placeholders (Solo12 says 1000)."""
 
 
 QUADRUPED_TUNING: dict[str, QuadrupedTuning] = {
-    "anymal_b": QuadrupedTuning(0.47, (0.0, 0.6, -1.1), (0.0, -0.6, 1.1), 1200.0, 40.0),
-    "anymal_c": QuadrupedTuning(0.50, (0.0, 0.6, -1.1), (0.0, -0.6, 1.1), 1800.0, 60.0),
-    "go2": QuadrupedTuning(0.30, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), 500.0, 15.0,
-                           period_scale=0.8),
-    "go1": QuadrupedTuning(0.28, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), 500.0, 15.0,
-                           period_scale=0.8),
-    "a1": QuadrupedTuning(0.27, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), 500.0, 15.0,
-                          period_scale=0.8),
+    "anymal_b": QuadrupedTuning(0.47, (0.0, 0.6, -1.1), (0.0, -0.6, 1.1)),
+    "anymal_c": QuadrupedTuning(0.50, (0.0, 0.6, -1.1), (0.0, -0.6, 1.1)),
+    "go2": QuadrupedTuning(0.30, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), period_scale=0.8),
+    "go1": QuadrupedTuning(0.28, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), period_scale=0.8),
+    "a1": QuadrupedTuning(0.27, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), period_scale=0.8),
+    # Solo12: 0.16 m segments, knees bent backwards on all legs; 2.7 N m motors (9:1 gears).
+    "solo12": QuadrupedTuning(0.22, (0.0, 0.8, -1.6), (0.0, -0.8, 1.6), period_scale=0.7,
+                              speed_scale=0.6, torque_limit=2.7),
 }
 
 
@@ -60,7 +69,43 @@ def _quat_to_rot(quat: FloatArray) -> FloatArray:
 
 def _ramp(x: float) -> float:
     """Cosine ramp from 0 (x <= 0) to 1 (x >= 1)."""
-    return float(0.5 - 0.5 * np.cos(np.pi * np.clip(x, 0.0, 1.0)))
+    return 0.5 - 0.5 * math.cos(math.pi * min(max(x, 0.0), 1.0))
+
+
+def _ramp3(x: float, duration: float) -> tuple[float, float, float]:
+    """The cosine ramp at `x` and its first two time derivatives when `x` runs from 0 to 1
+    in `duration` s."""
+    if x <= 0.0 or x >= 1.0:
+        return (0.0 if x <= 0.0 else 1.0), 0.0, 0.0
+    w = math.pi / duration
+    return (0.5 - 0.5 * math.cos(math.pi * x), 0.5 * w * math.sin(math.pi * x),
+            0.5 * w * w * math.cos(math.pi * x))
+
+
+def _solve3(A: FloatArray, b: FloatArray) -> FloatArray:
+    """`A^-1 b` for a 3 x 3 `A` by Cramer's rule (numpy's solver costs more on such sizes)."""
+    (a, b_, c), (d, e, f), (g, h, i) = A.tolist()
+    co = (e * i - f * h, f * g - d * i, d * h - e * g)
+    det = a * co[0] + b_ * co[1] + c * co[2]
+    inv = np.array([
+        [co[0], c * h - b_ * i, b_ * f - c * e],
+        [co[1], a * i - c * g, c * d - a * f],
+        [co[2], b_ * g - a * h, a * e - b_ * d],
+    ]) / det
+    return np.asarray(inv @ b, dtype=np.float64)
+
+
+def _swing_torque(M_ll: FloatArray, Jl: FloatArray, a: FloatArray) -> FloatArray:
+    """`J_l^T Lambda a` with `Lambda = (J_l M_ll^-1 J_l^T)^-1`, the foot's operational-space
+    inertia (`M_ll` the leg block of the mass matrix), computed as the equal `M_ll J_l^-1 a`
+    for a leg of three joints; damped (`(J^T J + eps)^-1 J^T`) so that it stays finite when the
+    leg is stretched."""
+    JtJ = Jl.T @ Jl
+    eps = 1e-4 * float(JtJ[0, 0] + JtJ[1, 1] + JtJ[2, 2])
+    JtJ[0, 0] += eps
+    JtJ[1, 1] += eps
+    JtJ[2, 2] += eps
+    return np.asarray(M_ll @ _solve3(JtJ, Jl.T @ a), dtype=np.float64)
 
 
 def _skew(r: FloatArray) -> FloatArray:
@@ -72,7 +117,7 @@ def _yaw(R: FloatArray) -> float:
 
 
 def _rz(yaw: float) -> FloatArray:
-    c, s = np.cos(yaw), np.sin(yaw)
+    c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
@@ -130,7 +175,8 @@ class QuadrupedController:
 
     def __init__(
         self, robot: RobotModel, tuning: QuadrupedTuning, gait: Gait, terrain: Terrain, *,
-        start: float = 0.5, ramp: float = 1.0,
+        start: float = 0.5, ramp: float = 1.0, unload_time: float = 0.04,
+        friction: tuple[float, float, float] = (0.0, 0.0, 1.0),
     ) -> None:
         if len(robot.legs) != 4 or robot.base_kind != "floating":
             msg = f"{robot.name}: the trot/walk controller needs a floating base with 4 feet"
@@ -139,17 +185,34 @@ class QuadrupedController:
         self.terrain = terrain
         self.tuning = tuning
         self.gait = Gait(
-            gait.name, gait.period * tuning.period_scale, gait.duty, gait.offsets, gait.speed,
-            gait.clearance * min(1.0, tuning.height / 0.45),
+            gait.name, gait.period * tuning.period_scale, gait.duty, gait.offsets,
+            gait.speed * tuning.speed_scale, gait.clearance * min(1.0, tuning.height / 0.45),
         )
         self.start = start
         self.ramp = ramp
+        self.unload_time = unload_time
+        self.friction = friction
+        """Nominal joint friction the swing legs compensate: Coulomb N m, viscous N m s/rad,
+        smoothing speed rad/s (the actuators' resolved, not drawn, values)."""
+        omega0 = float(np.sqrt(GRAVITY / tuning.height))
+        self.swing_w = tuning.swing_bandwidth * omega0
+        self.raibert = 0.7 * float(np.sqrt(tuning.height / GRAVITY))
+        self.reach = 0.17 * tuning.height
+        self.touchdown_speed = tuning.touchdown_speed * float(np.sqrt(GRAVITY * tuning.height))
         self.model = robot.model
         self.data = robot.model.createData()
         self.mass = robot.total_mass
         self.hips = _hips(robot)
-        self.sway = 0.4 * float(np.mean(np.abs(self.hips[:, 1])))
-        self.limit = np.asarray(robot.model.effortLimit)[robot.joint_v_idx]
+        half_width = float(np.mean(np.abs(self.hips[:, 1])))
+        half_length = float(np.mean(np.abs(self.hips[:, 0])))
+        self.sway = 0.5 * half_width
+        # Horizontal force the feet can push without tipping the base about the support's
+        # edge (half the ratio of the support's half size to the CoM height), base frame.
+        self.push_limit = np.array([0.5 * half_length, 0.5 * half_width]) / tuning.height
+        self.limit = (
+            np.full(len(robot.joint_names), tuning.torque_limit) if tuning.torque_limit
+            else np.asarray(robot.model.effortLimit)[robot.joint_v_idx]
+        )
         self.tau_idx = [np.searchsorted(robot.joint_v_idx, leg.v_idx) for leg in robot.legs]
         self.lift = [np.zeros(3) for _ in robot.legs]
         self.foothold = [np.zeros(3) for _ in robot.legs]
@@ -160,29 +223,30 @@ class QuadrupedController:
         self.yaw_des = 0.0
 
     def _speed(self, t: float) -> float:
-        return self.gait.speed * float(np.clip((t - self.start) / self.ramp, 0.0, 1.0))
+        return self.gait.speed * min(max((t - self.start) / self.ramp, 0.0), 1.0)
 
-    def _com_shift(self, tg: float) -> FloatArray:
-        """Crawl only: sway the base sideways, away from the side whose legs swing.
+    def _com_shift(self, tg: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Crawl only: sway the base sideways, away from the side whose legs swing; the
+        lateral offset, its velocity and acceleration (heading frame, x y).
 
-        The crawl swings LH, LF (phases 0-0.3), then RH, RF (0.5-0.8); the sway moves in
-        the four-foot phases between, with a cosine ramp, and before the first step.
+        The crawl swings LH, LF (phases 0-0.3), then RH, RF (0.5-0.8). The sway is the sinusoid
+        `-A cos(2 pi (phase - 0.15))` with `A` half the half stance width: at least 0.59 A away
+        from the swinging side during each swing, and smooth enough for the feet to push
+        without tipping the base (its largest acceleration is `A (2 pi / period)^2`); it fades
+        in over the second before the start. (A larger sway brings the centre of mass too near
+        the other edge of the support: 0.6 of the half width tipped ANYmal C over.)
         """
+        zero = np.zeros(2)
         if self.gait.name != "walk":
-            return np.zeros(2)
-        sway = self.sway
-        if tg < 0.0:
-            return np.array([0.0, -sway * _ramp((tg + 0.45) / 0.4)])
-        phase = (tg / self.gait.period) % 1.0
-        if phase < 0.3:
-            y = -sway
-        elif phase < 0.5:
-            y = -sway + 2.0 * sway * _ramp((phase - 0.32) / 0.16)
-        elif phase < 0.8:
-            y = sway
-        else:
-            y = sway - 2.0 * sway * _ramp((phase - 0.82) / 0.16)
-        return np.array([0.0, y])
+            return zero, zero, zero
+        A = self.sway
+        w = 2.0 * math.pi / self.gait.period
+        arg = w * tg - 2.0 * math.pi * 0.15
+        y, dy, ddy = -A * math.cos(arg), A * w * math.sin(arg), A * w * w * math.cos(arg)
+        if tg < 0.0:  # fade in: y r(t), with the product rule for the derivatives
+            r, dr, ddr = _ramp3(tg + 1.0, 1.0)
+            y, dy, ddy = r * y, r * dy + dr * y, r * ddy + 2.0 * dr * dy + ddr * y
+        return np.array([0.0, y]), np.array([0.0, dy]), np.array([0.0, ddy])
 
     def __call__(
         self, t: float, q: FloatArray, v: FloatArray, contact: NDArray[np.bool_]
@@ -220,47 +284,66 @@ class QuadrupedController:
         dt = max(t - self._t, 0.0) if self._t is not None else 0.0
         self._t = t
         self.p_des = self.p_des + v_des * dt
-        ground = float(np.mean([self.terrain.height(f[0], f[1]) for f in p_feet]))
-        shift = heading[:2, :2] @ self._com_shift(tg)
+        ground = sum(self.terrain.height(f[0], f[1]) for f in p_feet) / len(p_feet)
+        sway, sway_v, sway_a = self._com_shift(tg)
+        shift = heading[:2, :2] @ sway
         target = self.p_des.copy()
         target[:2] += shift
         target[2] = ground + self.tuning.height + (com[2] - p[2])
         err = target - com
-        err[:2] = np.clip(err[:2], -0.08, 0.08)
+        reach = self.reach
+        err[0], err[1] = min(max(err[0], -reach), reach), min(max(err[1], -reach), reach)
         ref = com[:2] - shift
-        self.p_des[:2] = ref + np.clip(self.p_des[:2] - ref, -0.08, 0.08)
+        lead = self.p_des[:2] - ref
+        self.p_des[0] = ref[0] + min(max(lead[0], -reach), reach)
+        self.p_des[1] = ref[1] + min(max(lead[1], -reach), reach)
 
         m = self.mass
+        v_ref = v_des.copy()
+        v_ref[:2] += heading[:2, :2] @ sway_v  # the sway is part of the reference motion
+        a_ref = np.zeros(3)
+        a_ref[:2] = heading[:2, :2] @ sway_a
         force = m * (np.array([200.0, 200.0, 500.0]) * err
-                     + np.array([30.0, 30.0, 45.0]) * (v_des - vcom))
-        horizontal = float(np.linalg.norm(force[:2]))
-        if horizontal > 0.3 * m * GRAVITY:  # what the feet can push without tipping the base
-            force[:2] *= 0.3 * m * GRAVITY / horizontal
+                     + np.array([30.0, 30.0, 45.0]) * (v_ref - vcom) + a_ref)
+        local = heading[:2, :2].T @ force[:2]  # forward and lateral, heading frame
+        scale = max(abs(local[0]) / self.push_limit[0], abs(local[1]) / self.push_limit[1])
+        scale /= m * GRAVITY
+        if scale > 1.0:  # what the feet can push without tipping the base
+            force[:2] /= scale
         force[2] += m * GRAVITY
         R_des = heading
         e_R = pin.log3(R_des @ R.T)
         I_w = R @ np.asarray(data.M)[3:6, 3:6] @ R.T
         torque = I_w @ (300.0 * e_R - 35.0 * w)
 
-        stance = []
         phases: list[float | None] = []
         for k in range(4):
             s = self.gait.swing_phase(k, tg)
             if s is None:
                 self.landed[k] = False
+                late = self.gait.time_in_stance(k, tg) / self.gait.swing_time
+                if self.swinging[k] and not contact[k] and late < LATE_TOUCHDOWN:
+                    s = 1.0 + late  # late touch-down: keep reaching down until contact
             elif s > 0.6 and contact[k]:
                 self.landed[k] = True
             if self.landed[k]:
                 s = None
             phases.append(s)
-            if s is None:
-                stance.append(k)
+        late_feet = [k for k, s in enumerate(phases) if s is not None and s > 1.0]
+        for k, s in enumerate(phases):
+            if s is not None and s < LATE_TOUCHDOWN and not self.swinging[k] and late_feet:
+                phases[k] = None  # wait with the lift-off until the late foot is down
+        stance = [k for k, s in enumerate(phases) if s is None]
         unload = [self._unload(k, tg) for k in stance]
+        if sum(u == 0.0 for u in unload) < 2:  # no one to take the load yet: wait for them
+            unload = [0.0] * len(stance)
         f_stance = self._distribute(
             stance, [p_feet[k] - com for k in stance], force, torque, unload=unload,
             normals=[self.terrain.normal(p_feet[k][0], p_feet[k][1]) for k in stance],
         )
         h = np.asarray(data.nle)
+        M = np.asarray(data.M)
+        M = np.triu(M) + np.triu(M, 1).T  # pinocchio promises the upper triangle only
         tau = np.zeros(len(robot.joint_names))
         for k, leg in enumerate(robot.legs):
             Jl = J_feet[k][:, leg.v_idx]
@@ -282,39 +365,56 @@ class QuadrupedController:
                     land = hip_w + v_des * (t_left + self.gait.stance_time / 2.0)
                 else:
                     land = hip_w + v_lin * (t_left + self.gait.stance_time / 2.0)
-                    land += 0.15 * (v_lin - v_des)
-                land[2] = self.terrain.height(land[0], land[1]) + robot.foot_radius - 0.01
-                p_d, v_d = self._swing_point(self.lift[k], land, s)
-                f = self.tuning.swing_kp * (p_d - p_feet[k]) + self.tuning.swing_kd * (
-                    v_d - v_feet[k]
-                )
-                tau_leg = h[leg.v_idx] + Jl.T @ f
+                    land += self.raibert * (v_lin - v_des)
+                land[2] = self.terrain.height(land[0], land[1]) + robot.foot_radius
+                p_d, v_d, a_d = self._swing_point(self.lift[k], land, s)
+                wn = self.swing_w
+                a = a_d + wn * wn * (p_d - p_feet[k]) + 1.6 * wn * (v_d - v_feet[k])
+                idx = leg.v_idx
+                coulomb, viscous, speed_s = self.friction
+                qd = v[idx]
+                tau_leg = (h[idx] + _swing_torque(M[np.ix_(idx, idx)], Jl, a)
+                           + coulomb * np.tanh(qd / speed_s) + viscous * qd)
             tau[self.tau_idx[k]] = tau_leg
         return np.clip(tau, -self.limit, self.limit)
 
     def _swing_point(self, start: FloatArray, end: FloatArray, s: float) -> tuple[
-        FloatArray, FloatArray
+        FloatArray, FloatArray, FloatArray
     ]:
-        """Position and velocity on a cycloid from `start` to `end` with apex `clearance`."""
+        """Position, velocity and acceleration on a cycloid from `start` to `end` with its apex
+        `clearance` above the higher end."""
         T = self.gait.swing_time
-        c = s - np.sin(2 * np.pi * s) / (2 * np.pi)
-        dc = (1.0 - np.cos(2 * np.pi * s)) / T
-        p_d = start + (end - start) * c
-        v_d = (end - start) * dc
-        top = max(start[2], end[2]) + self.gait.clearance
-        base_z = start[2] + (end[2] - start[2]) * c
-        bump = top - max(start[2], end[2])
-        p_d[2] = base_z + bump * 0.5 * (1.0 - np.cos(2 * np.pi * s))
-        v_d[2] = (end[2] - start[2]) * dc + bump * np.pi * np.sin(2 * np.pi * s) / T
-        return p_d, v_d
+        vt = self.touchdown_speed
+        if s >= 1.0:  # past the planned touch-down: straight down at the touch-down speed
+            p_d = end.copy()
+            p_d[2] -= vt * T * (s - 1.0)
+            return p_d, np.array([0.0, 0.0, -vt]), np.zeros(3)
+        two_pi_s = 2.0 * math.pi * s
+        sin, cos = math.sin(two_pi_s), math.cos(two_pi_s)
+        c = s - sin / (2 * math.pi)
+        dc = (1.0 - cos) / T
+        ddc = 2.0 * math.pi * sin / (T * T)
+        delta = end - start
+        p_d = start + delta * c
+        v_d = delta * dc
+        a_d = delta * ddc
+        bump = self.gait.clearance
+        p_d[2] += bump * 0.5 * (1.0 - cos)
+        v_d[2] += bump * math.pi * sin / T
+        a_d[2] += bump * 2.0 * math.pi * math.pi * cos / (T * T)
+        # Arrive at the ground moving down at touchdown_speed: + v T s^2 (1 - s).
+        p_d[2] += vt * T * s * s * (1.0 - s)
+        v_d[2] += vt * (2.0 * s - 3.0 * s * s)
+        a_d[2] += vt * (2.0 - 6.0 * s) / T
+        return p_d, v_d, a_d
 
     def _unload(self, k: int, tg: float) -> float:
-        """0 in mid-stance, rising to 1 in the last 40 ms before the foot's lift-off."""
-        if tg < 0.0:
+        """0 in mid-stance, rising to 1 over the last `unload_time` s before the lift-off."""
+        if tg < 0.0 or self.unload_time <= 0.0:
             return 0.0
         phase = (tg / self.gait.period - self.gait.offsets[k]) % 1.0
         left = (1.0 - phase) * self.gait.period
-        return float(np.clip(1.0 - left / 0.04, 0.0, 1.0))
+        return min(max(1.0 - left / self.unload_time, 0.0), 1.0)
 
     def _distribute(
         self, stance: list[int], arms: list[FloatArray], force: FloatArray, torque: FloatArray,
@@ -325,22 +425,31 @@ class QuadrupedController:
         n = len(stance)
         if n == 0:
             return []
-        A = np.zeros((6, 3 * n))
-        for i, r in enumerate(arms):
-            A[:3, 3 * i:3 * i + 3] = np.eye(3)
-            A[3:, 3 * i:3 * i + 3] = _skew(r)
+        r = np.asarray(arms)  # (n, 3) lever arms of the feet about the CoM
+        S = np.zeros((n, 3, 3))  # skew(r): the torque rows of A = [I ... I; S_1 ... S_n]
+        S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -r[:, 2], r[:, 1], -r[:, 0]
+        S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = r[:, 2], -r[:, 1], r[:, 0]
         W = np.concatenate([force, torque])
-        Q = np.diag([1.0, 1.0, 1.0, 10.0, 10.0, 10.0])
-        reg = np.repeat([1e-3 + 5.0 * u for u in unload], 3)
-        H = A.T @ Q @ A + np.diag(reg)
-        f = np.linalg.solve(H, A.T @ Q @ W).reshape(n, 3)
+        r_inv = 1.0 / (1e-3 + 5.0 * np.asarray(unload))
+        # min |W - A f|_Q^2 + |f|_R^2 (Q: torque rows weigh 10 times more; R: the unloading
+        # feet are penalized), solved in its 6 x 6 dual form (Woodbury):
+        # f = R^-1 A^T (Q^-1 + A R^-1 A^T)^-1 W.
+        rS = S * r_inv[:, None, None]
+        K = np.empty((6, 6))
+        K[:3, :3] = np.eye(3) * (1.0 + r_inv.sum())
+        K[3:, :3] = rS.sum(axis=0)
+        K[:3, 3:] = K[3:, :3].T
+        K[3:, 3:] = np.einsum("nij,nkj->ik", rS, S) + 0.1 * np.eye(3)
+        y = np.linalg.solve(K, W)
+        f = r_inv[:, None] * (y[:3][None, :] + np.einsum("nji,j->ni", S, y[3:]))
         f_max = 2.0 * self.mass * GRAVITY
         out = []
         for fk, u, up in zip(f, unload, normals, strict=True):
-            f_min = (1.0 - u) * 0.1 * self.mass * GRAVITY + u * 5.0
-            fn = float(np.clip(fk @ up, f_min, f_max))  # along the terrain normal
-            ft = fk - (fk @ up) * up
-            norm = float(np.linalg.norm(ft))
+            f_min = ((1.0 - u) * 0.1 + u * 0.02) * self.mass * GRAVITY
+            along = float(fk @ up)
+            fn = min(max(along, f_min), f_max)  # along the terrain normal
+            ft = fk - along * up
+            norm = float(np.sqrt(ft @ ft))
             lim = self.tuning.mu * fn
             if norm > lim:
                 ft = ft * (lim / norm)

@@ -30,6 +30,13 @@ class Gait:
         swing = 1.0 - self.duty
         return phase / swing if phase < swing else None
 
+    def time_in_stance(self, leg: int, t: float) -> float:
+        """Seconds since the scheduled touch-down of `leg` at `t` (0 in swing or before start)."""
+        if t < 0.0:
+            return 0.0
+        phase = (t / self.period - self.offsets[leg]) % 1.0
+        return max(phase - (1.0 - self.duty), 0.0) * self.period
+
     @property
     def swing_time(self) -> float:
         """Seconds per swing."""

@@ -6,8 +6,10 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
+from pydantic import ConfigDict
 
 from contactlog.errors import UsageError
 
@@ -17,6 +19,8 @@ __all__ = ["AddedMass", "link_names", "parse_added_mass", "write_sim_urdf"]
 @dataclass(frozen=True)
 class AddedMass:
     """Mass in kg added at the centre of mass of one URDF link, in the simulation only."""
+
+    __pydantic_config__: ClassVar[ConfigDict] = ConfigDict(extra="forbid")
 
     link: str
     mass: float

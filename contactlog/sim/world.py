@@ -17,6 +17,7 @@ from scipy.ndimage import gaussian_filter
 
 from contactlog.errors import RobotModelError
 from contactlog.robot import RobotModel
+from contactlog.sim.contact import FootContact
 from contactlog.sim.urdf import AddedMass, write_sim_urdf
 
 __all__ = ["BodyState", "Contacts", "Terrain", "World", "make_terrain", "quiet_native_output"]
@@ -53,12 +54,8 @@ with quiet_native_output():
 
 FloatArray = NDArray[np.float64]
 
-FRICTION = 0.9
-"""Lateral friction coefficient of the feet (the ground has 1.0; PyBullet multiplies them)."""
-FOOT_STIFFNESS = 5.0e4
-"""Contact stiffness of the (rubber) feet, N/m."""
-FOOT_DAMPING = 1.5e3
-"""Contact damping of the feet, N s/m."""
+GROUND_FRICTION = 1.0
+"""Lateral friction coefficient of the ground (PyBullet multiplies it with the foot's)."""
 
 
 @dataclass(frozen=True)
@@ -132,6 +129,8 @@ class Contacts:
     contact: NDArray[np.bool_]
     normal_force: FloatArray
     force: FloatArray
+    penetration: FloatArray
+    """(F,) m: the deepest penetration of each foot into the ground (0 in the air)."""
 
 
 class World:
@@ -143,9 +142,15 @@ class World:
         dt: float,
         terrain: Terrain,
         added: tuple[AddedMass, ...] = (),
+        contact: FootContact | None = None,
     ) -> None:
         self.robot = robot
         self.dt = dt
+        self.contact = contact
+        self._damping = [-1.0] * len(robot.legs)
+        self._full = [] if contact is None else [float(x) for x in contact.damping]
+        self._depth = [] if contact is None else [float(x) for x in contact.depth]
+        self._stiffness = [] if contact is None else [float(x) for x in contact.stiffness]
         with quiet_native_output():
             self.client = pybullet.connect(pybullet.DIRECT)
         self._tmp = tempfile.TemporaryDirectory(prefix="contactlog-sim-")
@@ -195,14 +200,15 @@ class World:
         self.foot_link = [
             names[model.names[model.frames[leg.frame_id].parentJoint]] for leg in robot.legs
         ]
+        self._foot_of_link = {link: k for k, link in enumerate(self.foot_link)}
         pybullet.setJointMotorControlArray(
             self.body, self._pb_joints, pybullet.VELOCITY_CONTROL,
             forces=[0.0] * len(self._pb_joints), physicsClientId=cid,
         )
         for link in [-1, *range(pybullet.getNumJoints(self.body, physicsClientId=cid))]:
             pybullet.changeDynamics(
-                self.body, link, lateralFriction=FRICTION, linearDamping=0.0,
-                angularDamping=0.0, jointDamping=0.0, physicsClientId=cid,
+                self.body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0,
+                physicsClientId=cid,
             )
         if robot.base_kind == "rail":  # Table I: joint speed at most the URDF limit (25 rad/s)
             for name, j in names.items():
@@ -211,11 +217,7 @@ class World:
                     limit = float(model.velocityLimit[model.joints[jid].idx_v])
                     pybullet.changeDynamics(self.body, j, maxJointVelocity=limit,
                                             physicsClientId=cid)
-        for link in self.foot_link:
-            pybullet.changeDynamics(
-                self.body, link, contactStiffness=FOOT_STIFFNESS, contactDamping=FOOT_DAMPING,
-                restitution=0.0, physicsClientId=cid,
-            )
+        self._set_feet()
         info = pybullet.getDynamicsInfo(self.body, -1, physicsClientId=cid)
         self._com_pos = np.asarray(info[3], dtype=np.float64)
         self._com_orn = info[4]
@@ -224,6 +226,40 @@ class World:
             float(pybullet.getDynamicsInfo(self.body, link, physicsClientId=cid)[0])
             for link in range(-1, pybullet.getNumJoints(self.body, physicsClientId=cid))
         )
+
+    def _set_feet(self) -> None:
+        """Friction of every foot, and its contact stiffness and damping when compliant."""
+        cid, feet = self.client, self.contact
+        for k, link in enumerate(self.foot_link):
+            if feet is None:
+                pybullet.changeDynamics(self.body, link, lateralFriction=0.9, restitution=0.0,
+                                        physicsClientId=cid)
+                continue
+            pybullet.changeDynamics(
+                self.body, link, lateralFriction=float(feet.friction[k]),
+                rollingFriction=feet.rolling_friction, spinningFriction=feet.spinning_friction,
+                restitution=0.0, physicsClientId=cid,
+            )
+        if feet is not None and feet.compliant:
+            self.update_damping(np.zeros(len(self.foot_link)))
+
+    def update_damping(self, penetration: FloatArray) -> None:
+        """Set each compliant foot's contact damping for its current penetration (m)."""
+        feet = self.contact
+        if feet is None or not feet.compliant:
+            return
+        for k, link in enumerate(self.foot_link):
+            full, depth = self._full[k], self._depth[k]
+            x = max(float(penetration[k]), 0.0)
+            d = full if depth <= 0.0 else full * min(1.0, x / depth)
+            old = self._damping[k]
+            if old >= 0.0 and abs(d - old) <= 1e-3 * full:
+                continue
+            self._damping[k] = d
+            pybullet.changeDynamics(
+                self.body, link, contactStiffness=self._stiffness[k],
+                contactDamping=max(d, 1e-9), physicsClientId=self.client,
+            )
 
     def _make_ground(self, terrain: Terrain) -> int:
         cid = self.client
@@ -244,7 +280,7 @@ class World:
             mid = 0.5 * (float(terrain.heights.max()) + float(terrain.heights.min()))
             pos = [terrain.center[0], terrain.center[1], mid]
         ground = pybullet.createMultiBody(0, shape, basePosition=pos, physicsClientId=cid)
-        pybullet.changeDynamics(ground, -1, lateralFriction=1.0, physicsClientId=cid)
+        pybullet.changeDynamics(ground, -1, lateralFriction=GROUND_FRICTION, physicsClientId=cid)
         return int(ground)
 
     def reset(self, q: FloatArray) -> None:
@@ -272,7 +308,13 @@ class World:
             lin_c, ang = pybullet.getBaseVelocity(self.body, physicsClientId=cid)
             R = np.asarray(pybullet.getMatrixFromQuaternion(orn)).reshape(3, 3)
             w = np.asarray(ang)
-            lin_world = np.asarray(lin_c) + np.cross(w, np.asarray(pos) - np.asarray(com_p))
+            rx, ry, rz = (pos[i] - com_p[i] for i in range(3))
+            wx, wy, wz = ang
+            lin_world = np.array([  # v_origin = v_com + w x (origin - com)
+                lin_c[0] + wy * rz - wz * ry,
+                lin_c[1] + wz * rx - wx * rz,
+                lin_c[2] + wx * ry - wy * rx,
+            ])
             q[:3] = pos
             q[3:7] = orn
             v[:3] = R.T @ lin_world
@@ -281,6 +323,18 @@ class World:
         q[self._pin_q] = [s[0] for s in states]
         v[self._pin_v] = [s[1] for s in states]
         return BodyState(q=q, v=v, base_lin_vel_world=lin_world)
+
+    def joint_velocities(self) -> FloatArray:
+        """(J,) velocities of the actuated joints now, in `RobotModel.joint_names` order."""
+        states = pybullet.getJointStates(self.body, self._act_pb, physicsClientId=self.client)
+        return np.array([s[1] for s in states], dtype=np.float64)
+
+    def push(self, force: FloatArray) -> None:
+        """Apply the world-frame force `force` (N) at the base's centre of mass for the next
+        step (PyBullet clears external forces after each step)."""
+        pos, _ = pybullet.getBasePositionAndOrientation(self.body, physicsClientId=self.client)
+        pybullet.applyExternalForce(self.body, -1, force.tolist(), pos, pybullet.WORLD_FRAME,
+                                    physicsClientId=self.client)
 
     def apply(self, tau: FloatArray) -> None:
         """Command actuated-joint torques (in `RobotModel.joint_names` order) for the next step."""
@@ -303,21 +357,25 @@ class World:
         contact = np.zeros(F, dtype=bool)
         normal = np.zeros(F)
         force = np.zeros((F, 3))
-        for k, link in enumerate(self.foot_link):
-            points: Any = pybullet.getContactPoints(
-                self.body, self.ground, linkIndexA=link, physicsClientId=self.client
-            )
-            for pt in points:
-                fn = float(pt[9])
-                if fn <= 0.0:
-                    continue
-                contact[k] = True
-                normal[k] += fn
-                force[k] += (
-                    fn * np.asarray(pt[7]) + float(pt[10]) * np.asarray(pt[11])
-                    + float(pt[12]) * np.asarray(pt[13])
-                )
-        return Contacts(contact=contact, normal_force=normal, force=force)
+        depth = np.zeros(F)
+        points: Any = pybullet.getContactPoints(self.body, self.ground,
+                                                physicsClientId=self.client)
+        for pt in points:
+            k = self._foot_of_link.get(int(pt[3]))
+            if k is None:
+                continue
+            depth[k] = max(depth[k], -float(pt[8]))
+            fn = float(pt[9])
+            if fn <= 0.0:
+                continue
+            contact[k] = True
+            normal[k] += fn
+            n, d1, d2 = pt[7], pt[11], pt[13]
+            f1, f2 = float(pt[10]), float(pt[12])
+            force[k, 0] += fn * n[0] + f1 * d1[0] + f2 * d2[0]
+            force[k, 1] += fn * n[1] + f1 * d1[1] + f2 * d2[1]
+            force[k, 2] += fn * n[2] + f1 * d1[2] + f2 * d2[2]
+        return Contacts(contact=contact, normal_force=normal, force=force, penetration=depth)
 
     def close(self) -> None:
         """Disconnect and remove the temporary URDF."""

@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 9997500000
-    message_count: 32000
+    message_count: 52000
     path: walk_rough_added_mass.db3.zstd
     starting_time:
       nanoseconds_since_epoch: 1700000000003000000
-  message_count: 32000
+  message_count: 52000
   relative_file_paths:
   - walk_rough_added_mass.db3.zstd
   ros_distro: rosbags
@@ -22,6 +22,14 @@ rosbag2_bagfile_information:
   - message_count: 4000
     topic_metadata:
       name: /joint_states
+      offered_qos_profiles: ''
+      serialization_format: cdr
+      type: sensor_msgs/msg/JointState
+      type_description_hash: 
+        RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+  - message_count: 4000
+    topic_metadata:
+      name: /joint_commands
       offered_qos_profiles: ''
       serialization_format: cdr
       type: sensor_msgs/msg/JointState
@@ -70,6 +78,38 @@ rosbag2_bagfile_information:
   - message_count: 4000
     topic_metadata:
       name: /foot_force/RH
+      offered_qos_profiles: ''
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: 
+        RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
+  - message_count: 4000
+    topic_metadata:
+      name: /ground_truth/foot_force/LF
+      offered_qos_profiles: ''
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: 
+        RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
+  - message_count: 4000
+    topic_metadata:
+      name: /ground_truth/foot_force/RF
+      offered_qos_profiles: ''
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: 
+        RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
+  - message_count: 4000
+    topic_metadata:
+      name: /ground_truth/foot_force/LH
+      offered_qos_profiles: ''
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: 
+        RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
+  - message_count: 4000
+    topic_metadata:
+      name: /ground_truth/foot_force/RH
       offered_qos_profiles: ''
       serialization_format: cdr
       type: geometry_msgs/msg/WrenchStamped

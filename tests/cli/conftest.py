@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from contactlog.io.writers import write_log
 from contactlog.sim import SimConfig, simulate
+from contactlog.sim.writers import write_log
 
 
 @pytest.fixture(scope="session")

@@ -33,7 +33,7 @@ def test_format_option_overrides_suffix(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["simulate", "gallop", "--out", "{d}/x.mcap"], "unknown scenario 'gallop'"),
+        (["simulate", "gallop", "--out", "{d}/x.mcap"], "scenario 'gallop': choose one of"),
         (["simulate", "trot", "--out", "{d}/x.mcap", "--added-mass", "base:3"],
          "--added-mass: cannot read 'base:3'"),
         (["simulate", "trot", "--out", "{d}/x.mcap", "--added-mass", "tail=1", "--duration",
@@ -42,11 +42,27 @@ def test_format_option_overrides_suffix(tmp_path: Path) -> None:
         (["simulate", "trot", "--out", "{d}/file.txt/x.mcap"], "does not exist"),
         (["simulate", "trot", "--out", "{d}/x.parquet"], "cannot tell the format"),
         (["simulate", "trot", "--out", "{d}/x.mcap", "--format", "hdf5"], "--format 'hdf5'"),
-        (["simulate", "rail-leg", "--robot", "go2", "--out", "{d}/x.csv"], "rail_leg robot only"),
-        (["simulate", "trot", "--robot", "solo12", "--out", "{d}/x.csv"], "no controller tuning"),
+        (["simulate", "rail-leg", "--robot", "go2", "--out", "{d}/x.csv"],
+         "runs a rail leg (rail_leg, rail_leg_small)"),
+        (["simulate", "trot", "--robot", "hyq", "--out", "{d}/x.csv"], "no controller tuning"),
         (["simulate", "trot", "--robot", "nao", "--out", "{d}/x.csv"], "unknown robot preset"),
-        (["simulate", "trot", "--noise", "loud", "--out", "{d}/x.csv"], "unknown noise level"),
+        (["simulate", "trot", "--noise", "loud", "--out", "{d}/x.csv"],
+         "--noise 'loud': choose one of: real, paper, low, none"),
+        (["simulate", "trot", "--imu", "magnetometer", "--out", "{d}/x.csv"], "--imu"),
+        (["simulate", "trot", "--force-sensor", "6axis", "--out", "{d}/x.csv"],
+         "--force-sensor '6axis': choose one of: xyz, normal, raw"),
+        (["simulate", "trot", "--rate", "-400", "--out", "{d}/x.csv"], "--rate must be positive"),
+        (["simulate", "trot", "--unload-time", "-0.1", "--duration", "0.1", "--out",
+          "{d}/x.csv"], "unloading time must be >= 0"),
+        (["simulate", "trot", "--set", "imu.gyro_bais=0", "--out", "{d}/x.csv"],
+         "no key 'gyro_bais' in imu; valid keys: output, gyro_noise"),
+        (["simulate", "trot", "--set", "contact.stiffness=soft", "--out", "{d}/x.csv"],
+         "contact.stiffness"),
+        (["simulate", "trot", "--set", "imu", "--out", "{d}/x.csv"], "expected key=value"),
+        (["simulate", "--config", "{d}/none.yaml", "--out", "{d}/x.csv"], "cannot read it"),
+        (["simulate", "--config", "{d}/file.txt", "--out", "{d}/x.csv"], "no configuration"),
         (["simulate", "trot", "--terrain", "ice", "--out", "{d}/x.csv"], "--terrain 'ice'"),
+        (["simulate", "hop", "--out", "{d}/x.csv"], "scenario 'hop': choose one of"),
         (["simulate", "trot", "--duration", "-1", "--out", "{d}/x.csv"], "--duration"),
         (["simulate", "trot", "--duration", "0.001", "--out", "{d}/x.csv"], "one sample"),
         (["simulate", "trot", "--rate", "5", "--out", "{d}/x.csv"], "--rate"),
@@ -89,3 +105,39 @@ def test_existing_out_is_kept_unless_forced(tmp_path: Path) -> None:
     forced = runner.invoke(app, [*args, "--force"])
     assert forced.exit_code == 0, forced.output
     assert out.read_text().startswith("time,")
+
+
+def test_simulate_runs_a_scenario_file_and_a_log_again(tmp_path: Path) -> None:
+    import yaml
+
+    from contactlog.sim.writers import typestore
+
+    scenario = tmp_path / "hop.yaml"
+    scenario.write_text(yaml.safe_dump({
+        "scenario": "rail-leg", "robot": "rail_leg_small", "duration": 0.2, "seed": 4,
+        "noise": "low", "imu": {"gyro_bias": 0.0}, "contact": {"contact_time": 0.012},
+    }))
+    first = tmp_path / "a.mcap"
+    result = runner.invoke(app, ["simulate", "--config", str(scenario), "--out", str(first),
+                                 "--set", "actuators.lag=0.002"])
+    assert result.exit_code == 0, result.output
+    again = tmp_path / "b.mcap"
+    result = runner.invoke(app, ["simulate", "--config", str(first), "--out", str(again)])
+    assert result.exit_code == 0, result.output
+    from rosbags.highlevel import AnyReader
+
+    efforts = []
+    for path in (first, again):
+        with AnyReader([path], default_typestore=typestore(2)) as reader:
+            conns = [c for c in reader.connections if c.topic == "/joint_states"]
+            efforts.append([reader.deserialize(raw, c.msgtype).effort.tolist()
+                            for c, _, raw in reader.messages(connections=conns)])
+    assert efforts[0] == efforts[1]  # the embedded scenario reproduces the log
+    from contactlog.config import config_from_log
+
+    cfg = config_from_log(first)
+    assert cfg is not None and cfg.simulation is not None
+    sim = cfg.simulation
+    assert (sim["robot"], sim["seed"], sim["noise"]) == ("rail_leg_small", 4, "low")
+    assert sim["actuators"]["lag"] == 0.002 and sim["contact"]["contact_time"] == 0.012
+    assert sim["contact"]["stiffness"] > 0.0  # resolved: no default left open

@@ -9,29 +9,30 @@ import pandas as pd
 import pytest
 from rosbags.highlevel import AnyReader
 
-from contactlog.io.writers import csv_columns, typestore
 from contactlog.sim import SimConfig, simulate
+from contactlog.sim.writers import csv_columns, typestore
 
 SAMPLES = Path(__file__).parents[2] / "sample_logs"
 REGENERATE = "sample logs are stale: run `.venv/bin/python scripts/make_sample_logs.py`"
 
 
 def test_trot_sample_matches_a_fresh_run() -> None:
-    # The same config for a shorter time: physics and noise streams give the same prefix.
+    # The same config for a shorter time: physics and noise streams give the same prefix (the
+    # noise is drawn for the whole log at once, so compare the exact signals and the flags).
     fresh = simulate(SimConfig(scenario="trot", duration=1.0))
-    positions, contacts = [], []
+    commands, contacts = [], []
     with AnyReader([SAMPLES / "trot_anymal_b.mcap"], default_typestore=typestore(2)) as reader:
         conns = [c for c in reader.connections
-                 if c.topic in ("/joint_states", "/ground_truth/contact")]
+                 if c.topic in ("/joint_commands", "/ground_truth/contact")]
         for conn, _, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
-            if conn.topic == "/joint_states" and len(positions) < fresh.steps:
-                positions.append(msg.position)
-            elif conn.topic != "/joint_states" and len(contacts) < fresh.steps:
+            if conn.topic == "/joint_commands" and len(commands) < fresh.steps:
+                commands.append(msg.effort)
+            elif conn.topic != "/joint_commands" and len(contacts) < fresh.steps:
                 contacts.append(msg.contact)
-            if len(positions) == len(contacts) == fresh.steps:
+            if len(commands) == len(contacts) == fresh.steps:
                 break
-    np.testing.assert_array_equal(np.array(positions), fresh.joint_position, err_msg=REGENERATE)
+    np.testing.assert_array_equal(np.array(commands), fresh.command, err_msg=REGENERATE)
     np.testing.assert_array_equal(np.array(contacts), fresh.contact, err_msg=REGENERATE)
 
 
@@ -40,8 +41,9 @@ def test_rail_leg_sample_matches_a_fresh_run() -> None:
     table = pd.read_csv(SAMPLES / "rail_leg_hop.csv", nrows=fresh.steps)
     expected = csv_columns(fresh)
     assert list(table.columns) == list(expected)
-    for name, values in expected.items():
-        np.testing.assert_allclose(table[name], values, rtol=1e-8, atol=1e-6,
+    exact = [n for n in expected if n.startswith(("truth/", "command/"))]  # no noise drawn
+    for name in exact:
+        np.testing.assert_allclose(table[name], expected[name], rtol=1e-8, atol=1e-6,
                                    err_msg=f"{name}: {REGENERATE}")
 
 
@@ -49,7 +51,7 @@ def test_rail_leg_sample_matches_a_fresh_run() -> None:
     ("name", "sidecar"),
     [("trot_anymal_b.mcap", None), ("walk_anymal_b.bag", "walk_anymal_b.contactlog.yaml"),
      ("walk_rough_added_mass", "walk_rough_added_mass/contactlog.yaml"),
-     ("rail_leg_hop.csv", "rail_leg_hop.contactlog.yaml")],
+     ("rail_leg_hop.csv", "rail_leg_hop.contactlog.yaml"), ("trot_solo12.mcap", None)],
 )
 def test_sample_logs_are_present_and_small(name: str, sidecar: str | None) -> None:
     path = SAMPLES / name
@@ -59,4 +61,4 @@ def test_sample_logs_are_present_and_small(name: str, sidecar: str | None) -> No
     size = sum(p.stat().st_size for p in path.rglob("*")) if path.is_dir() else (
         path.stat().st_size
     )
-    assert size < 2.5e6
+    assert size < 3.0e6

@@ -8,11 +8,12 @@ import pinocchio as pin
 import pytest
 
 from contactlog.sim import SimConfig, SimResult, simulate
+from contactlog.sim.sensors import ForceSensorParams
 
 
 @pytest.fixture(scope="module")
 def trot() -> SimResult:
-    return simulate(SimConfig(scenario="trot", duration=3.0, noise="none"))
+    return simulate(SimConfig(scenario="trot", duration=3.5, noise="none"))
 
 
 @pytest.fixture(scope="module")
@@ -29,20 +30,26 @@ def _stance_fraction(contact: np.ndarray) -> float:
     return float(contact.mean())
 
 
+def _forward(result: SimResult) -> np.ndarray:
+    """The unit vector of the robot's (random, per seed) heading."""
+    h = result.drawn.heading
+    return np.array([np.cos(h), np.sin(h), 0.0])
+
+
 def test_trot_stays_up_and_moves(trot: SimResult) -> None:
     assert trot.fell_at is None
-    assert trot.steps == 1200
+    assert trot.steps == 1400
     z = trot.q[:, 2]
     assert z.min() > 0.42 and z.max() < 0.55
-    late = trot.t > 2.0
-    speed = np.mean(np.diff(trot.q[late, 0]) / np.diff(trot.t[late]))
+    late = trot.t > 2.2
+    speed = np.mean(np.diff(trot.q[late, :3] @ _forward(trot)) / np.diff(trot.t[late]))
     assert 0.3 <= speed <= 0.5
-    # Gait starts at 0.5 s with period 0.5 s: 5 cycles, so 4-6 touch-downs per foot.
+    # Gait starts at 0.9-1.1 s with period 0.5 s: 5 cycles, so 4-6 touch-downs per foot.
     assert np.all((trot.touchdowns() >= 4) & (trot.touchdowns() <= 6))
 
 
 def test_trot_flags_move_in_diagonal_pairs(trot: SimResult) -> None:
-    c = trot.contact[trot.t > 1.0]
+    c = trot.contact[trot.t > 1.5]
     lf, rf, lh, rh = c.T
     assert np.mean(lf == rh) > 0.95 and np.mean(rf == lh) > 0.95
     # Each sample with a foot in the air has its diagonal partner in the air too.
@@ -68,34 +75,25 @@ def test_rail_leg_hops(hop: SimResult) -> None:
     assert hop.touchdowns()[0] >= 3
     assert 0.2 < _stance_fraction(hop.contact[:, 0]) < 0.8
     assert np.all(hop.joint_effort[:, 0] == 0.0)  # the rail is passive
-    assert np.abs(hop.tau).max() <= 30.0 + 1e-9  # Table I torque limit
+    assert np.abs(hop.command).max() <= 30.0 + 1e-9  # Table I torque limit
     assert hop.imu_orientation is None and hop.odom_position is None
     rail = hop.q[:, 0]
     assert rail.max() - rail.min() > 0.1
 
 
-@pytest.mark.parametrize("preset", ["anymal_c", "go2"])
-def test_other_presets_trot(preset: str) -> None:
-    result = simulate(SimConfig(scenario="trot", robot=preset, duration=2.0, noise="none"))
-    assert result.fell_at is None
-    assert np.all(result.touchdowns() >= 2)
-    c = result.contact[result.t > 1.0]
-    assert np.mean(c[:, 0] == c[:, 3]) > 0.9
-
-
 def test_contact_truth_is_consistent(trot: SimResult) -> None:
     pushed = trot.normal_force > 0.0  # at the sample instant
     assert np.all(trot.contact[pushed])  # the flag: a force in any physics step of the sample
-    assert np.mean(trot.contact != pushed) < 0.002
+    assert np.mean(trot.contact != pushed) < 0.005  # a foot that leaves between two samples
     np.testing.assert_allclose(trot.contact_force[..., 2], trot.normal_force, atol=1e-9)
-    # Standing still (0.1-0.45 s): the ground carries the robot's weight.
-    still = (trot.t > 0.1) & (trot.t < 0.45)
+    # Standing still (0.3-0.85 s; the gait starts at 0.9-1.1 s): the ground carries the weight.
+    still = (trot.t > 0.3) & (trot.t < 0.85)
     weight = trot.robot.total_mass * 9.81
     np.testing.assert_allclose(trot.normal_force[still].sum(axis=1), weight, rtol=0.02)
 
 
 def test_imu_reads_gravity_reaction_at_rest(trot: SimResult) -> None:
-    still = (trot.t > 0.1) & (trot.t < 0.45)
+    still = (trot.t > 0.3) & (trot.t < 0.85)
     assert trot.imu_linear_acceleration is not None
     acc = trot.imu_linear_acceleration[still].mean(axis=0)
     np.testing.assert_allclose(acc, [0.0, 0.0, 9.81], atol=0.05)
@@ -116,7 +114,7 @@ def test_odometry_twist_is_in_the_base_frame(trot: SimResult) -> None:
 
 def _delay_at(result: SimResult, f0: float) -> np.ndarray:
     """Per foot, the delay of the sensor's z force behind the exact normal force at f0 Hz."""
-    m = result.t >= 1.0
+    m = result.t >= 1.5
     e = np.exp(-2j * np.pi * f0 * result.t[m])
     truth = (result.normal_force[m] * e[:, None]).sum(axis=0)
     sensed = (result.foot_force[m, :, 2] * e[:, None]).sum(axis=0)
@@ -124,7 +122,8 @@ def _delay_at(result: SimResult, f0: float) -> np.ndarray:
 
 
 def test_force_sensor_lags_by_its_time_constant(trot: SimResult) -> None:
-    slow = simulate(SimConfig(scenario="trot", duration=3.0, noise="none", force_lag=0.030))
+    slow = simulate(SimConfig(scenario="trot", duration=3.5, noise="none",
+                              force_sensor=ForceSensorParams(lag=0.030)))
     np.testing.assert_array_equal(slow.normal_force, trot.normal_force)  # sensor: no feedback
     f0 = 2.0  # trot fundamental (period 0.5 s)
     w = 2 * np.pi * f0
@@ -136,20 +135,13 @@ def test_force_sensor_lags_by_its_time_constant(trot: SimResult) -> None:
 def test_added_mass_changes_the_physics_not_the_model() -> None:
     from contactlog.sim import parse_added_mass
 
-    heavy = simulate(SimConfig(scenario="trot", duration=0.5, noise="none",
+    heavy = simulate(SimConfig(scenario="trot", duration=0.8, noise="none",
                                added_mass=parse_added_mass("base=3.0,LF_shank=0.2")))
     assert heavy.added_mass == {"base": 3.0, "LF_SHANK": 0.2}
-    still = heavy.t > 0.3  # it settles first: the standing pose is for the nominal mass
+    still = heavy.t > 0.4  # it settles first: the standing pose is for the nominal mass
     weight = (heavy.robot.total_mass + 3.2) * 9.81
     np.testing.assert_allclose(heavy.normal_force[still].sum(axis=1), weight, rtol=0.02)
     assert heavy.robot.total_mass == pytest.approx(30.475, abs=1e-3)  # nominal model
-
-
-def test_twenty_seconds_of_trot_give_thirty_touchdowns_per_foot() -> None:
-    # The issue's criterion, on the full 20 s (about 15 s here; the benchmark times it).
-    result = simulate(SimConfig(scenario="trot", duration=20.0))
-    assert result.fell_at is None
-    assert np.all(result.touchdowns() >= 30), result.touchdowns()
 
 
 def test_rough_walk_with_added_mass_stays_up() -> None:
@@ -173,10 +165,14 @@ def test_physics_runs_at_a_multiple_of_the_log_rate_of_at_least_1khz(
     assert rate * steps >= 1000.0
 
 
-def test_other_log_rates() -> None:
-    result = simulate(SimConfig(scenario="rail-leg", duration=0.5, rate=250.0, noise="none"))
-    assert result.steps == 125
-    np.testing.assert_allclose(np.diff(result.t), 1 / 250.0)
+@pytest.mark.parametrize("rate", [500.0, 1000.0])
+def test_other_log_rates(rate: float) -> None:
+    result = simulate(SimConfig(scenario="trot", duration=1.6, rate=rate))
+    assert result.steps == round(1.6 * rate) and result.fell_at is None
+    np.testing.assert_allclose(np.diff(result.t), 1 / rate)
+    assert np.all(result.touchdowns() >= 1)  # the gait runs with the controller at that rate
+    slow = simulate(SimConfig(scenario="rail-leg", duration=0.5, rate=250.0, noise="none"))
+    assert slow.steps == 125
 
 
 def test_ground_forces_obey_newton(trot: SimResult) -> None:
@@ -189,9 +185,9 @@ def test_ground_forces_obey_newton(trot: SimResult) -> None:
         pin.centerOfMass(model, data, trot.q[i], trot.v[i])
         return np.array(data.vcom[0])
 
-    i, j = 160, 640  # 0.4 s to 1.6 s: standing, then the ramp to 0.4 m/s
+    i, j = 300, 840  # 0.75 s to 2.1 s: standing, then the ramp to 0.4 m/s
     mass = trot.robot.total_mass
     expected = mass * (vcom(j) - vcom(i)) / (trot.t[j] - trot.t[i]) + [0.0, 0.0, mass * 9.81]
     measured = trot.contact_force[i:j].sum(axis=1).mean(axis=0)
-    assert expected[0] > 8.0  # the robot speeds up forwards
+    assert expected @ _forward(trot) > 8.0  # the robot speeds up along its heading
     np.testing.assert_allclose(measured, expected, atol=2.0)

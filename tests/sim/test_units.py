@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 
 from contactlog.errors import UsageError
-from contactlog.io.writers import foot_topic, format_for
 from contactlog.robot import RobotSpec, load_robot
 from contactlog.sim.gait import GAITS
 from contactlog.sim.noise import gaussian
 from contactlog.sim.sensors import ForceSensor, rotate_quaternions
+from contactlog.sim.topics import force_topic, mocap_topic, switch_topic, truth_force_topic
 from contactlog.sim.urdf import AddedMass, parse_added_mass, write_sim_urdf
 from contactlog.sim.world import Terrain
+from contactlog.sim.writers import format_for
 
 
 def test_parse_added_mass_reads_pairs() -> None:
@@ -117,9 +118,12 @@ def test_gaussian_noise_none_is_exact_zero() -> None:
 
 
 def test_foot_topics_and_formats() -> None:
-    assert foot_topic("LF_FOOT") == "/foot_force/LF"
-    assert foot_topic("RR_foot") == "/foot_force/RR"
-    assert foot_topic("foot") == "/foot_force/foot"
+    assert force_topic("LF_FOOT") == "/foot_force/LF"
+    assert force_topic("RR_foot") == "/foot_force/RR"
+    assert force_topic("foot") == "/foot_force/foot"
+    assert truth_force_topic("HL_FOOT") == "/ground_truth/foot_force/HL"
+    assert switch_topic("FL_foot") == "/foot_contact/FL"
+    assert mocap_topic("foot") == "/mocap/foot"
     assert format_for(Path("a.MCAP"), None) == "mcap"
     assert format_for(Path("a.out"), "csv") == "csv"
     with pytest.raises(UsageError, match="suffix"):

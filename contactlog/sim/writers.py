@@ -1,9 +1,13 @@
 """Log writers for simulated runs: ROS 2 MCAP, ROS 1 bag, ROS 2 sqlite3 bag folder, CSV.
 
-Each output carries its contactlog configuration: an MCAP as the metadata record
-"contactlog" (key "config"); a ROS 1 bag or CSV `X.ext` as the sidecar `X.contactlog.yaml`;
-a ROS 2 bag folder `D/` as `D/contactlog.yaml`. Everything is written under a temporary
-name in the destination directory and renamed into place at the end.
+This module belongs to the simulator: it turns a `SimResult` into files and depends on
+`contactlog.io` (the ContactState message definition) and never the other way round.
+
+Each output carries its contactlog configuration, with the resolved scenario under the key
+`simulation`: an MCAP as the metadata record "contactlog" (key "config"); a ROS 1 bag or CSV
+`X.ext` as the sidecar `X.contactlog.yaml`; a ROS 2 bag folder `D/` as `D/contactlog.yaml`.
+Everything is written under a temporary name in the destination directory and renamed into
+place at the end.
 """
 
 from __future__ import annotations
@@ -23,6 +27,18 @@ import yaml
 from numpy.typing import NDArray
 
 from contactlog.errors import UsageError
+from contactlog.sim.scenario import scenario_to_mapping
+from contactlog.sim.topics import (
+    COMMANDS,
+    CONTACT_TRUTH,
+    IMU,
+    JOINT_STATES,
+    ODOMETRY,
+    force_topic,
+    mocap_topic,
+    switch_topic,
+    truth_force_topic,
+)
 
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
@@ -33,12 +49,14 @@ __all__ = [
     "CONTACT_STATE_MSG",
     "CONTACT_STATE_TYPE",
     "FORMATS",
+    "STAMP_EPOCH_NS",
     "LogFormat",
     "config_path_for",
-    "foot_topic",
+    "csv_columns",
     "format_for",
     "log_config",
     "log_config_yaml",
+    "topic_types",
     "typestore",
     "write_log",
 ]
@@ -54,16 +72,12 @@ STAMP_EPOCH_NS = 1_700_000_000_000_000_000
 TRANSPORT_DELAY_NS = 500_000
 """Log (receive) time = header stamp + 0.5 ms."""
 
+JOINT_STATE = "sensor_msgs/msg/JointState"
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+BOOL = "std_msgs/msg/Bool"
+POSE = "geometry_msgs/msg/PoseStamped"
+
 FloatArray = NDArray[np.float64]
-
-
-def foot_topic(foot: str) -> str:
-    """`/foot_force/<LEG>`: the foot frame without its `_FOOT`/`_foot` suffix (LF_FOOT -> LF)."""
-    leg = foot
-    for suffix in ("_FOOT", "_foot", "_Foot"):
-        if foot.endswith(suffix) and len(foot) > len(suffix):
-            leg = foot[: -len(suffix)]
-    return f"/foot_force/{leg}"
 
 
 def format_for(path: Path, fmt: str | None) -> LogFormat:
@@ -101,22 +115,33 @@ def config_path_for(path: Path, fmt: LogFormat) -> Path | None:
 
 def log_config(result: SimResult) -> dict[str, Any]:
     """The contactlog configuration of a simulated log, as a plain mapping."""
-    floating = result.robot.base_kind == "floating"
+    floating = result.floating
+    feet = result.feet
+    sensor = result.config.force_sensor
+    scale = 1.0 / float(sensor.ticks_per_newton or 1.0) if sensor.output == "raw" else 1.0
     return {
         "robot": {"preset": result.robot.name},
         "clock": "header",
         "topics": {
-            "joint_states": "/joint_states",
-            "imu": "/imu" if floating else None,
-            "odometry": "/odom" if floating else None,
-            "foot_forces": {foot: foot_topic(foot) for foot in result.feet},
-            "contact_truth": "/ground_truth/contact",
+            "joint_states": JOINT_STATES,
+            "imu": IMU if floating else None,
+            "odometry": ODOMETRY if floating else None,
+            "foot_forces": {foot: force_topic(foot) for foot in feet},
+            "contact_truth": CONTACT_TRUTH,
+            "joint_commands": COMMANDS,
+            "truth_forces": {foot: truth_force_topic(foot) for foot in feet},
+            "foot_contact": {foot: switch_topic(foot) for foot in feet}
+            if result.switch is not None else {},
+            "mocap": {foot: mocap_topic(foot) for foot in feet}
+            if result.mocap is not None else {},
         },
         "joints": {},
-        "units": {"joint_angles": "rad", "foot_force_scale": 1.0},
+        "units": {"joint_angles": "rad", "foot_force_scale": scale},
         "time": {"start": None, "end": None},
+        "reconstruction": {"torque": "measured"},
         "estimators": {},
         "ground_truth": {},
+        "simulation": scenario_to_mapping(result.config),
     }
 
 
@@ -127,7 +152,7 @@ def log_config_yaml(result: SimResult) -> str:
     head = (
         f"# contactlog simulate {c.scenario} --robot {result.robot.name} --duration {c.duration:g}"
         f" --rate {c.rate:g} --seed {c.seed} --terrain {c.terrain} --noise {c.noise}"
-        f" (added mass, simulation only: {added})\n"
+        f" (added mass, simulation only: {added}); `simulation` is the whole scenario\n"
     )
     return head + yaml.safe_dump(log_config(result), sort_keys=False)
 
@@ -150,8 +175,19 @@ class _Msg:
     index: int = 0
 
 
-def _covariance(std: float, n: int) -> FloatArray:
-    return np.asarray(np.eye(n) * std * std, dtype=np.float64).reshape(-1)
+def topic_types(result: SimResult) -> list[tuple[str, str]]:
+    """(topic, type) of every channel of the log, in the order of each sample's messages."""
+    out = [(JOINT_STATES, JOINT_STATE), (COMMANDS, JOINT_STATE)]
+    if result.floating:
+        out += [(IMU, "sensor_msgs/msg/Imu"), (ODOMETRY, "nav_msgs/msg/Odometry")]
+    out += [(force_topic(f), WRENCH) for f in result.feet]
+    if result.mocap is not None:
+        out += [(mocap_topic(f), POSE) for f in result.feet]
+    if result.switch is not None:
+        out += [(switch_topic(f), BOOL) for f in result.feet]
+    out += [(truth_force_topic(f), WRENCH) for f in result.feet]
+    out.append((CONTACT_TRUTH, CONTACT_STATE_TYPE))
+    return out
 
 
 def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]:
@@ -163,17 +199,19 @@ def _messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]
         if mask is not None and mask[msg.index]:
             continue
         pending.append(msg)
-        if msg.topic == "/ground_truth/contact":  # the last message of each sample
+        if msg.topic == CONTACT_TRUTH:  # the last message of each sample
             pending.sort(key=lambda m: m.log_ns)  # stable: same-time messages keep order
             yield from pending
             pending.clear()
     yield from pending
 
 
+def _variance(std: float | None) -> float:
+    return float(std or 0.0) ** 2
+
+
 def _all_messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_Msg]:
     """The log's messages in time order, built one sample at a time (nothing held in bulk)."""
-    from contactlog.sim.noise import NOISE_LEVELS
-
     T = store.types
     Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
     JointState, Imu, Odometry = (
@@ -185,27 +223,36 @@ def _all_messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_
         T["geometry_msgs/msg/Point"],
     )
     Pose, PoseCov = T["geometry_msgs/msg/Pose"], T["geometry_msgs/msg/PoseWithCovariance"]
+    PoseStamped, Bool = T["geometry_msgs/msg/PoseStamped"], T["std_msgs/msg/Bool"]
     Twist, TwistCov = T["geometry_msgs/msg/Twist"], T["geometry_msgs/msg/TwistWithCovariance"]
     Contact = T[CONTACT_STATE_TYPE]
-    noise = NOISE_LEVELS[result.config.noise]
-    names = list(result.joint_names)
-    feet = list(result.feet)
-    topics = [foot_topic(f) for f in feet]
+    r = result
+    c = r.config
+    band = float(np.sqrt(c.rate / 2.0))
+    names = list(r.joint_names)
+    actuated = list(r.robot.joint_names)
+    feet = list(r.feet)
     zero3 = Vector3(x=0.0, y=0.0, z=0.0)
+    no_quat = Quaternion(x=0.0, y=0.0, z=0.0, w=0.0)
+    unknown = np.array([-1.0] + [0.0] * 8)  # REP 145: element 0 = -1, no estimate
+    imu, odo = c.imu, c.odometry
     imu_cov = (
-        _covariance(noise.base_orientation, 3), _covariance(noise.base_angular_velocity, 3),
-        _covariance(noise.imu_acceleration, 3),
+        unknown if r.imu_orientation is None else np.eye(3).reshape(-1) * (
+            _variance(imu.orientation_noise) + _variance(imu.attitude_error)),
+        np.eye(3).reshape(-1) * _variance((imu.gyro_noise or 0.0) * band),
+        unknown if r.imu_linear_acceleration is None
+        else np.eye(3).reshape(-1) * _variance((imu.accel_noise or 0.0) * band),
     )
     pose_cov = np.diag(
-        [noise.base_position**2] * 3 + [noise.base_orientation**2] * 3
+        [_variance(odo.position_noise)] * 3 + [_variance(odo.orientation_noise)] * 3
     ).reshape(-1).astype(np.float64)
     twist_cov = np.diag(
-        [noise.base_linear_velocity**2] * 3 + [noise.base_angular_velocity**2] * 3
+        [_variance(odo.velocity_noise) + _variance(odo.velocity_error)] * 3
+        + [_variance(odo.angular_velocity_noise)] * 3
     ).reshape(-1).astype(np.float64)
-    stamps = STAMP_EPOCH_NS + np.round(result.t * 1e9).astype(np.int64)
-    delays = None
-    if result.receive_delay is not None:
-        delays = np.round(result.receive_delay * 1e9).astype(np.int64)
+    stamps = STAMP_EPOCH_NS + np.round(r.t * 1e9).astype(np.int64)
+    delays = None if r.receive_delay is None else np.round(r.receive_delay * 1e9).astype(np.int64)
+    mocap_at = {} if r.mocap is None else {int(i): m for m, i in enumerate(r.mocap.index)}
 
     def header(k: int, ns: int, frame: str) -> Any:
         stamp = Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
@@ -219,32 +266,39 @@ def _all_messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_
     def quat(a: FloatArray) -> Any:
         return Quaternion(x=float(a[0]), y=float(a[1]), z=float(a[2]), w=float(a[3]))
 
-    r = result
+    def wrench(k: int, ns: int, force: FloatArray) -> Any:
+        return WrenchStamped(header=header(k, ns, "odom"),
+                             wrench=Wrench(force=vec(force), torque=zero3))
+
+    empty = np.zeros(0)
     for k in range(r.steps):
         ns = int(stamps[k])
         log_ns = ns + (TRANSPORT_DELAY_NS if delays is None else int(delays[k]))
-        yield _Msg("/joint_states", "sensor_msgs/msg/JointState", log_ns, index=k,
-                   message=JointState(
+        yield _Msg(JOINT_STATES, JOINT_STATE, log_ns, index=k, message=JointState(
             header=header(k, ns, ""), name=names,
             position=np.ascontiguousarray(r.joint_position[k]),
             velocity=np.ascontiguousarray(r.joint_velocity[k]),
             effort=np.ascontiguousarray(r.joint_effort[k]),
         ))
-        if (r.imu_orientation is not None and r.imu_angular_velocity is not None
-                and r.imu_linear_acceleration is not None):
-            yield _Msg("/imu", "sensor_msgs/msg/Imu", log_ns, index=k, message=Imu(
-                header=header(k, ns, "base"), orientation=quat(r.imu_orientation[k]),
+        yield _Msg(COMMANDS, JOINT_STATE, log_ns, index=k, message=JointState(
+            header=header(k, ns, ""), name=actuated, position=empty, velocity=empty,
+            effort=np.ascontiguousarray(r.command[k]),
+        ))
+        if r.floating and r.imu_angular_velocity is not None:
+            yield _Msg(IMU, "sensor_msgs/msg/Imu", log_ns, index=k, message=Imu(
+                header=header(k, ns, "base"),
+                orientation=no_quat if r.imu_orientation is None else quat(r.imu_orientation[k]),
                 orientation_covariance=imu_cov[0],
                 angular_velocity=vec(r.imu_angular_velocity[k]),
                 angular_velocity_covariance=imu_cov[1],
-                linear_acceleration=vec(r.imu_linear_acceleration[k]),
+                linear_acceleration=zero3 if r.imu_linear_acceleration is None
+                else vec(r.imu_linear_acceleration[k]),
                 linear_acceleration_covariance=imu_cov[2],
             ))
         if (r.odom_position is not None and r.odom_orientation is not None
                 and r.odom_linear_velocity is not None and r.odom_angular_velocity is not None):
             p = r.odom_position[k]
-            yield _Msg("/odom", "nav_msgs/msg/Odometry", log_ns, index=k,
-                       message=Odometry(
+            yield _Msg(ODOMETRY, "nav_msgs/msg/Odometry", log_ns, index=k, message=Odometry(
                 header=header(k, ns, "odom"), child_frame_id="base",
                 pose=PoseCov(
                     pose=Pose(position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
@@ -257,30 +311,32 @@ def _all_messages(result: SimResult, store: Typestore, ros1: bool) -> Iterator[_
                     covariance=twist_cov,
                 ),
             ))
-        for j, topic in enumerate(topics):
-            yield _Msg(topic, "geometry_msgs/msg/WrenchStamped", log_ns, index=k,
-                       message=WrenchStamped(
-                header=header(k, ns, "odom"),
-                wrench=Wrench(force=vec(r.foot_force[k, j]), torque=zero3),
-            ))
-        yield _Msg("/ground_truth/contact", CONTACT_STATE_TYPE, log_ns, index=k,
-                   message=Contact(
+        for j, foot in enumerate(feet):
+            yield _Msg(force_topic(foot), WRENCH, log_ns, index=k,
+                       message=wrench(k, ns, r.foot_force[k, j]))
+        m = mocap_at.get(k)
+        if m is not None and r.mocap is not None:
+            for j, foot in enumerate(feet):
+                pos = r.mocap.position[m, j]
+                if not np.isfinite(pos).all():
+                    continue  # occluded: no message
+                yield _Msg(mocap_topic(foot), POSE, log_ns, index=k, message=PoseStamped(
+                    header=header(k, ns, "world"),
+                    pose=Pose(position=Point(x=float(pos[0]), y=float(pos[1]), z=float(pos[2])),
+                              orientation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)),
+                ))
+        if r.switch is not None:
+            for j, foot in enumerate(feet):
+                yield _Msg(switch_topic(foot), BOOL, log_ns, index=k,
+                           message=Bool(data=bool(r.switch[k, j])))
+        for j, foot in enumerate(feet):
+            yield _Msg(truth_force_topic(foot), WRENCH, log_ns, index=k,
+                       message=wrench(k, ns, r.contact_force[k, j]))
+        yield _Msg(CONTACT_TRUTH, CONTACT_STATE_TYPE, log_ns, index=k, message=Contact(
             header=header(k, ns, ""), feet=feet,
             contact=np.ascontiguousarray(r.contact[k], dtype=np.bool_),
             normal_force=np.ascontiguousarray(r.normal_force[k]),
         ))
-
-
-def _topic_types(result: SimResult) -> list[tuple[str, str]]:
-    """(topic, type) of every channel, in the order `_messages` first yields them."""
-    out = [("/joint_states", "sensor_msgs/msg/JointState")]
-    if result.imu_orientation is not None:
-        out.append(("/imu", "sensor_msgs/msg/Imu"))
-    if result.odom_position is not None:
-        out.append(("/odom", "nav_msgs/msg/Odometry"))
-    out += [(foot_topic(f), "geometry_msgs/msg/WrenchStamped") for f in result.feet]
-    out.append(("/ground_truth/contact", CONTACT_STATE_TYPE))
-    return out
 
 
 def _write_mcap(result: SimResult, path: Path, config_text: str) -> None:
@@ -291,13 +347,15 @@ def _write_mcap(result: SimResult, path: Path, config_text: str) -> None:
         writer = Writer(stream, compression=CompressionType.ZSTD)
         writer.start(profile="ros2", library="contactlog")
         channels: dict[str, int] = {}
-        for topic, msgtype in _topic_types(result):
-            schema = writer.register_schema(
-                name=msgtype, encoding="ros2msg",
-                data=store.generate_msgdef(msgtype, ros_version=2)[0].encode(),
-            )
+        schemas: dict[str, int] = {}
+        for topic, msgtype in topic_types(result):
+            if msgtype not in schemas:
+                schemas[msgtype] = writer.register_schema(
+                    name=msgtype, encoding="ros2msg",
+                    data=store.generate_msgdef(msgtype, ros_version=2)[0].encode(),
+                )
             channels[topic] = writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=schema
+                topic=topic, message_encoding="cdr", schema_id=schemas[msgtype]
             )
         writer.add_metadata("contactlog", {"config": config_text})
         counts = dict.fromkeys(channels, 0)
@@ -321,7 +379,7 @@ def _write_bag(result: SimResult, path: Path, compress: bool) -> None:
     with writer:
         conns = {
             topic: writer.add_connection(topic, msgtype, typestore=store)
-            for topic, msgtype in _topic_types(result)
+            for topic, msgtype in topic_types(result)
         }
         for msg in _messages(result, store, ros1=True):
             writer.write(conns[msg.topic], msg.log_ns, store.serialize_ros1(msg.message,
@@ -338,7 +396,7 @@ def _write_db3(result: SimResult, path: Path, compress: bool) -> None:
     with writer:
         conns = {
             topic: writer.add_connection(topic, msgtype, typestore=store)
-            for topic, msgtype in _topic_types(result)
+            for topic, msgtype in topic_types(result)
         }
         for msg in _messages(result, store, ros1=False):
             writer.write(conns[msg.topic], msg.log_ns, store.serialize_cdr(msg.message,
@@ -348,11 +406,14 @@ def _write_db3(result: SimResult, path: Path, compress: bool) -> None:
 def csv_columns(result: SimResult) -> dict[str, FloatArray]:
     """The wide table: canonical column name -> values (see docs/simulation.md)."""
     r = result
+    nan = np.full(r.steps, np.nan)
     cols: dict[str, FloatArray] = {"time": (STAMP_EPOCH_NS / 1e9) + r.t}
     for j, name in enumerate(r.joint_names):
         cols[f"joint/{name}/position"] = r.joint_position[:, j]
         cols[f"joint/{name}/velocity"] = r.joint_velocity[:, j]
         cols[f"joint/{name}/effort"] = r.joint_effort[:, j]
+    for j, name in enumerate(r.robot.joint_names):
+        cols[f"command/{name}/effort"] = r.command[:, j]
     groups: list[tuple[str, FloatArray | None, str]] = [
         ("imu/orientation", r.imu_orientation, "xyzw"),
         ("imu/angular_velocity", r.imu_angular_velocity, "xyz"),
@@ -366,19 +427,32 @@ def csv_columns(result: SimResult) -> dict[str, FloatArray]:
         if values is not None:
             for i, axis in enumerate(axes):
                 cols[f"{prefix}/{axis}"] = values[:, i]
+    axes = "xyz" if r.config.force_sensor.output == "xyz" else "z"
     for j, foot in enumerate(r.feet):
-        for i, axis in enumerate("xyz"):
-            cols[f"force/{foot}/{axis}"] = r.foot_force[:, j, i]
-    prefixes = {"/joint_states": ("joint/",), "/imu": ("imu/",), "/odom": ("odom/",)}
+        for axis in axes:
+            cols[f"force/{foot}/{axis}"] = r.foot_force[:, j, "xyz".index(axis)]
+    prefixes = {JOINT_STATES: ("joint/",), COMMANDS: ("command/",), IMU: ("imu/",),
+                ODOMETRY: ("odom/",)}
     for foot in r.feet:
-        prefixes[foot_topic(foot)] = (f"force/{foot}/",)
+        prefixes[force_topic(foot)] = (f"force/{foot}/",)
     for topic, mask in r.dropped.items():
         for name, values in cols.items():
             if name.startswith(prefixes.get(topic, ())):
                 cols[name] = np.where(mask, np.nan, values)
+    if r.mocap is not None:
+        for j, foot in enumerate(r.feet):
+            for i, axis in enumerate("xyz"):
+                col = nan.copy()
+                col[r.mocap.index] = r.mocap.position[:, j, i]
+                cols[f"mocap/{foot}/position/{axis}"] = col
+    if r.switch is not None:
+        for j, foot in enumerate(r.feet):
+            cols[f"switch/{foot}/contact"] = r.switch[:, j].astype(np.float64)
     for j, foot in enumerate(r.feet):
         cols[f"truth/{foot}/contact"] = r.contact[:, j].astype(np.float64)
         cols[f"truth/{foot}/normal_force"] = r.normal_force[:, j]
+        for i, axis in enumerate("xyz"):
+            cols[f"truth/{foot}/force/{axis}"] = r.contact_force[:, j, i]
     return cols
 
 
@@ -386,13 +460,13 @@ def _write_csv(result: SimResult, path: Path) -> None:
     cols = csv_columns(result)
     names = list(cols)
     table = np.column_stack([cols[n] for n in names])
+    flags = {i for i, n in enumerate(names) if n.endswith("/contact")}
     with path.open("w", encoding="utf-8", newline="") as stream:
         stream.write(",".join(names) + "\n")
-        contact_cols = {i for i, n in enumerate(names) if n.endswith("/contact")}
         for row in table:
             stream.write(",".join(
-                ("1" if v else "0") if i in contact_cols else
-                "" if v != v else  # noqa: PLR0124 (NaN: a dropped sample is an empty field)
+                ("1" if v else "0") if i in flags else
+                "" if v != v else  # noqa: PLR0124 (NaN: a missing sample is an empty field)
                 (f"{v:.6f}" if i == 0 else f"{v:.9g}")
                 for i, v in enumerate(row)
             ) + "\n")

@@ -1,0 +1,112 @@
+"""Does any robot fall? Every seed of every robot and gait, on flat ground, real profile.
+
+    nice -n 10 .venv/bin/python benchmarks/sweep_seeds.py [--seeds 0-99] [--duration 20]
+        [--robots anymal_b,...] [--gaits trot,walk] [--out sweep.jsonl]
+
+For each (robot, gait, seed) it simulates `--duration` s and records whether the robot fell
+(and when), the touch-downs per foot, the median force rise time and the bounces (from the
+exact normal forces), and the wall time. One JSON line per run goes to `--out` as soon as the
+run ends, so an interrupted sweep resumes where it stopped (runs already in the file are
+skipped). At the end it prints one row per robot and gait; docs/simulation.md records it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from contactlog.sim import SimConfig, simulate
+from contactlog.sim.contact import rise_times
+
+ROBOTS = {
+    "anymal_b": ("trot", "walk"),
+    "anymal_c": ("trot", "walk"),
+    "go1": ("trot", "walk"),
+    "go2": ("trot", "walk"),
+    "solo12": ("trot", "walk"),
+    "rail_leg": ("rail-leg",),
+    "rail_leg_small": ("rail-leg",),
+}
+
+
+def _seeds(text: str) -> list[int]:
+    out: list[int] = []
+    for part in text.split(","):
+        lo, _, hi = part.partition("-")
+        out.extend(range(int(lo), int(hi or lo) + 1))
+    return out
+
+
+def _run(robot: str, gait: str, seed: int, duration: float) -> dict[str, object]:
+    began = time.perf_counter()
+    result = simulate(SimConfig(scenario=gait, robot=robot, seed=seed, duration=duration))  # type: ignore[arg-type]
+    wall = time.perf_counter() - began
+    rise = rise_times(result.t, result.normal_force, result.contact, after=1.5)
+    return {
+        "robot": robot, "gait": gait, "seed": seed, "duration": duration,
+        "fell_at": result.fell_at, "touchdowns": result.touchdowns().tolist(),
+        "rise_ms_median": float(np.median(rise.rise) * 1e3) if rise.rise.size else None,
+        "rise_ms_p90": float(np.percentile(rise.rise, 90) * 1e3) if rise.rise.size else None,
+        "bounces": int(rise.bounced.sum()), "touchdowns_measured": int(rise.rise.size),
+        "pushes": int(result.drawn.pushes.shape[0]), "wall_s": wall,
+    }
+
+
+def main() -> None:
+    """Run the sweep (resuming from --out) and print the summary."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", default="0-99")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--robots", default=",".join(ROBOTS))
+    parser.add_argument("--gaits", default="trot,walk,rail-leg")
+    parser.add_argument("--out", type=Path, default=Path("contactlog-out/sweep_seeds.jsonl"))
+    args = parser.parse_args()
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    done: dict[tuple[str, str, int], dict[str, object]] = {}
+    if args.out.exists():
+        for line in args.out.read_text(encoding="utf-8").splitlines():
+            row = json.loads(line)
+            if row["duration"] == args.duration:
+                done[(row["robot"], row["gait"], row["seed"])] = row
+    gaits = args.gaits.split(",")
+    with args.out.open("a", encoding="utf-8") as stream:
+        for robot in args.robots.split(","):
+            for gait in ROBOTS[robot]:
+                if gait not in gaits:
+                    continue
+                for seed in _seeds(args.seeds):
+                    if (robot, gait, seed) in done:
+                        continue
+                    row = _run(robot, gait, seed, args.duration)
+                    done[(robot, gait, seed)] = row
+                    stream.write(json.dumps(row) + "\n")
+                    stream.flush()
+                    if row["fell_at"] is not None:
+                        print(f"FELL: {robot} {gait} seed {seed} at {row['fell_at']:.2f} s",
+                              flush=True)
+    _summary(list(done.values()), args.duration)
+
+
+def _summary(rows: list[dict[str, object]], duration: float) -> None:
+    print(f"robot           gait      seeds  fell  touch-downs/foot  rise ms (median of "
+          f"medians, worst p90)  bounces  wall s/run   ({duration:g} s each)")
+    keys = sorted({(str(r["robot"]), str(r["gait"])) for r in rows})
+    for robot, gait in keys:
+        mine = [r for r in rows if r["robot"] == robot and r["gait"] == gait]
+        fell = [r["seed"] for r in mine if r["fell_at"] is not None]
+        td = [min(r["touchdowns"]) for r in mine]  # type: ignore[type-var]
+        rises = [r["rise_ms_median"] for r in mine if r["rise_ms_median"] is not None]
+        p90 = [r["rise_ms_p90"] for r in mine if r["rise_ms_p90"] is not None]
+        bounces = sum(int(r["bounces"]) for r in mine)  # type: ignore[call-overload]
+        wall = float(np.mean([float(r["wall_s"]) for r in mine]))  # type: ignore[arg-type]
+        print(f"{robot:15s} {gait:9s} {len(mine):5d}  {len(fell):4d}  {min(td):6d} min        "
+              f"{np.median(rises):6.1f}, {max(p90):6.1f}{'':22s} {bounces:5d}  {wall:8.1f}"
+              + (f"   fell: seeds {fell}" if fell else ""))
+
+
+if __name__ == "__main__":
+    main()
