@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from contactlog.cli._common import echo, guarded, log
+from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.config import load_config
 from contactlog.errors import UsageError
 from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
@@ -64,6 +65,7 @@ def analyze(
         float | None, typer.Option(help="End, s from the first joint-state sample.")
     ] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the PNG figures.")] = False,
+    torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
     params: Annotated[
         Path | None,
         typer.Option("--params", help="Calibrated parameters from `contactlog calibrate --out` "
@@ -98,10 +100,11 @@ def analyze(
     if calibrate_until is not None and calibrate_until <= 0:
         msg = f"--calibrate-until {calibrate_until}: give a positive number of seconds"
         raise UsageError(msg)
+    overrides = [*(set_ or ()), *torque_overrides(torque)]
     cfg = load_config(config) if config is not None else None
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
-    analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show,
+    analysis = analyze_log(log_path, cfg, names, overrides, start=start, end=end, progress=show,
                            calibrate_until=calibrate_until, params=params)
     out_dir = out if out is not None else default_out_dir(log_path)
     show(f"writing {out_dir}")
