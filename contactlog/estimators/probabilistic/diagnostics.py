@@ -46,6 +46,11 @@ def _reason(  # noqa: PLR0917
     sigma_phi: FloatArray,
 ) -> str:
     """Why `term` cannot tell contact from air: its noise against the signal it measures."""
+    if term == "dynamics" and prep.momentum is not None:
+        m = prep.momentum
+        return (f"momentum residual noise {_median(np.sqrt(m.white + m.model)):.3g} N along the "
+                f"impact axis against residual forces of at most {_p95(m.y):.3g} N "
+                "(95th percentile)")
     if term == "dynamics":
         d = noise.dynamics
         legs = np.concatenate([leg.v_idx for leg in robot.legs])
