@@ -7,7 +7,8 @@ The procedure (docs/estimators.md, "Calibration"):
 2. Take the steps it is confident about (`phases.confident_phases`: p > 0.95 or < 0.05, away
    from the phase transitions).
 3. On those, fit each noise of the filter's own model by maximum likelihood (`fits.py`): the
-   foot-velocity noise on feet at rest, the dynamics noise on legs in the air, the swing-speed
+   foot-velocity noise on feet at rest, the dynamics noise on legs in the air (with
+   `dynamics_source: momentum`, the residual's model error there instead), the swing-speed
    prior on feet in the air, the ground's height and spread on feet at rest, the stance
    duration from the first pass's stances.
 4. With `passes` > 1, run the estimator again with those values and fit once more (the
@@ -36,6 +37,7 @@ from contactlog.calibration.fits import (
     fit_dynamics,
     fit_foot_velocity,
     fit_ground,
+    fit_momentum,
     fit_swing_speed,
     velocity_groups,
 )
@@ -45,6 +47,7 @@ from contactlog.estimators.defaults import CalibratedValue, resolve_params, scal
 from contactlog.estimators.params import ProbParams
 from contactlog.estimators.probabilistic.estimator import estimate_prob
 from contactlog.estimators.probabilistic.measurements import foot_loop, leg_blocks
+from contactlog.estimators.probabilistic.momentum import momentum_inputs
 from contactlog.estimators.probabilistic.noise import prob_noise
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
@@ -62,6 +65,7 @@ CALIBRATED_KEYS: tuple[str, ...] = (
     "sigma_jacobian",
     "sigma_d",
     "sigma_qdd",
+    "sigma_momentum",
     "joint_speed_limit",
     "stance_duration",
     "terrain.height",
@@ -156,7 +160,14 @@ def _fits(  # noqa: PLR0917
                 out["swing"] = swing
         else:
             notes.append("too few confident contact steps for the foot-velocity noise")
-    if noise.avail.use_dyn:
+    if noise.avail.use_dyn and noise.momentum is not None:  # reads no accelerations
+        inputs = momentum_inputs(robot, terms, state, noise, loop.supports)
+        mom = fit_momentum(inputs, phases.air, noise.momentum.sigma_model)
+        if mom is None:
+            notes.append("too few confident air steps for the momentum residual's noise")
+        else:
+            out["momentum"] = mom
+    elif noise.avail.use_dyn:
         dyn = fit_dynamics(air, start)
         if dyn is None:
             notes.append("too few confident air steps for the dynamics noise")
@@ -197,6 +208,7 @@ _HOW = {
     "velocity": "feet at rest (contact)",
     "swing": "feet in the air",
     "dynamics": "legs in the air",
+    "momentum": "legs in the air (momentum residual)",
     "ground": "feet at rest (contact)",
     "stance": "stance phases",
 }

@@ -8,6 +8,9 @@ returns the maximum-likelihood values of the filter's own model (`likelihood.py`
   base-angular velocity noise and `s_J`;
 - `fit_dynamics`: in the air the leg accelerates freely, so `a_hat_l - a_free ~
   N(0, sigma_d^2 M^-1 M^-T + sigma_qdd^2 I)` (method.md 2.1's free hypothesis);
+- `fit_momentum`: with `dynamics_source: momentum`, in the air the observer's residual, as a
+  normal force, is its noise: `y ~ N(0, R + sigma_m^2 h^T h)` (docs/estimators.md 2.1m, m3),
+  the white part `R` as derived from the torque and velocity noise (m2);
 - `fit_swing_speed`: in the air `v_f ~ N(0, S_vN + vmax^2 J_fl J_fl^T)`, the prior of
   method.md 2.2's air hypothesis, with `S_vN` as calibrated;
 - `fit_ground`: the contact point's height along `e` in contact, the flat terrain's height
@@ -27,6 +30,7 @@ from contactlog.calibration.likelihood import VarianceFit, trimmed_fit
 from contactlog.estimators._common import coordinate_sigmas, sl_matmul, sl_matmul_nt
 from contactlog.estimators.probabilistic.dynamics import dynamics_hypotheses
 from contactlog.estimators.probabilistic.measurements import LegBlocks
+from contactlog.estimators.probabilistic.momentum import MomentumInputs
 from contactlog.robot.model import RobotModel
 
 __all__ = [
@@ -34,6 +38,7 @@ __all__ = [
     "fit_dynamics",
     "fit_foot_velocity",
     "fit_ground",
+    "fit_momentum",
     "fit_swing_speed",
     "velocity_groups",
 ]
@@ -138,6 +143,30 @@ def fit_dynamics(blocks: Sequence[LegBlocks], start: dict[str, float]) -> Fitted
     fit = trimmed_fit(r_all, G, theta0, np.concatenate(C0s, axis=0))
     return Fitted({"sigma_d": float(np.sqrt(fit.theta[0])),
                    "sigma_qdd": float(np.sqrt(fit.theta[1]))}, fit.samples)
+
+
+def fit_momentum(
+    inputs: MomentumInputs, air: Sequence[NDArray[np.intp]], sigma_model: float
+) -> Fitted | None:
+    """`sigma_momentum` from feet in the air: their residual's normal force `y` is noise, of
+    variance `white + sigma_m^2 h^T h` (m3); `inputs` were computed with `sigma_model`, so
+    `inputs.model / sigma_model^2` is `h^T h`. The white part stays as derived (m2): the
+    residual alone cannot split it from the slow model error without its correlation."""
+    ys, whites, hh = [], [], []
+    for k, rows in enumerate(air):
+        y = inputs.y[rows, k]
+        ok = np.isfinite(y) & np.isfinite(inputs.white[rows, k]) & np.isfinite(
+            inputs.model[rows, k])
+        ys.append(y[ok])
+        whites.append(inputs.white[rows, k][ok])
+        hh.append(inputs.model[rows, k][ok] / sigma_model**2)
+    r = np.concatenate([*ys, np.zeros(0)])
+    if r.size < 30:
+        return None
+    G = np.concatenate(hh)[None, :, None, None]
+    C0 = np.concatenate(whites)[:, None, None]
+    fit = trimmed_fit(r[:, None], G, np.array([sigma_model**2]), C0)
+    return Fitted({"sigma_momentum": float(np.sqrt(fit.theta[0]))}, fit.samples)
 
 
 def fit_swing_speed(

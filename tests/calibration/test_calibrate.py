@@ -44,3 +44,36 @@ def test_known_noise_levels_are_recovered(
     # The ground: the stance feet stand on z = 0.
     assert abs(got["terrain.height"]) < 1e-3
     assert found.counts[0] > 1000 and found.counts[1] > 100
+
+
+def test_momentum_residual_noise_is_recovered_without_accelerations(
+    anymal: RobotModel, noisy_log: tuple[Any, Any], noise: dict[str, float]
+) -> None:
+    """With `dynamics_source: momentum` the calibration fits the residual's slow model error
+    on the swinging leg (here a known torque bias, slow against 1/K) and reads no
+    accelerations: sigma_d and sigma_qdd are not calibrated, and NaN accelerations change
+    nothing."""
+    import dataclasses
+
+    from contactlog.estimators import ProbParams
+
+    state, terms = noisy_log
+    bias_sigma = 3.0
+    t = state.t[:, None]
+    freq = np.array([0.9, 1.3, 1.7] * 4)[None, :]
+    phase = np.arange(12)[None, :] * 2.1
+    bias = bias_sigma * np.sqrt(2.0) * np.sin(2 * np.pi * freq * t + phase)
+    biased = dataclasses.replace(state, tau=state.tau + bias)
+    params = ProbParams(dynamics_source="momentum", momentum_gain=40.0)
+    found = calibrate(anymal, terms, biased, params)
+    got = {k: v.value for k, v in found.values.items()}
+    assert "sigma_d" not in got and "sigma_qdd" not in got
+    assert got["sigma_momentum"] == pytest.approx(bias_sigma, rel=0.2)
+    clean = calibrate(anymal, terms, state, params)  # no model error: far below the bias
+    assert clean.values["sigma_momentum"].value < 0.3 * bias_sigma
+    poisoned = dataclasses.replace(biased, a=np.full_like(state.a, np.nan))
+    from contactlog.robot import compute_terms
+
+    nan_terms = compute_terms(anymal, poisoned.q, poisoned.v, poisoned.a, t=poisoned.t)
+    again = calibrate(anymal, nan_terms, poisoned, params)
+    assert {k: v.value for k, v in again.values.items()} == got
