@@ -88,13 +88,19 @@ def main() -> None:
     # The scales once, as the pipeline does (prepare_log): the core is what is timed.
     scales = log_scales(robot, state.q, state.t)
     print(f"anymal_b, {args.steps} steps x {F} feet = {foot_steps} foot-steps, 400 Hz")
-    for name in ("prob", "gm", "force-threshold", "constant-transition", "dynamics-only"):
-        params = estimator_params(name)
+    cases = [(name, name, {}) for name in ("prob", "gm", "force-threshold",
+                                           "constant-transition", "dynamics-only")]
+    # The momentum source of the dynamics term (issue 17): prob and its ablations.
+    momentum = {"dynamics_source": "momentum"}
+    cases += [(f"{name} (momentum)", name, momentum)
+              for name in ("prob", "dynamics-only", "constant-transition")]
+    for label, name, given in cases:
+        params = estimator_params(name, given)
         wall = _best(
             lambda n=name, p=params: run_estimator(n, robot, terms, state, p, scales=scales),
             args.repeat,
         )
-        print(f"  {name:20s} {wall:7.3f} s   {foot_steps / wall / 1e6:6.2f} M foot-steps/s")
+        print(f"  {label:30s} {wall:7.3f} s   {foot_steps / wall / 1e6:6.2f} M foot-steps/s")
     est = run_estimator("prob", robot, terms, state)
     share = float(np.mean(est.contact))
     print(f"  (prob: {100 * share:.0f} % of foot-steps estimated in contact)")
@@ -103,11 +109,14 @@ def main() -> None:
     if sample.is_file():
         log = prepare_log(sample)
         n_fs = log.state.steps * len(log.robot.legs)
-        wall = _best(lambda: run_estimator("prob", log.robot, log.terms, log.state,
-                                           scales=log.scales), args.repeat)
-        share = float(np.mean(run_estimator("prob", log.robot, log.terms, log.state).contact))
-        print(f"  prob on {sample.name} ({n_fs} foot-steps, {100 * share:.0f} % in contact):"
-              f" {n_fs / wall / 1e6:.2f} M foot-steps/s")
+        for label, given in (("prob", {}), ("prob (momentum)", momentum)):
+            sp = estimator_params("prob", given)
+            wall = _best(lambda p=sp: run_estimator("prob", log.robot, log.terms, log.state, p,
+                                                    scales=log.scales), args.repeat)
+            share = float(np.mean(run_estimator("prob", log.robot, log.terms, log.state,
+                                                sp).contact))
+            print(f"  {label} on {sample.name} ({n_fs} foot-steps, {100 * share:.0f} % in "
+                  f"contact): {n_fs / wall / 1e6:.2f} M foot-steps/s")
 
     # The impact probability alone, on the estimator's own inputs (one per foot-step).
     e = np.array([0.0, 0.0, 1.0])
@@ -142,11 +151,13 @@ def main() -> None:
                           a=state.a[:n_fh], tau=None if state.tau is None else state.tau[:n_fh],
                           valid=state.valid[:n_fh], info=state.info)
     fh_terms = compute_terms(robot, fh_state.q, fh_state.v, fh_state.a, t=fh_state.t)
-    fh_params = estimator_params("prob", {"terrain": {"model": "footholds"}})
-    fh_wall = _best(lambda: run_estimator("prob", robot, fh_terms, fh_state, fh_params,
-                                          scales=scales), 1)
-    print(f"  prob with footholds terrain on {n_fh} steps: {fh_wall / n_fh * 1e6:.1f} us per"
-          f" step, {n_fh * F / fh_wall / 1e3:.1f} k foot-steps/s")
+    for label, given in (("", {}), (" (momentum)", momentum)):
+        fh_params = estimator_params("prob", {"terrain": {"model": "footholds"}, **given})
+        fh_wall = _best(lambda p=fh_params: run_estimator("prob", robot, fh_terms, fh_state, p,
+                                                          scales=scales), 1)
+        print(f"  prob{label} with footholds terrain on {n_fh} steps: "
+              f"{fh_wall / n_fh * 1e6:.1f} us per step, {n_fh * F / fh_wall / 1e3:.1f} k "
+              "foot-steps/s")
     print(f"  prob with MC impact on {m} steps: {m * F / prob_mc / 1e3:8.1f} k foot-steps/s;"
           f" deterministic {m * F / prob_det / 1e6:.2f} M foot-steps/s"
           f" ({prob_mc / prob_det:.0f}x)")

@@ -20,6 +20,7 @@ at least as good as GM on F1 and false contacts. A row that misses a bar says wh
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import subprocess
@@ -32,12 +33,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from contactlog.config import Config, parse_config
+from contactlog.calibration import calibrate
+from contactlog.config import Config, apply_overrides, parse_config
 from contactlog.errors import ConfigError
 from contactlog.evaluate import Evaluation
 from contactlog.io.discover import embedded_config_text
 from contactlog.io.read import resolve_config
-from contactlog.pipeline import analyze_prepared, prepare_log
+from contactlog.pipeline import analyze_prepared, given_prob_params, prepare_log
 
 
 @dataclass(frozen=True)
@@ -139,12 +141,46 @@ def _config(path: Path) -> Config:
         return parse_config(known, source, root)
 
 
-def analyse(path: Path, overrides: Sequence[str]) -> dict[str, Score]:
-    """prob and gm on one log, defaults unless `overrides` (development only)."""
-    prepared = prepare_log(path, _config(path),
-                           overrides=[f"ground_truth.source={TRUTH}", *overrides])
-    analysis = analyze_prepared(prepared, ("prob", "gm"))
-    return {name: _score(evals[0]) for name, evals in analysis.evaluations.items()}
+SOURCES = ("acceleration", "momentum")
+"""prob's dynamics sources (issue 17): a column each, beside GM."""
+TORQUES = ("measured", "commanded")
+"""The logs' torques fed to the estimators (`reconstruction.torque`): the measured effort, or
+only the commanded torque (`--torque commanded`)."""
+
+
+def _name(source: str) -> str:
+    return "prob" if source == "acceleration" else f"prob-{source}"
+
+
+def analyse(
+    path: Path, overrides: Sequence[str], torque: str = "measured",
+    sources: Sequence[str] = ("acceleration",), gain_factor: float | None = None,
+) -> dict[str, Score]:
+    """prob (once per dynamics source, each with its own calibration) and gm on one log,
+    defaults unless `overrides` or `gain_factor` (the momentum gain K as a multiple of the
+    robot's sqrt(g / L): development only). Keys: `prob`, `prob-momentum`, `gm`."""
+    prepared = prepare_log(path, _config(path), overrides=[
+        f"ground_truth.source={TRUTH}", f"reconstruction.torque={torque}", *overrides,
+        f"estimators.prob.dynamics_source={sources[0]}",
+    ])
+    out: dict[str, Score] = {}
+    for i, source in enumerate(sources):
+        extra = [f"estimators.prob.dynamics_source={source}"]
+        if source == "momentum" and gain_factor is not None:
+            gain = gain_factor * prepared.scales.value("angular_rate")
+            extra.append(f"estimators.prob.momentum_gain={gain:.6g}")
+        case = prepared
+        if i > 0 or len(extra) > 1:  # this source's own calibration (it fits its own noise)
+            cfg = apply_overrides(prepared.config, extra)
+            cal = (calibrate(prepared.robot, prepared.terms, prepared.state,
+                             given_prob_params(cfg))
+                   if prepared.calibration is not None else None)
+            case = dataclasses.replace(prepared, config=cfg, calibration=cal)
+        names = ("prob", "gm") if i == 0 else ("prob",)
+        analysis = analyze_prepared(case, names)
+        for name, evals in analysis.evaluations.items():
+            out[_name(source) if name == "prob" else name] = _score(evals[0])
+    return out
 
 
 def _mean(x: Sequence[float]) -> float | None:
@@ -157,26 +193,28 @@ def _fmt(x: Sequence[float]) -> str:
     return f"{np.mean(x):.1f} ± {np.std(x, ddof=1) if len(x) > 1 else 0.0:.1f}"
 
 
-def row(spec: LogSpec, scores: list[dict[str, Score]], dev: bool) -> dict[str, object]:
-    """The table row of one robot and gait over its seeds, with the bars it misses."""
-    out: dict[str, object] = {"robot": spec.robot, "gait": spec.label,
-                              "set": "development robot" if dev else "held-out robot"}
+def _summary(scores: list[dict[str, Score]], name: str) -> dict[str, object]:
+    td = [d for s in scores for d in s[name].touchdowns_ms]
+    to = [d for s in scores for d in s[name].takeoffs_ms]
+    f1 = [s[name].f1 if s[name].f1 is not None else 0.0 for s in scores]
+    return {"touchdown": _fmt(td), "takeoff": _fmt(to),
+            "touchdown_mean": _mean(td), "takeoff_mean": _mean(to),
+            "failures": sum(s[name].failures for s in scores),
+            "missed": sum(s[name].missed for s in scores),
+            "unmatched": sum(s[name].unmatched_touchdowns for s in scores),
+            "f1_mean": float(np.mean(f1)), "f1_min": float(np.min(f1))}
+
+
+def _misses(p: dict[str, object], g: dict[str, object]) -> list[str]:
+    """The bars of issue 12 that prob's summary `p` misses (GM's is `g`)."""
     misses: list[str] = []
-    for name in ("prob", "gm"):
-        td = [d for s in scores for d in s[name].touchdowns_ms]
-        to = [d for s in scores for d in s[name].takeoffs_ms]
-        f1 = [s[name].f1 if s[name].f1 is not None else 0.0 for s in scores]
-        out[name] = {"touchdown": _fmt(td), "takeoff": _fmt(to),
-                     "touchdown_mean": _mean(td), "takeoff_mean": _mean(to),
-                     "failures": sum(s[name].failures for s in scores),
-                     "missed": sum(s[name].missed for s in scores),
-                     "unmatched": sum(s[name].unmatched_touchdowns for s in scores),
-                     "f1_mean": float(np.mean(f1)), "f1_min": float(np.min(f1))}
-    p, g = out["prob"], out["gm"]
-    assert isinstance(p, dict) and isinstance(g, dict)
-    if p["touchdown_mean"] is None or p["touchdown_mean"] > BARS["touchdown_ms"]:
+    td, to = p["touchdown_mean"], p["takeoff_mean"]
+    assert isinstance(p["f1_min"], float) and isinstance(p["f1_mean"], float)
+    assert isinstance(g["f1_mean"], float) and isinstance(p["failures"], int)
+    assert isinstance(g["failures"], int)
+    if not isinstance(td, float) or td > BARS["touchdown_ms"]:
         misses.append("touch-down")
-    if p["takeoff_mean"] is None or abs(p["takeoff_mean"]) > BARS["takeoff_ms"]:
+    if not isinstance(to, float) or abs(to) > BARS["takeoff_ms"]:
         misses.append("take-off")
     if p["failures"]:
         misses.append("false contacts")
@@ -184,29 +222,79 @@ def row(spec: LogSpec, scores: list[dict[str, Score]], dev: bool) -> dict[str, o
         misses.append("F1")
     if p["f1_mean"] < g["f1_mean"] or p["failures"] > g["failures"]:
         misses.append("worse than GM")
-    out["misses"] = misses
+    return misses
+
+
+def momentum_bars(p: dict[str, object], g: dict[str, object]) -> str:
+    """Issue 17's bars for prob-momentum `p` against GM `g`: where GM reaches F1 >= 0.95
+    with 0 false contacts, at least GM's F1, no more false contacts, an earlier touch-down."""
+    assert isinstance(g["f1_min"], float) and isinstance(g["failures"], int)
+    if g["f1_min"] < BARS["f1"] or g["failures"] > 0:
+        return "n/a (GM below its bar)"
+    out = []
+    assert isinstance(p["f1_mean"], float) and isinstance(g["f1_mean"], float)
+    assert isinstance(p["failures"], int)
+    if p["f1_mean"] < g["f1_mean"]:
+        out.append("F1")
+    if p["failures"] > g["failures"]:
+        out.append("false contacts")
+    ptd, gtd = p["touchdown_mean"], g["touchdown_mean"]
+    if not isinstance(ptd, float) or not isinstance(gtd, float) or ptd >= gtd:
+        out.append("touch-down")
+    return "met" if not out else "misses: " + ", ".join(out)
+
+
+def row(spec: LogSpec, scores: list[dict[str, Score]], dev: bool,
+        torque: str = "measured") -> dict[str, object]:
+    """The table row of one robot and gait over its seeds, with the bars it misses: issue
+    12's for `prob` (`misses`), issue 17's for `prob-momentum` (`momentum_bars`)."""
+    out: dict[str, object] = {"robot": spec.robot, "gait": spec.label, "torque": torque,
+                              "set": "development robot" if dev else "held-out robot"}
+    for name in scores[0]:
+        out[name] = _summary(scores, name)
+    p, g = out["prob"], out["gm"]
+    assert isinstance(p, dict) and isinstance(g, dict)
+    out["misses"] = _misses(p, g)
+    m = out.get("prob-momentum")
+    if isinstance(m, dict):
+        out["momentum_misses"] = _misses(m, g)
+        out["momentum_bars"] = momentum_bars(m, g)
     return out
 
 
 def table(rows: list[dict[str, object]], seeds: Sequence[int]) -> str:
-    """The rows as a Markdown table."""
-    head = ("| robot | gait | set | prob touch-down ms | prob take-off ms | prob fails | "
-            "prob F1 (min) | GM touch-down ms | GM fails | GM F1 (min) | bars |")
-    lines = [head, "|" + "---|" * 11]
+    """The rows as a Markdown table (a column group per dynamics source when present)."""
+    sources = [n for n in ("prob", "prob-momentum") if any(n in r for r in rows)]
+    head = "| robot | gait | set | torque |"
+    for n in sources:
+        head += f" {n} touch-down ms | {n} take-off ms | {n} fails | {n} F1 (min) |"
+    head += " GM touch-down ms | GM fails | GM F1 (min) | bars (issue 12) |"
+    if "prob-momentum" in sources:
+        head += " momentum vs GM (issue 17) |"
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
-        p, g = r["prob"], r["gm"]
-        assert isinstance(p, dict) and isinstance(g, dict)
+        g = r["gm"]
+        assert isinstance(g, dict)
+        line = f"| {r['robot']} | {r['gait']} | {r['set']} | {r.get('torque', 'measured')} |"
+        for n in sources:
+            p = r.get(n)
+            if not isinstance(p, dict):
+                line += " - | - | - | - |"
+                continue
+            line += (f" {p['touchdown']} | {p['takeoff']} | {p['failures']} | "
+                     f"{p['f1_mean']:.3f} ({p['f1_min']:.3f}) |")
         misses = r["misses"]
         assert isinstance(misses, list)
-        lines.append(
-            f"| {r['robot']} | {r['gait']} | {r['set']} | {p['touchdown']} | {p['takeoff']} | "
-            f"{p['failures']} | {p['f1_mean']:.3f} ({p['f1_min']:.3f}) | {g['touchdown']} | "
-            f"{g['failures']} | {g['f1_mean']:.3f} ({g['f1_min']:.3f}) | "
-            + ("all met" if not misses else "misses: " + ", ".join(misses)) + " |"
-        )
-    total = sum(int(r["prob"]["failures"]) for r in rows)  # type: ignore[index]
+        line += (f" {g['touchdown']} | {g['failures']} | {g['f1_mean']:.3f} ({g['f1_min']:.3f}) |"
+                 + (" all met" if not misses else " misses: " + ", ".join(misses)) + " |")
+        if "prob-momentum" in sources:
+            line += f" {r.get('momentum_bars', '-')} |"
+        lines.append(line)
     lines.append("")
-    lines.append(f"Seeds {', '.join(map(str, seeds))}; false contacts of prob in total: {total}.")
+    for n in sources:
+        total = sum(int(r[n]["failures"]) for r in rows if n in r)  # type: ignore[index]
+        lines.append(f"Seeds {', '.join(map(str, seeds))}; false contacts of {n} in total: "
+                     f"{total}.")
     return "\n".join(lines)
 
 
@@ -236,6 +324,16 @@ def main() -> None:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         help="A configuration override (development only: the reported "
                              "table uses none).")
+    parser.add_argument("--sources", nargs="+", choices=SOURCES, default=["acceleration"],
+                        help="prob's dynamics sources, a column each (issue 17).")
+    parser.add_argument("--torques", nargs="+", choices=TORQUES, default=["measured"],
+                        help="The torques fed to the estimators: a row each (commanded = "
+                             "`--torque commanded`).")
+    parser.add_argument("--gain-factor", type=float,
+                        help="The momentum gain K as a multiple of sqrt(g / L) (development "
+                             "only; default: the scaled default).")
+    parser.add_argument("--json", type=Path, help="Write the rows and scores here (default: "
+                        "dev.json or report.json in --work).")
     parser.add_argument("--update-docs", type=Path, help="Write the table into this file.")
     parser.add_argument("--sim-path", help="PYTHONPATH of the `contactlog simulate` runs "
                         "(another checkout's simulator); default: this one.")
@@ -243,7 +341,8 @@ def main() -> None:
     args.work.mkdir(parents=True, exist_ok=True)
     seeds = tuple(args.seeds) if args.seeds else (DEV_SEEDS if args.dev else REPORT_SEEDS)
     robots = set(args.robots or (DEV_ROBOTS if args.dev else {s.robot for s in LOGS}))
-    if args.update_docs and (args.dev or args.overrides or set(seeds) & set(DEV_SEEDS)):
+    if args.update_docs and (args.dev or args.overrides or args.gain_factor is not None
+                             or set(seeds) & set(DEV_SEEDS)):
         raise SystemExit("--update-docs reports held-out seeds with the defaults only")
     began = time.perf_counter()
     rows = []
@@ -251,16 +350,22 @@ def main() -> None:
     for spec in LOGS:
         if spec.robot not in robots:
             continue
-        scores = []
-        for seed in seeds:
-            path = simulate(args.work, spec, seed, args.noise, args.duration, args.sim_path)
-            scores.append(analyse(path, args.overrides))
-            results[path.name] = {k: asdict(v) for k, v in scores[-1].items()}
-        r = row(spec, scores, spec.robot in DEV_ROBOTS)
-        rows.append(r)
-        print(f"{spec.robot} {spec.label}: {r['misses'] or 'all bars met'}", file=sys.stderr)
+        for torque in args.torques:
+            scores = []
+            for seed in seeds:
+                path = simulate(args.work, spec, seed, args.noise, args.duration, args.sim_path)
+                scores.append(analyse(path, args.overrides, torque, args.sources,
+                                      args.gain_factor))
+                results[f"{path.name} ({torque})"] = {k: asdict(v) for k, v in scores[-1].items()}
+            r = row(spec, scores, spec.robot in DEV_ROBOTS, torque)
+            rows.append(r)
+            print(f"{spec.robot} {spec.label} ({torque} torque): "
+                  f"{r['misses'] or 'all bars met'}"
+                  + (f"; momentum vs GM: {r['momentum_bars']}" if "momentum_bars" in r else ""),
+                  file=sys.stderr)
     text = table(rows, seeds)
-    (args.work / ("dev.json" if args.dev else "report.json")).write_text(
+    out_json = args.json or args.work / ("dev.json" if args.dev else "report.json")
+    out_json.write_text(
         json.dumps({"rows": rows, "logs": results}, indent=1))
     print(text)
     print(f"({time.perf_counter() - began:.0f} s)", file=sys.stderr)
