@@ -84,7 +84,7 @@ _PROB: dict[str, ScaledDefault] = {
     "terrain.roughness": ScaledDefault(0.07, "length", "footholds: roughness"),
     "terrain.outside_sigma": ScaledDefault(0.3, "length", "heightmap: spread outside the grid"),
     # The momentum source of the dynamics term (docs/estimators.md, 2.1m).
-    "momentum_gain": ScaledDefault(13.0, "angular_rate", "K: momentum observer's gain"),
+    "momentum_gain": ScaledDefault(40.0, "angular_rate", "K: momentum observer's gain"),
     "sigma_momentum": ScaledDefault(0.05, "torque", "momentum: model error in the residual"),
     "momentum_force_scale": ScaledDefault(1.0, "weight", "momentum: normal-force prior s_N"),
     "momentum_force_time": ScaledDefault(0.5, "time", "momentum: contact-force change tau_f"),

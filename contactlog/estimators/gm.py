@@ -19,7 +19,7 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["estimate_gm", "gm_foot_forces", "gm_residual"]
+__all__ = ["estimate_gm", "gm_foot_forces", "gm_residual", "momentum_lag"]
 
 FloatArray = NDArray[np.float64]
 
@@ -36,7 +36,12 @@ def gm_residual(  # noqa: PLR0917
     `a = exp(-K_I dt)` and `beta` the trapezoid mean of steps k-1 and k; `r_0 = 0`.
     """
     p: FloatArray = np.einsum("tij,tj->ti", M, v)
-    beta = tau_gen + CTv - g
+    return momentum_lag(p, tau_gen + CTv - g, t, gain)
+
+
+def momentum_lag(p: FloatArray, beta: FloatArray, t: FloatArray, gain: float) -> FloatArray:
+    """The observer of `gm_residual` given the momentum `p (T, n)` and `beta (T, n)` (any
+    rows of them: each row is its own first-order filter)."""
     dt = step_durations(t)
     T = p.shape[0]
     u: FloatArray = np.zeros_like(p)

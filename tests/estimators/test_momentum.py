@@ -262,3 +262,46 @@ def test_momentum_without_torques_degrades_to_the_kinematic_terms(
                         estimator_params("prob", {"dynamics_source": "momentum"}))
     assert "dynamics" not in est.terms
     assert np.all(est.probability[10:, 0] > 0.9)
+
+
+def test_square_leg_fast_path_equals_the_least_squares() -> None:
+    rng = np.random.default_rng(5)
+    T, m = 40, 9
+    J = 2.0 * np.eye(3)[:, :, None] + 0.5 * rng.normal(size=(3, 3, T))  # well conditioned
+    J[..., 7] = np.outer([1.0, 2.0, 0.5], [1.0, -1.0, 2.0])[..., None][..., 0]  # singular
+    r = rng.normal(size=(3, T)) * 10
+    M_rows = rng.normal(size=(3, m, T))
+    Mb = M_rows[:, 3:6]
+    sig_v2 = rng.uniform(0.01, 0.1, m)
+    c_tau2, c_v2 = mom.observer_noise_gains(40.0, np.full(T, 0.0025))
+    e = np.array([0.1, -0.2, 1.0]) / np.linalg.norm([0.1, -0.2, 1.0])
+    fast = mom.normal_force_square(r, J, M_rows, sig_v2, c_tau2, c_v2, 2.0, 0.5, e, Mb, 3.0)
+    extra = 9.0 * np.einsum("ibt,jbt->ijt", Mb, Mb)
+    S_w = mom.residual_covariance(M_rows, sig_v2, c_tau2, c_v2, 2.0, extra)
+    ref = mom.normal_force(r, J, S_w, 0.5, e)
+    ok = np.arange(T) != 7
+    assert not np.isfinite(fast.y[7])  # left to the regularized least squares
+    for a, b in ((fast.y, ref.y), (fast.white, ref.white), (fast.model, ref.model),
+                 (fast.force, ref.force)):
+        np.testing.assert_allclose(a[..., ok], b[..., ok], rtol=1e-6, atol=1e-9)
+
+
+def test_residual_on_the_leg_rows_equals_the_full_observer(
+    sim: ModuleType, anymal: RobotModel
+) -> None:
+    log = _push(sim, anymal, np.array([0.0, 0.0, 60.0]), free=10, pushed=30)
+    state, terms = log.state, log.terms
+    assert state.tau is not None
+    from contactlog.estimators._common import generalized_torque
+
+    tau = generalized_torque(anymal, state.tau)
+    full = gm_residual(terms.M, state.v, tau, terms.CTv, terms.g, state.t, 40.0)
+    rows = anymal.joint_v_idx
+    part = mom.observer_residual(terms.M, state.v, tau, terms.CTv, terms.g, state.t, 40.0, rows)
+    np.testing.assert_allclose(part, full[:, rows], rtol=1e-12, atol=1e-12)
+    v = state.v.copy()
+    v[12:14] = np.nan  # a gap: NaN there, and the observer restarts after it
+    gap = mom.observer_residual(terms.M, v, tau, terms.CTv, terms.g, state.t, 40.0, rows)
+    assert np.isnan(gap[12:14]).all() and np.isfinite(gap[14:]).all()
+    assert np.all(gap[14] == 0.0)
+    np.testing.assert_allclose(gap[:12], full[:12, rows], rtol=1e-12, atol=1e-12)

@@ -42,7 +42,7 @@ from contactlog.estimators._common import (
     sl_spd_inverse,
     step_durations,
 )
-from contactlog.estimators.gm import gm_residual
+from contactlog.estimators.gm import momentum_lag
 from contactlog.estimators.probabilistic.filter import LLR_LIMIT, clamp_log_ratio
 from contactlog.estimators.probabilistic.noise import ProbNoise
 from contactlog.reconstruct.state import RobotState
@@ -62,6 +62,7 @@ __all__ = [
     "momentum_filter_reference",
     "momentum_inputs",
     "normal_force",
+    "normal_force_square",
     "observer_noise_gains",
     "observer_residual",
     "predict_switch",
@@ -75,26 +76,29 @@ FloatArray = NDArray[np.float64]
 
 def observer_residual(  # noqa: PLR0917
     M: FloatArray, v: FloatArray, tau_gen: FloatArray, CTv: FloatArray, g: FloatArray,
-    t: FloatArray, gain: float,
+    t: FloatArray, gain: float, rows: NDArray[np.intp] | None = None,
 ) -> FloatArray:
-    """(m1) The GM residual `r (T, nv)` of method.md 4 (`gm.gm_residual`), by finite runs.
+    """(m1) The GM residual of method.md 4 (`gm.gm_residual`) on the coordinates `rows`
+    (default: all), `(T, len(rows))`, by finite runs. Each row is its own first-order filter
+    of `p_i = M_i v` and `beta_i`, so the legs' rows need no base rows.
 
     A step whose inputs are not all finite has `r = NaN`, and the observer starts again from
     `r = 0` after it: a gap in the log is a gap in the residual, not NaN to the end.
     """
-    ok = (np.isfinite(M).all(axis=(1, 2)) & np.isfinite(v).all(axis=1)
-          & np.isfinite(tau_gen).all(axis=1) & np.isfinite(CTv).all(axis=1)
-          & np.isfinite(g).all(axis=1))
+    sel = np.arange(v.shape[1]) if rows is None else rows
+    if sel.size and np.array_equal(sel, np.arange(sel[0], sel[0] + sel.size)):
+        p = np.einsum("tij,tj->ti", M[:, sel[0] : sel[0] + sel.size], v)  # a view: no copy
+    else:
+        p = np.einsum("tij,tj->ti", M, v)[:, sel]
+    beta = tau_gen[:, sel] + CTv[:, sel] - g[:, sel]
+    ok = np.isfinite(p).all(axis=1) & np.isfinite(beta).all(axis=1)
     if ok.all():
-        return gm_residual(M, v, tau_gen, CTv, g, t, gain)
-    r = np.full(v.shape, np.nan)
+        return momentum_lag(p, beta, t, gain)
+    r = np.full(p.shape, np.nan)
     edges = np.flatnonzero(np.diff(np.r_[0, ok.astype(np.int8), 0]))
     for start, stop in zip(edges[::2], edges[1::2], strict=True):
         sl = slice(int(start), int(stop))
-        if stop - start == 1:
-            r[sl] = 0.0
-        else:
-            r[sl] = gm_residual(M[sl], v[sl], tau_gen[sl], CTv[sl], g[sl], t[sl], gain)
+        r[sl] = 0.0 if stop - start == 1 else momentum_lag(p[sl], beta[sl], t[sl], gain)
     return r
 
 
@@ -182,6 +186,48 @@ def normal_force(
                        model=sigma_model**2 * np.sum(h * h, axis=0), force=force)
 
 
+def normal_force_square(  # noqa: PLR0917
+    r_l: FloatArray,
+    J_fl: FloatArray,
+    M_rows: FloatArray,
+    sig_v2: FloatArray,
+    c_tau2: FloatArray,
+    c_v2: FloatArray,
+    sigma_torque: float,
+    sigma_model: float,
+    e: FloatArray,
+    base_rows: FloatArray | None = None,
+    base_sigma: float = 0.0,
+) -> NormalForce:
+    """(m3) `normal_force` for a leg of three joints, without forming `S_w`: `J_fl` is square,
+    so the generalized least squares is `lambda_hat = J_fl^-T r_l` whatever the weights, and
+    `h = J_fl^-1 e`. Then `h^T S_w h = c_tau^2 sigma_d^2 |h|^2 + c_v^2 sum_j sig_v2_j (M^T
+    h)_j^2 (+ base_sigma^2 |M_b^T h|^2)`. Steps where `J_fl` is near singular (|det| below
+    1e-9 of its scale) are NaN; `momentum_inputs` evaluates those with `normal_force`.
+    Steps last: `r_l (3, T)`, `J_fl (3, 3, T)`, `M_rows (3, m, T)`, `base_rows (3, b, T)`."""
+    (a, b, c), (d, f, g), (i, j, k) = J_fl[0], J_fl[1], J_fl[2]
+    adj = np.stack((  # the adjugate: J^-1 = adj / det
+        np.stack((f * k - g * j, c * j - b * k, b * g - c * f)),
+        np.stack((g * i - d * k, a * k - c * i, c * d - a * g)),
+        np.stack((d * j - f * i, b * i - a * j, a * f - b * d)),
+    ))
+    det = a * adj[0, 0] + b * adj[1, 0] + c * adj[2, 0]
+    scale = np.sum(J_fl * J_fl, axis=(0, 1)) ** 1.5
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(np.abs(det) > 1e-9 * scale, 1.0 / det, np.nan)
+    J_inv = adj * inv  # (3, 3, T)
+    h = e[0] * J_inv[:, 0] + e[1] * J_inv[:, 1] + e[2] * J_inv[:, 2]  # (3, T) J^-1 e
+    force = J_inv[0] * r_l[0] + J_inv[1] * r_l[1] + J_inv[2] * r_l[2]  # J^-T r
+    hh = np.sum(h * h, axis=0)
+    Mh = M_rows[0] * h[0] + M_rows[1] * h[1] + M_rows[2] * h[2]  # (m, T) M^T h
+    white = c_tau2 * sigma_torque**2 * hh + c_v2 * np.sum(sig_v2[:, None] * Mh * Mh, axis=0)
+    if base_rows is not None and base_sigma > 0.0:
+        Bh = base_rows[0] * h[0] + base_rows[1] * h[1] + base_rows[2] * h[2]
+        white = white + base_sigma**2 * np.sum(Bh * Bh, axis=0)
+    y = np.sum(h * r_l, axis=0)
+    return NormalForce(y=y, white=white, model=sigma_model**2 * hh, force=force)
+
+
 @dataclass(frozen=True)
 class MomentumInputs:
     """Per step and foot, what the momentum term's filter (m4-m5) takes; arrays (T, F)."""
@@ -236,7 +282,11 @@ def momentum_inputs(
         raise ValueError(msg)
     T, F = terms.steps, len(robot.legs)
     tau_gen = generalized_torque(robot, state.tau)
-    r = observer_residual(terms.M, state.v, tau_gen, terms.CTv, terms.g, state.t, mom.gain)
+    rows = np.unique(np.concatenate([leg.v_idx for leg in robot.legs]))
+    where = np.full(robot.nv, -1, dtype=np.intp)
+    where[rows] = np.arange(rows.size)
+    r = observer_residual(terms.M, state.v, tau_gen, terms.CTv, terms.g, state.t, mom.gain,
+                          rows)
     dt = step_durations(state.t)
     c_tau2, c_v2 = observer_noise_gains(mom.gain, dt)
     y, white, model = np.empty((T, F)), np.empty((T, F)), np.empty((T, F))
@@ -249,12 +299,31 @@ def momentum_inputs(
         M_rows = gather_steps_last(terms.M, leg.v_idx, sup)
         extra = None
         if mom.base_acceleration > 0.0:
-            Mb = M_rows[:, _base_linear_columns(robot, sup)]
-            extra = mom.base_acceleration**2 * sl_matmul_nt(Mb, Mb)
-        S_w = residual_covariance(M_rows, noise.sig_v[sup] ** 2, c_tau2, c_v2,
-                                  mom.sigma_torque, extra)
-        nf = normal_force(np.ascontiguousarray(r[:, leg.v_idx].T), J_fl, S_w,
-                          mom.sigma_model, noise.e)
+            Mb_all = M_rows[:, _base_linear_columns(robot, sup)]
+            extra = mom.base_acceleration**2 * sl_matmul_nt(Mb_all, Mb_all)
+        r_l = np.ascontiguousarray(r[:, where[leg.v_idx]].T)
+        sig_v2 = noise.sig_v[sup] ** 2
+        if leg.n == 3:
+            Mb = (M_rows[:, _base_linear_columns(robot, sup)] if mom.base_acceleration > 0.0
+                  else None)
+            nf = normal_force_square(r_l, J_fl, M_rows, sig_v2, c_tau2, c_v2,
+                                     mom.sigma_torque, mom.sigma_model, noise.e, Mb,
+                                     mom.base_acceleration)
+            odd = np.flatnonzero(~np.isfinite(nf.y) & np.isfinite(r_l).all(axis=0))
+            if odd.size:  # near-singular J_fl: the regularized least squares there
+                sub = normal_force(
+                    r_l[:, odd], J_fl[..., odd],
+                    residual_covariance(M_rows[..., odd], sig_v2, c_tau2[odd], c_v2[odd],
+                                        mom.sigma_torque,
+                                        None if extra is None else extra[..., odd]),
+                    mom.sigma_model, noise.e)
+                for full, part in ((nf.y, sub.y), (nf.white, sub.white),
+                                   (nf.model, sub.model)):
+                    full[odd] = part
+                nf.force[:, odd] = sub.force
+        else:
+            S_w = residual_covariance(M_rows, sig_v2, c_tau2, c_v2, mom.sigma_torque, extra)
+            nf = normal_force(r_l, J_fl, S_w, mom.sigma_model, noise.e)
         y[:, k], white[:, k], model[:, k] = nf.y, nf.white, nf.model
         force[:, k] = nf.force.T
     return MomentumInputs(
