@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from contactlog import __version__
-from contactlog.cli._common import configure_logging
+from contactlog.cli._common import configure_logging, install_signal_handlers
 from contactlog.cli.analyze import analyze
 from contactlog.cli.compare import compare
 from contactlog.cli.inspect import inspect_log
@@ -72,4 +72,5 @@ app.command("robots")(robots)
 
 def main() -> None:
     """Console-script entry point."""
+    install_signal_handlers()
     app()

@@ -9,9 +9,8 @@ from typing import Annotated
 
 import typer
 
-from contactlog.cli._common import echo, guarded, log
+from contactlog.cli._common import check_input, echo, guarded, log
 from contactlog.config import load_config
-from contactlog.errors import UsageError
 from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
 
 __all__ = ["analyze", "progress_printer"]
@@ -67,22 +66,19 @@ def analyze(
 ) -> None:
     """Run the contact estimators on LOG, evaluate them against its ground truth, write reports."""
     from contactlog.report.markdown import summary_table
-    from contactlog.report.outputs import default_out_dir, write_analysis
+    from contactlog.report.outputs import (
+        check_analysis_outputs,
+        default_out_dir,
+        write_analysis,
+    )
 
-    if rerun is not None and rerun.suffix != ".rrd":
-        msg = f"--rerun {rerun}: the recording file must end in .rrd"
-        raise UsageError(msg)
-    if rerun is not None and not rerun.resolve().parent.is_dir():
-        msg = f"--rerun {rerun}: the folder {rerun.parent} does not exist; create it first"
-        raise UsageError(msg)
-    if not log_path.exists():
-        msg = f"{log_path}: no such log file or folder"
-        raise UsageError(msg)
+    check_input(log_path)
+    out_dir = out if out is not None else default_out_dir(log_path)
+    check_analysis_outputs(out_dir, rerun)  # before any work: a late failure wastes the run
     cfg = load_config(config) if config is not None else None
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
     analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show)
-    out_dir = out if out is not None else default_out_dir(log_path)
     show(f"writing {out_dir}")
     outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures)
     rec = analysis.prepared.recording

@@ -7,12 +7,12 @@ from typing import Annotated, Literal
 
 import typer
 
-from contactlog.cli._common import echo, guarded
+from contactlog.cli._common import check_input, echo, guarded
 from contactlog.cli.analyze import progress_printer
 from contactlog.config import load_config
 from contactlog.errors import UsageError
 from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_prepared, prepare_log
-from contactlog.report.atomic import atomic_write_text
+from contactlog.report.atomic import check_output_file, staged_outputs
 from contactlog.report.json import load_report
 from contactlog.report.model import Report
 from contactlog.report.outputs import build_analysis_report
@@ -34,6 +34,13 @@ def parse_variant(spec: str) -> tuple[str, list[str]]:
         )
         raise UsageError(msg)
     return label.strip(), overrides
+
+
+def _out_files(out: Path | None) -> tuple[Path, ...]:
+    """OUT.md, OUT.csv and OUT.tex of `--out OUT` (none without it)."""
+    if out is None:
+        return ()
+    return tuple(out.with_name(out.name + suffix) for suffix in (".md", ".csv", ".tex"))
 
 
 def _report_path(item: Path) -> Path | None:
@@ -90,6 +97,11 @@ def compare(
     if variant:
         variants = [parse_variant(v) for v in variant]
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
+    for item in inputs:
+        check_input(item, "report, output folder or log")
+    targets = _out_files(out)
+    for target in targets:  # before any work
+        check_output_file(target, "--out")
     cfg = load_config(config) if config is not None else None
     show = progress_printer()
     sources: list[TableSource | Report] = []
@@ -98,9 +110,6 @@ def compare(
         if report_file is not None:
             sources.append(load_report(report_file))
             continue
-        if not item.exists():
-            msg = f"{item}: no such report, output folder or log"
-            raise UsageError(msg)
         prepared = prepare_log(item, cfg, set_ or (), progress=show)
         for label, overrides in variants:
             analysis = analyze_prepared(prepared, names, overrides, progress=show)
@@ -108,7 +117,8 @@ def compare(
     table = comparison_table(sources, metric=metric)  # type: ignore[arg-type]
     render = {"md": to_markdown, "csv": to_csv, "latex": to_latex}
     echo(render[fmt](table).rstrip("\n"))
-    if out is not None:
-        for suffix, fn in ((".md", to_markdown), (".csv", to_csv), (".tex", to_latex)):
-            atomic_write_text(out.with_name(out.name + suffix), fn(table))
+    if targets:
+        with staged_outputs() as staged:  # all three files, or none of them
+            for target, fn in zip(targets, (to_markdown, to_csv, to_latex), strict=True):
+                staged.file(target).write_text(fn(table), encoding="utf-8")
         echo(f"wrote {out}.md, {out}.csv, {out}.tex")

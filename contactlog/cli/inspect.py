@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-import os
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from contactlog.cli._common import echo, guarded, print_table
+from contactlog.cli._common import check_input, echo, guarded, print_table
 from contactlog.errors import UsageError
 from contactlog.io.summary import LogSummary, starter_config, summarize_log
+from contactlog.report.atomic import atomic_write_text, check_output_file
 
 __all__ = ["inspect_log"]
 
@@ -75,19 +75,16 @@ def inspect_log(
     ] = False,
 ) -> None:
     """Print a log's topics, types, message counts, rates, durations, time range and gaps."""
+    check_input(log)
+    if write_config is not None:
+        if write_config.exists() and not force:
+            raise UsageError(f"{write_config}: exists; pass --force to overwrite it")
+        check_output_file(write_config, "--write-config")  # before reading the log
     summary = summarize_log(log)
     _print(summary)
     if write_config is None:
         return
-    if write_config.exists() and not force:
-        raise UsageError(f"{write_config}: exists; pass --force to overwrite it")
     text = starter_config(summary)
-    tmp = write_config.with_name(f".{write_config.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(write_config)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise UsageError(f"{write_config}: cannot write ({err.strerror})") from None
+    atomic_write_text(write_config, text)
     todos = text.count("TODO")
     echo(f"wrote {write_config}" + (f" ({todos} TODO marks to resolve)" if todos else ""))

@@ -7,11 +7,11 @@ from typing import Annotated
 
 import typer
 
-from contactlog.cli._common import echo, guarded, print_table
+from contactlog.cli._common import check_input, echo, guarded, print_table
 from contactlog.cli.analyze import progress_printer
 from contactlog.config import load_config
 from contactlog.pipeline import prepare_log
-from contactlog.report.atomic import atomic_write_text
+from contactlog.report.atomic import atomic_write_text, check_output_file
 from contactlog.tune import OBJECTIVE, config_fragment, parse_grid, tune
 
 __all__ = ["tune_command"]
@@ -46,6 +46,10 @@ def tune_command(
         msg = f"--estimator {estimator!r}: unknown; valid names: {', '.join(ESTIMATORS)}"
         raise UsageError(msg)
     values = parse_grid(estimator, grid or [])
+    for log_path in logs:
+        check_input(log_path)
+    if out is not None:
+        check_output_file(out, "--out")  # before the search, not after it
     cfg = load_config(config) if config is not None else None
     show = progress_printer()
     prepared = [prepare_log(p, cfg, set_ or (), progress=show) for p in logs]

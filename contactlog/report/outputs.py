@@ -6,8 +6,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from contactlog.config import Config
+from contactlog.errors import UsageError
 from contactlog.pipeline import Analysis
-from contactlog.report.atomic import atomic_output_dir
+from contactlog.report.atomic import check_output_dir, check_output_file, staged_outputs
 from contactlog.report.events import write_events_csv
 from contactlog.report.json import build_report, write_report
 from contactlog.report.markdown import write_markdown
@@ -15,14 +16,29 @@ from contactlog.report.model import Report
 
 __all__ = [
     "OUTPUT_NAMES",
+    "OUTPUT_PATTERNS",
     "AnalysisOutputs",
     "build_analysis_report",
+    "check_analysis_outputs",
     "default_out_dir",
     "write_analysis",
 ]
 
 OUTPUT_NAMES = frozenset({"report.json", "report.md", "events.csv", "estimates.parquet", "figures"})
-"""What `write_analysis` puts in its directory: an existing one holding only these is replaced."""
+"""The top-level names `write_analysis` puts in its directory."""
+
+OUTPUT_PATTERNS = frozenset(
+    {
+        "report.json",
+        "report.md",
+        "events.csv",
+        "estimates.parquet",
+        "figures/",
+        "figures/contact_*.png",
+    }
+)
+"""Every path `write_analysis` writes (folders end in `/`): an existing output folder is
+replaced only when its whole tree matches these; anything else refuses the run."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +78,17 @@ def build_analysis_report(analysis: Analysis, label: str | None = None) -> Repor
     )
 
 
+def check_analysis_outputs(out_dir: Path, rerun: Path | None = None) -> None:
+    """UsageError, before any work, when `out_dir` or the `rerun` file cannot be written."""
+    check_output_dir(out_dir, OUTPUT_PATTERNS)
+    if rerun is not None:
+        if rerun.suffix != ".rrd":
+            raise UsageError(f"--rerun {rerun}: the recording file must end in .rrd")
+        check_output_file(rerun, "--rerun")
+        if rerun.resolve() == out_dir.resolve() or out_dir.resolve() in rerun.resolve().parents:
+            raise UsageError(f"--rerun {rerun}: put the recording outside --out {out_dir}")
+
+
 def write_analysis(
     analysis: Analysis,
     out_dir: Path,
@@ -70,13 +97,20 @@ def write_analysis(
     figures: bool = True,
     label: str | None = None,
 ) -> AnalysisOutputs:
-    """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd)."""
+    """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd).
+
+    Everything is built under temporary names and renamed into place together at the end
+    (the .rrd with the folder): a failure or an interrupt leaves the earlier outputs as they
+    were and no temporary file behind.
+    """
     from contactlog.report.estimates import write_estimates_parquet
     from contactlog.report.plots import write_figures
 
     report = build_analysis_report(analysis, label)
     labels = analysis.truth.default if analysis.truth is not None else None
-    with atomic_output_dir(out_dir, owned=OUTPUT_NAMES) as tmp:
+    check_analysis_outputs(out_dir, rerun)
+    with staged_outputs() as staged:
+        tmp = staged.folder(out_dir, OUTPUT_PATTERNS)
         write_report(tmp / "report.json", report)
         write_markdown(tmp / "report.md", report)
         write_events_csv(tmp / "events.csv", analysis.estimates, analysis.evaluations)
@@ -88,21 +122,19 @@ def write_analysis(
         )
         if figures and analysis.estimates:
             write_figures(tmp / "figures", analysis.estimates, labels)
-    rrd: Path | None = None
-    if rerun is not None:
-        from contactlog.report.rerun import write_rrd
+        if rerun is not None:
+            from contactlog.report.rerun import write_rrd
 
-        prepared = analysis.prepared
-        write_rrd(
-            rerun,
-            robot=prepared.robot,
-            state=prepared.state,
-            estimates=analysis.estimates,
-            labels=labels,
-            foot_forces=prepared.recording.foot_forces,
-            foot_world=prepared.terms.oMf_translation,
-            recording_name=prepared.path.name,
-        )
-        rrd = rerun
+            prepared = analysis.prepared
+            write_rrd(
+                staged.file(rerun, suffix=".rrd"),
+                robot=prepared.robot,
+                state=prepared.state,
+                estimates=analysis.estimates,
+                labels=labels,
+                foot_forces=prepared.recording.foot_forces,
+                foot_world=prepared.terms.oMf_translation,
+                recording_name=prepared.path.name,
+            )
     files = tuple(sorted(p.relative_to(out_dir) for p in out_dir.rglob("*") if p.is_file()))
-    return AnalysisOutputs(report=report, out_dir=out_dir, files=files, rerun=rrd)
+    return AnalysisOutputs(report=report, out_dir=out_dir, files=files, rerun=rerun)

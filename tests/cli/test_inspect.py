@@ -75,7 +75,7 @@ def test_write_config_round_trip(tmp_path: Path) -> None:
 
 def test_inspect_bad_files(tmp_path: Path) -> None:
     result = runner.invoke(app, ["inspect", str(tmp_path / "nope.mcap")])
-    assert result.exit_code == 1 and "no such file" in result.output
+    assert result.exit_code == 2 and "no such log file" in result.output  # as in analyze
     empty = tmp_path / "empty.mcap"
     empty.write_bytes(b"")
     result = runner.invoke(app, ["inspect", str(empty)])

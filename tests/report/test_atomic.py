@@ -73,7 +73,7 @@ def test_a_directory_with_foreign_files_is_never_replaced(tmp_path: Path) -> Non
     (out / "mydata").mkdir(parents=True)
     (out / "mydata" / "thesis.tex").write_text("years of work")
     (out / "report.json").write_text("old")
-    with pytest.raises(UsageError, match=r"not contactlog output \(mydata\)"), \
+    with pytest.raises(UsageError, match=r"not contactlog output \(mydata/\)"), \
             atomic_output_dir(out, owned={"report.json"}):
         pass
     assert (out / "mydata" / "thesis.tex").read_text() == "years of work"
