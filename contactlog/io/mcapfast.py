@@ -10,6 +10,7 @@ returned for the caller's per-message or rerun route.
 from __future__ import annotations
 
 import struct
+import zlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,17 +19,23 @@ from typing import Any, BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
+from contactlog.errors import DataError
 from contactlog.io.adapters import Adapter
 from contactlog.io.bulk import Layout, Slot, probe_layout
 from contactlog.io.columns import Column, Strings
 
 __all__ = [
+    "MAX_CHUNK_RATIO",
+    "MIN_CHUNK_LIMIT",
     "Batch",
     "McapIndex",
+    "check_records",
+    "chunk_limit",
     "collect_columns",
     "extract_fixed",
     "index_log_times",
     "read_index",
+    "topic_list",
 ]
 
 U8 = NDArray[np.uint8]
@@ -36,6 +43,25 @@ _MSG_HEADER = 1 + 8 + 2 + 4 + 8 + 8
 """Opcode, record length, channel id, sequence, log time, publish time."""
 _BATCH_BYTES = 16 * 1024 * 1024
 _ARANGE = np.arange(16)
+_MAGIC = b"\x89MCAP0\r\n"
+_OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX, _OP_FOOTER = 0x05, 0x06, 0x07, 0x02
+_INDEX_ENTRY = 16
+"""Bytes per message-index entry (log time, offset): bounds a channel's message count."""
+
+MAX_CHUNK_RATIO = 1024
+"""A chunk may claim at most this many times its compressed size when decompressed ..."""
+MIN_CHUNK_LIMIT = 64 * 1024 * 1024
+"""... or this many bytes, whichever is larger. More is taken as a corrupt size field (a
+flipped byte there once asked for 9 TB); zstd and lz4 rarely compress real logs by 10x."""
+
+
+def chunk_limit(compressed: int) -> int:
+    """The largest uncompressed size accepted for a chunk of `compressed` bytes."""
+    return max(MIN_CHUNK_LIMIT, MAX_CHUNK_RATIO * compressed)
+
+
+def _corrupt(path: Path, what: str, fix: str = "the file is corrupt") -> DataError:
+    return DataError(f"{path}: {what}; {fix}")
 
 
 @dataclass(frozen=True)
@@ -46,6 +72,7 @@ class McapIndex:
     schemas: dict[int, Any]
     chunks: tuple[Any, ...]
     counts: dict[int, int]
+    file_size: int = 0
 
     def channel_ids(self, topic: str) -> list[int]:
         """Channel ids of a topic."""
@@ -53,10 +80,16 @@ class McapIndex:
 
 
 def read_index(path: Path) -> McapIndex | None:
-    """The summary of an MCAP file, or None when it has none (crashed recorder) or no chunks."""
+    """The summary of an MCAP file, or None when it has none (crashed recorder) or no chunks.
+
+    A summary that contradicts the file (a chunk or message index beyond its end, a chunk
+    claiming an implausible size, more messages than index entries fit in the file) is a
+    `DataError` naming the chunk: it is never used to size an allocation.
+    """
     from mcap.reader import make_reader
 
     try:
+        size = path.stat().st_size
         with path.open("rb") as fh:
             summary = make_reader(fh).get_summary()
     except Exception:  # mcap raises several types for a missing or damaged footer
@@ -64,47 +97,129 @@ def read_index(path: Path) -> McapIndex | None:
     if summary is None or not summary.chunk_indexes:
         return None
     counts = dict(summary.statistics.channel_message_counts) if summary.statistics else {}
-    return McapIndex(
-        dict(summary.channels),
-        dict(summary.schemas),
-        tuple(sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)),
-        counts,
+    chunks = tuple(sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset))
+    for k, chunk in enumerate(chunks):
+        _check_chunk_index(path, size, k, chunk)
+    limit = size // _INDEX_ENTRY
+    for cid, n in counts.items():
+        if not 0 <= n <= limit:
+            topic = summary.channels[cid].topic if cid in summary.channels else f"channel {cid}"
+            raise _corrupt(
+                path, f"the summary counts {n} messages on {topic}, more than the file can hold"
+            )
+    return McapIndex(dict(summary.channels), dict(summary.schemas), chunks, counts, size)
+
+
+def _check_chunk_index(path: Path, size: int, k: int, chunk: Any) -> None:
+    start, length = int(chunk.chunk_start_offset), int(chunk.chunk_length)
+    where = f"chunk {k} (byte {start})"
+    if start < len(_MAGIC) or length < 9 or start + length > size:
+        raise _corrupt(path, f"the index puts {where} of {length} bytes outside the file")
+    if chunk.compression not in ("", "zstd", "lz4"):
+        raise _corrupt(
+            path, f"{where} has compression {chunk.compression!r} (zstd, lz4 or none expected)"
+        )
+    if not 0 <= int(chunk.uncompressed_size) <= chunk_limit(int(chunk.compressed_size)):
+        raise _corrupt(
+            path,
+            f"{where} claims {chunk.uncompressed_size} bytes uncompressed from "
+            f"{chunk.compressed_size} compressed",
+        )
+    for offset in chunk.message_index_offsets.values():
+        if not 0 <= int(offset) < size:
+            raise _corrupt(path, f"the message index of {where} points outside the file")
+
+
+def topic_list(names: set[str]) -> str:
+    """Up to three topic names, then how many more."""
+    shown = sorted(names)
+    more = f" and {len(shown) - 3} more" if len(shown) > 3 else ""
+    return ", ".join(shown[:3]) + more if shown else "no indexed topic"
+
+
+def _chunk_topics(index: McapIndex, chunk: Any) -> str:
+    return topic_list(
+        {index.channels[c].topic for c in chunk.message_index_offsets if c in index.channels}
     )
 
 
-def _decompress(fh: BinaryIO, chunk: Any) -> U8:
+def _decompress(fh: BinaryIO, path: Path, index: McapIndex, k: int) -> U8:
+    """Chunk `k` decompressed, its framing, size and CRC checked: a `DataError` otherwise."""
+    chunk = index.chunks[k]
+    where = f"chunk {k} (byte {chunk.chunk_start_offset}; topics {_chunk_topics(index, chunk)})"
     fh.seek(chunk.chunk_start_offset)
     raw = fh.read(chunk.chunk_length)
-    off = 1 + 8 + 8 + 8
-    (usize,) = struct.unpack_from("<Q", raw, off)
-    off += 8 + 4
-    (clen,) = struct.unpack_from("<I", raw, off)
-    compression = raw[off + 4 : off + 4 + clen].decode()
-    off += 4 + clen
-    (rlen,) = struct.unpack_from("<Q", raw, off)
-    off += 8
+    try:
+        if len(raw) != chunk.chunk_length or raw[0] != _OP_CHUNK:
+            raise ValueError("no chunk record at the indexed offset")
+        (reclen,) = struct.unpack_from("<Q", raw, 1)
+        if reclen != len(raw) - 9:
+            raise ValueError("its record length disagrees with the index")
+        off = 1 + 8 + 8 + 8
+        usize, crc = struct.unpack_from("<QI", raw, off)
+        off += 8 + 4
+        (clen,) = struct.unpack_from("<I", raw, off)
+        compression = raw[off + 4 : off + 4 + clen].decode()
+        off += 4 + clen
+        (rlen,) = struct.unpack_from("<Q", raw, off)
+        off += 8
+        if off + rlen > len(raw):
+            raise ValueError("its records run past the chunk")
+        if usize != chunk.uncompressed_size or compression != chunk.compression:
+            raise ValueError("its header disagrees with the index")
+    except (ValueError, struct.error, UnicodeDecodeError, IndexError) as err:
+        raise _corrupt(path, f"{where} is damaged ({err})") from None
     body = raw[off : off + rlen]
-    if compression == "zstd":
-        import zstandard
-
-        data = zstandard.ZstdDecompressor().decompress(body, max_output_size=usize)
-    elif compression == "lz4":
-        import lz4.frame  # type: ignore[import-untyped]
-
-        data = lz4.frame.decompress(body)
-    elif compression == "":
-        data = body
-    else:
-        raise ValueError(f"unsupported MCAP chunk compression {compression!r}")
+    data = _inflate(path, where, compression, body, usize)
+    if crc and zlib.crc32(data) != crc:
+        raise _corrupt(path, f"{where} fails its checksum (CRC32)")
     return np.frombuffer(data, dtype=np.uint8)
 
 
-def _index_offsets(fh: BinaryIO, offset: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """(log times, record offsets in the chunk) from one MessageIndex record."""
+def _inflate(path: Path, where: str, compression: str, body: bytes, usize: int) -> bytes:
+    """Decompress one chunk body into exactly `usize` bytes, or a `DataError` naming it."""
+    try:
+        if compression == "zstd":
+            import zstandard
+
+            data = zstandard.ZstdDecompressor().decompress(body, max_output_size=usize)
+        elif compression == "lz4":
+            import lz4.frame  # type: ignore[import-untyped]
+
+            out = lz4.frame.LZ4FrameDecompressor()
+            data = out.decompress(body, max_length=usize)
+        elif compression == "":
+            data = body
+        else:
+            raise ValueError(f"unsupported compression {compression!r}")
+    except Exception as err:  # zstd.ZstdError, lz4's RuntimeError, ...
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise _corrupt(path, f"{where}: {compression or 'data'} cannot be read ({first})") from None
+    if len(data) != usize:
+        raise _corrupt(path, f"{where}: decompressed to {len(data)} bytes, not {usize}")
+    return bytes(data)
+
+
+def _index_offsets(
+    fh: BinaryIO, path: Path, offset: int, file_size: int, usize: int | None = None
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(log times, record offsets in the chunk) from one MessageIndex record, bounds checked."""
     fh.seek(offset)
     head = fh.read(1 + 8 + 2 + 4)
+    if len(head) != 15 or head[0] != _OP_MESSAGE_INDEX:
+        raise _corrupt(path, f"no message index at byte {offset}")
+    (reclen,) = struct.unpack_from("<Q", head, 1)
     (length,) = struct.unpack_from("<I", head, 11)
-    pairs = np.frombuffer(fh.read(length), dtype="<u8").reshape(-1, 2)
+    if length % _INDEX_ENTRY or reclen != 6 + length or offset + 15 + length > file_size:
+        raise _corrupt(path, f"the message index at byte {offset} has a bad length")
+    raw = fh.read(length)
+    if len(raw) != length:
+        raise _corrupt(path, f"the message index at byte {offset} is cut short")
+    pairs = np.frombuffer(raw, dtype="<u8").reshape(-1, 2)
+    if usize is not None and pairs.size and int(pairs[:, 1].max()) + 9 > usize:
+        raise _corrupt(path, f"the message index at byte {offset} points outside its chunk")
+    if pairs.size and int(pairs[:, 0].max()) >= 2**63:
+        raise _corrupt(path, f"the message index at byte {offset} has an impossible time")
     return pairs[:, 0].astype(np.int64), pairs[:, 1].astype(np.int64)
 
 
@@ -114,7 +229,11 @@ def index_log_times(path: Path, index: McapIndex) -> dict[str, NDArray[np.int64]
     with path.open("rb") as fh:
         for chunk in index.chunks:
             for cid, offset in chunk.message_index_offsets.items():
-                times, _ = _index_offsets(fh, offset)
+                times, _ = _index_offsets(
+                    fh, path, offset, index.file_size, int(chunk.uncompressed_size)
+                )
+                if cid not in index.channels:
+                    raise _corrupt(path, f"the message index at byte {offset} names no channel")
                 parts.setdefault(index.channels[cid].topic, []).append(times)
     return {t: np.sort(np.concatenate(p)) for t, p in parts.items()}
 
@@ -246,18 +365,21 @@ def extract_fixed(
     batch = Batch(states)
 
     with path.open("rb") as fh:
-        for chunk in index.chunks:
+        for k, chunk in enumerate(index.chunks):
             present = [
                 c for c in chunk.message_index_offsets if c in by_id and not states[by_id[c]].failed
             ]
             if not present:
                 continue
-            data = _decompress(fh, chunk)
+            data = _decompress(fh, path, index, k)
             for cid in present:
                 state = states[by_id[cid]]
-                times, offs = _index_offsets(fh, chunk.message_index_offsets[cid])
+                times, offs = _index_offsets(
+                    fh, path, chunk.message_index_offsets[cid], index.file_size, data.size
+                )
                 if offs.size == 0:
                     continue
+                lens = _message_lengths(path, data, offs, k)
                 if state.layout is None:
                     _probe_topic(
                         state,
@@ -269,13 +391,25 @@ def extract_fixed(
                     )
                     if state.failed:
                         continue
-                lens = _gather(data, offs, 1, 8).view("<u8")[:, 0].astype(np.int64)
                 state.starts.append(offs + _MSG_HEADER + batch.size)
                 state.lengths.append(lens - (_MSG_HEADER - 9))
                 state.times.append(times)
             batch.add(data)
         batch.flush()
     return collect_columns(states, requests)
+
+
+def _message_lengths(path: Path, data: U8, offs: NDArray[np.int64], k: int) -> NDArray[np.int64]:
+    """Record lengths of the Message records at `offs`, each checked to lie inside the chunk."""
+    if not (data[offs] == _OP_MESSAGE).all():
+        raise _corrupt(path, f"chunk {k}: its message index points at a non-message record")
+    lens = _gather(data, offs, 1, 8).view("<u8")[:, 0]
+    if (lens < _MSG_HEADER - 9).any() or (lens > data.size).any():
+        raise _corrupt(path, f"chunk {k}: a message record has an impossible length")
+    lens = lens.astype(np.int64)
+    if (offs + 9 + lens > data.size).any():
+        raise _corrupt(path, f"chunk {k}: a message record runs past the chunk")
+    return lens
 
 
 class Batch:
@@ -366,3 +500,55 @@ def probe_first(
         return
     state.layout = layout
     state.alloc(layout)
+
+
+def check_records(path: Path) -> int:
+    """Walk an MCAP file's records before another reader trusts it; the end of the last whole one.
+
+    Every record's length is checked against the file size and every chunk is decompressed
+    (within `chunk_limit`) and its CRC compared, so a reader that follows (rerun's, which
+    sizes buffers from these fields) never sees a damaged chunk. A record cut by the end of
+    the file ends the walk (a crashed recorder); a damaged chunk is a `DataError` naming it.
+    """
+    size = path.stat().st_size
+    with path.open("rb") as fh:
+        if fh.read(len(_MAGIC)) != _MAGIC:
+            raise _corrupt(path, "not an MCAP file (bad magic bytes)")
+        pos, k = len(_MAGIC), 0
+        while pos + 9 <= size:
+            fh.seek(pos)
+            head = fh.read(9)
+            op = head[0]
+            (length,) = struct.unpack_from("<Q", head, 1)
+            if pos + 9 + length > size:
+                break  # cut by a crash: readers stop here
+            if op == _OP_CHUNK:
+                _check_chunk_record(fh, path, pos, length, k)
+                k += 1
+            elif op == _OP_FOOTER:
+                return pos + 9 + length
+            pos += 9 + length
+    return pos
+
+
+def _check_chunk_record(fh: BinaryIO, path: Path, pos: int, length: int, k: int) -> None:
+    where = f"chunk {k} (byte {pos})"
+    raw = fh.read(length)
+    try:
+        off = 8 + 8
+        usize, crc = struct.unpack_from("<QI", raw, off)
+        off += 8 + 4
+        (clen,) = struct.unpack_from("<I", raw, off)
+        compression = raw[off + 4 : off + 4 + clen].decode()
+        off += 4 + clen
+        (rlen,) = struct.unpack_from("<Q", raw, off)
+        off += 8
+    except (struct.error, UnicodeDecodeError) as err:
+        raise _corrupt(path, f"{where} is damaged ({err})") from None
+    if off + rlen > len(raw):
+        raise _corrupt(path, f"{where} is damaged (its records run past the chunk)")
+    if usize > chunk_limit(rlen):
+        raise _corrupt(path, f"{where} claims {usize} bytes uncompressed from {rlen} compressed")
+    data = _inflate(path, where, compression, raw[off : off + rlen], usize)
+    if crc and zlib.crc32(data) != crc:
+        raise _corrupt(path, f"{where} fails its checksum (CRC32)")

@@ -19,14 +19,17 @@ from typing import Any, BinaryIO
 import numpy as np
 from numpy.typing import NDArray
 
+from contactlog.errors import DataError
 from contactlog.io.adapters import Adapter
 from contactlog.io.columns import Column
 from contactlog.io.mcapfast import (
     Batch,
     _gather,
     _Topic,
+    chunk_limit,
     collect_columns,
     probe_first,
+    topic_list,
 )
 
 __all__ = ["BagIndex", "extract_fixed_ros1", "read_bag_index"]
@@ -58,6 +61,11 @@ class BagIndex:
 
     conns: dict[int, Conn]
     chunks: tuple[ChunkInfo, ...]
+    file_size: int = 0
+
+    def chunk_topics(self, info: ChunkInfo) -> str:
+        """The topics with messages in one chunk, for error messages."""
+        return topic_list({self.conns[c].topic for c in info.counts if c in self.conns})
 
 
 def _fields(buf: bytes) -> dict[str, bytes]:
@@ -71,31 +79,52 @@ def _fields(buf: bytes) -> dict[str, bytes]:
     return out
 
 
-def _record(fh: BinaryIO) -> tuple[dict[str, bytes], bytes]:
-    (hlen,) = struct.unpack("<I", fh.read(4))
+class _DamagedError(ValueError):
+    """A record whose lengths do not fit the file."""
+
+
+def _record(fh: BinaryIO, end: int | None = None) -> tuple[dict[str, bytes], bytes]:
+    """One record (header fields, data); lengths are checked against `end` (the file size)."""
+    raw = fh.read(4)
+    if len(raw) != 4:
+        raise _DamagedError("a record is cut short")
+    (hlen,) = struct.unpack("<I", raw)
+    if end is not None and fh.tell() + hlen + 4 > end:
+        raise _DamagedError("a record header runs past the end of the file")
     header = _fields(fh.read(hlen))
-    (dlen,) = struct.unpack("<I", fh.read(4))
+    raw = fh.read(4)
+    if len(raw) != 4:
+        raise _DamagedError("a record is cut short")
+    (dlen,) = struct.unpack("<I", raw)
+    if end is not None and fh.tell() + dlen > end:
+        raise _DamagedError("a record runs past the end of the file")
     return header, fh.read(dlen)
 
 
 def read_bag_index(path: Path) -> BagIndex | None:
     """Connections and chunk infos, or None for a bag this reader does not handle."""
     try:
+        size = path.stat().st_size
         with path.open("rb") as fh:
-            if fh.readline() != b"#ROSBAG V2.0\n":
+            if fh.read(13) != b"#ROSBAG V2.0\n":
                 return None
-            header, _ = _record(fh)
+            header, _ = _record(fh, size)
             if header.get("encryptor"):
                 return None
             (index_pos,) = struct.unpack("<Q", header["index_pos"])
             (conn_count,) = struct.unpack("<I", header["conn_count"])
             (chunk_count,) = struct.unpack("<I", header["chunk_count"])
-            if index_pos == 0 or chunk_count == 0:
-                return None
+            if (
+                index_pos == 0
+                or chunk_count == 0
+                or index_pos >= size
+                or 8 * (conn_count + chunk_count) > size - index_pos
+            ):
+                return None  # no index, or counts no index can hold: rosbags checks the bag
             fh.seek(index_pos)
             conns: dict[int, Conn] = {}
             for _ in range(conn_count):
-                h, data = _record(fh)
+                h, data = _record(fh, size)
                 c = _fields(data)
                 (cid,) = struct.unpack("<I", h["conn"])
                 msgtype = c["type"].decode()
@@ -108,40 +137,102 @@ def read_bag_index(path: Path) -> BagIndex | None:
                 )
             chunks = []
             for _ in range(chunk_count):
-                h, data = _record(fh)
+                h, data = _record(fh, size)
                 (pos,) = struct.unpack("<Q", h["chunk_pos"])
+                if pos >= index_pos:
+                    raise _DamagedError("a chunk position beyond the index")
                 pairs = np.frombuffer(data, dtype="<u4").reshape(-1, 2)
                 chunks.append(ChunkInfo(pos, {int(a): int(b) for a, b in pairs}))
     except (OSError, KeyError, struct.error, ValueError, UnicodeDecodeError):
-        return None
-    return BagIndex(conns, tuple(chunks))
+        return None  # not an index this reader can use: rosbags reads the bag and checks it
+    return BagIndex(conns, tuple(chunks), size)
 
 
 def _chunk(
-    fh: BinaryIO, info: ChunkInfo
+    fh: BinaryIO, path: Path, index: BagIndex, k: int
 ) -> tuple[U8, dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]]]:
-    """Decompressed chunk data and, per connection, (times ns, record offsets)."""
-    fh.seek(info.pos)
-    header, body = _record(fh)
-    compression = header.get("compression", b"none").decode()
+    """Decompressed chunk `k` and, per connection, (times ns, record offsets), bounds checked.
+
+    A chunk that cannot be read (damaged compressed data, lengths beyond the file, index
+    entries outside the chunk) is a `DataError` naming it and its topics.
+    """
+    info = index.chunks[k]
+    where = f"chunk {k} (byte {info.pos}; topics {index.chunk_topics(info)})"
+    size = index.file_size
+    try:
+        fh.seek(info.pos)
+        header, body = _record(fh, size)
+        compression = header.get("compression", b"none").decode()
+        (usize,) = struct.unpack("<I", header["size"])
+        if usize > chunk_limit(len(body)):
+            raise _DamagedError(f"it claims {usize} bytes uncompressed from {len(body)}")
+        data = _inflate(compression, body, usize)
+        index_data: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
+        for _ in range(len(info.counts)):
+            h, raw = _record(fh, size)
+            (cid,) = struct.unpack("<I", h["conn"])
+            (count,) = struct.unpack("<I", h["count"])
+            if len(raw) != 12 * count:
+                raise _DamagedError("an index-data record has a bad length")
+            entries = np.frombuffer(raw, dtype="<u4").reshape(-1, 3).astype(np.int64)
+            if entries.size and int(entries[:, 2].max()) + 8 > len(data):
+                raise _DamagedError("its index points outside the chunk")
+            index_data[cid] = (entries[:, 0] * 1_000_000_000 + entries[:, 1], entries[:, 2])
+    except _UnsupportedError:
+        raise
+    except (
+        _DamagedError,
+        OSError,
+        EOFError,
+        ValueError,
+        KeyError,
+        struct.error,
+        RuntimeError,
+    ) as err:
+        # bz2 raises OSError, lz4 RuntimeError, a cut header KeyError/struct.error
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise DataError(f"{path}: {where} cannot be read ({first}); the bag is corrupt") from None
+    return np.frombuffer(data, dtype=np.uint8), index_data
+
+
+class _UnsupportedError(ValueError):
+    """A chunk compression this reader does not handle: rosbags reads the bag instead."""
+
+
+def _inflate(compression: str, body: bytes, usize: int) -> bytes:
+    """The chunk body decompressed into at most `usize` bytes (exactly, or `_DamagedError`)."""
     if compression == "none":
         data = body
     elif compression == "bz2":
-        data = bz2.decompress(body)
+        data = bz2.BZ2Decompressor().decompress(body, max_length=usize + 1)
     elif compression == "lz4":
         import lz4.frame  # type: ignore[import-untyped]
 
-        data = lz4.frame.decompress(body)
+        data = lz4.frame.LZ4FrameDecompressor().decompress(body, max_length=usize + 1)
     else:
-        raise ValueError(f"unsupported chunk compression {compression!r}")
-    index: dict[int, tuple[NDArray[np.int64], NDArray[np.int64]]] = {}
-    for _ in range(len(info.counts)):
-        h, raw = _record(fh)
-        (cid,) = struct.unpack("<I", h["conn"])
-        entries = np.frombuffer(raw, dtype="<u4").reshape(-1, 3).astype(np.int64)
-        times = entries[:, 0] * 1_000_000_000 + entries[:, 1]
-        index[cid] = (times, entries[:, 2])
-    return np.frombuffer(data, dtype=np.uint8), index
+        raise _UnsupportedError(f"unsupported chunk compression {compression!r}")
+    if len(data) != usize:
+        raise _DamagedError(f"it decompressed to {len(data)} bytes, not {usize}")
+    return bytes(data)
+
+
+def _message_spans(
+    path: Path, data: U8, offs: NDArray[np.int64], k: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(start, length) of the message data of the records at `offs`, checked to fit the chunk."""
+    hlen = _gather(data, offs, 0, 4).view("<u4")[:, 0].astype(np.int64)
+    if (offs + 8 + hlen > data.size).any():
+        raise DataError(
+            f"{path}: chunk {k}: a message header runs past the chunk; the bag is corrupt"
+        )
+    dlen = np.empty_like(hlen)
+    for h in np.unique(hlen):  # one value in practice: (conn, time, op) fields
+        sel = hlen == h
+        dlen[sel] = _gather(data, offs[sel], 4 + int(h), 4).view("<u4")[:, 0]
+    starts = offs + 8 + hlen
+    if (starts + dlen > data.size).any():
+        raise DataError(f"{path}: chunk {k}: a message runs past the chunk; the bag is corrupt")
+    return starts, dlen
 
 
 def extract_fixed_ros1(
@@ -175,22 +266,17 @@ def extract_fixed_ros1(
     batch = Batch(states)
 
     with path.open("rb") as fh:
-        for info in index.chunks:
+        for k, info in enumerate(index.chunks):
             if not any(c in by_id and not states[by_id[c]].failed for c in info.counts):
                 continue
-            data, offsets = _chunk(fh, info)
+            data, offsets = _chunk(fh, path, index, k)
             for cid, (times, offs) in offsets.items():
                 if cid not in by_id or offs.size == 0:
                     continue
                 state = states[by_id[cid]]
                 if state.failed:
                     continue
-                hlen = _gather(data, offs, 0, 4).view("<u4")[:, 0].astype(np.int64)
-                dlen = np.empty_like(hlen)
-                for h in np.unique(hlen):  # one value in practice: (conn, time, op) fields
-                    sel = hlen == h
-                    dlen[sel] = _gather(data, offs[sel], 4 + int(h), 4).view("<u4")[:, 0]
-                starts = offs + 8 + hlen
+                starts, dlen = _message_spans(path, data, offs, k)
                 if state.layout is None:
                     first = data[starts[0] : starts[0] + dlen[0]].tobytes()
                     probe_first(

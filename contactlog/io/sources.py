@@ -108,10 +108,20 @@ class McapSource(LogSource):
         self.recover: dict[Path, bool] = {}
         self._topics: dict[str, TopicInfo] = {}
         self._index: dict[Path, Any] = {}
+        self._checked: set[Path] = set()
         for file in self.files:
             self._open_info(file)
 
+    def _check_for_rerun(self, file: Path) -> None:
+        """Walk the file's records once before rerun's reader, which trusts their sizes."""
+        from contactlog.io.mcapfast import check_records
+
+        if file not in self._checked:
+            check_records(file)
+            self._checked.add(file)
+
     def _reader(self, file: Path, decoders: list[str], topics: list[str] | None = None) -> Any:
+        self._check_for_rerun(file)
         rrc = _rerun_chunk()
 
         include = [_anchored(t) for t in topics] if topics is not None else None
@@ -140,6 +150,7 @@ class McapSource(LogSource):
                     ch.topic, schema.name if schema is not None else "?", count
                 )
             return
+        self._check_for_rerun(file)
         rrc = _rerun_chunk()
 
         try:
