@@ -30,6 +30,7 @@ __all__ = [
     "load_config",
     "parse_config",
     "parse_config_text",
+    "read_config_text",
     "write_schema",
 ]
 
@@ -251,14 +252,30 @@ def parse_config_text(text: str, source: str, root: Path | None = None) -> Confi
     return parse_config(data, source, root)
 
 
-def load_config(path: Path | str) -> Config:
-    """Read and validate a configuration YAML file."""
-    path = Path(path)
+def read_config_text(path: Path) -> str:
+    """The UTF-8 text of a configuration file; a `ConfigError` naming the line if it is not."""
     try:
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
     except OSError as err:
         msg = f"{path}: cannot read the configuration ({err.strerror}); check the path"
         raise ConfigError(msg) from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        line = raw.count(b"\n", 0, err.start) + 1
+        msg = (
+            f"{path}: line {line}: not UTF-8 text (byte {err.start}); a configuration is a "
+            "UTF-8 YAML file"
+        )
+        raise ConfigError(msg) from None
+
+
+def load_config(path: Path | str) -> Config:
+    """Read and validate a configuration YAML file."""
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder; --config takes a YAML file")
+    text = read_config_text(path)
     return parse_config_text(text, str(path), path.resolve().parent)
 
 

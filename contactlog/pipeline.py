@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from contactlog.config import Config, apply_overrides
-from contactlog.errors import UsageError
+from contactlog.errors import DataError, UsageError
 from contactlog.estimators.params import EstimatorParams, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
 from contactlog.estimators.result import ContactEstimate
@@ -81,6 +81,17 @@ def _noop(_: str) -> None:
     return None
 
 
+def _check_long_enough(path: Path, state: RobotState) -> None:
+    """DataError when no sample is left once the differentiators have settled."""
+    if not bool(state.valid.any()):
+        span_ms = (float(state.t[-1]) - float(state.t[0])) * 1e3 if state.steps else 0.0
+        raise DataError(
+            f"{path}: too short to estimate: {state.steps} samples ({span_ms:.0f} ms), none "
+            f"valid after the filters settle ({4 * state.info.acceleration_delay_s * 1e3:.0f} "
+            "ms) or outside gaps; use a longer log or a wider --start/--end"
+        )
+
+
 def prepare_log(
     path: Path | str,
     config: Config | None = None,
@@ -103,6 +114,7 @@ def prepare_log(
         log.warning("%s", warning)
     progress(f"reconstructing the state of {robot.name}")
     state = reconstruct(recording, robot, ReconstructOptions.from_config(cfg.reconstruction))
+    _check_long_enough(path, state)
     progress(f"rigid-body pass over {state.steps} steps")
     terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
     log.info("rigid-body pass: %s loop", terms.backend)
@@ -147,6 +159,12 @@ def evaluate_estimates(
     if truth.primary is None:
         return truth, truth_params, eval_params, {}
     evaluations = evaluate_all(estimates, truth, valid=prepared.state.valid, params=eval_params)
+    scored = [e.samples.count for evals in evaluations.values() for e in evals]
+    if scored and not any(scored):
+        raise DataError(
+            f"{prepared.path}: too short to evaluate: no sample has both a valid estimate and "
+            f"valid {truth.primary} ground truth; use a longer log"
+        )
     return truth, truth_params, eval_params, evaluations
 
 

@@ -10,6 +10,7 @@ import pandas as pd
 from contactlog.config import CsvConfig
 from contactlog.errors import DataError
 from contactlog.io.adapters import Series
+from contactlog.io.checks import check_text_file, numeric_table
 
 __all__ = ["read_csv_series"]
 
@@ -41,6 +42,7 @@ def _block(df: pd.DataFrame, prefix: str, axes: str, path: Path) -> np.ndarray |
 
 def read_csv_series(path: Path, cfg: CsvConfig) -> list[Series]:
     """Read a CSV log; every signal found becomes a `Series` stamped by the `time` column."""
+    check_text_file(path)
     try:
         df = pd.read_csv(path, sep=cfg.delimiter)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
@@ -54,7 +56,7 @@ def read_csv_series(path: Path, cfg: CsvConfig) -> list[Series]:
                 f"table; columns: {', '.join(map(str, df.columns[:12]))}"
             )
         rename[actual] = canonical
-    df = df.rename(columns=rename)
+    df = numeric_table(df.rename(columns=rename), path)
     if "time" not in df.columns:
         raise DataError(f"{path}: no `time` column; map one with csv.columns.time")
     if len(df) == 0:

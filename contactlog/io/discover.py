@@ -86,7 +86,9 @@ def embedded_config_text(path: Path) -> tuple[str, str, Path] | None:
     """(YAML text, source label, folder for relative paths) of the log's own config, or None."""
     sidecar = sidecar_path(path)
     if sidecar.is_file():
-        return sidecar.read_text(encoding="utf-8"), str(sidecar), sidecar.parent
+        from contactlog.config import read_config_text
+
+        return read_config_text(sidecar), str(sidecar), sidecar.parent
     mcaps: list[Path] = []
     if path.is_file() and path.suffix.lower() == ".mcap":
         mcaps = [path]

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from contactlog.config import Config, config_from_log
 from contactlog.errors import ConfigError, DataError, UsageError
 from contactlog.io.adapters import UNITREE_FEET, Adapter, Series, adapter_for, short_type
+from contactlog.io.checks import check_log_structure, recognise_log
 from contactlog.io.csvlog import read_csv_series
 from contactlog.io.discover import detect_format
 from contactlog.io.recording import (
@@ -44,10 +45,12 @@ _ROLE_OF_KEY = {
 
 def resolve_config(path: Path, config: Config | None) -> Config:
     """The configuration given, else the one the log carries; an error says what to pass."""
+    recognise_log(path)  # a garbage file is a data error, not a missing configuration
     if config is not None:
         return config
     found = config_from_log(path)
     if found is None:
+        check_log_structure(path, detect_format(path))
         raise ConfigError(
             f"{path}: no configuration given and none embedded in the log; pass --config FILE "
             "(`contactlog inspect LOG --write-config FILE` writes a starter)"

@@ -10,6 +10,7 @@ import pandas as pd
 
 from contactlog.errors import DataError
 from contactlog.io.adapters import adapter_for, short_type
+from contactlog.io.checks import check_text_file, numeric_table
 from contactlog.io.discover import LogFormat, detect_format, embedded_config_text
 from contactlog.io.sources import LogSource, open_log
 
@@ -135,10 +136,12 @@ def summarize_log(path: Path | str) -> LogSummary:
 
 
 def _summarize_csv(path: Path, embedded: str | None) -> LogSummary:
+    check_text_file(path)
     try:
-        df = pd.read_csv(path)
+        df = numeric_table(pd.read_csv(path), path)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as err:
-        raise DataError(f"{path}: cannot parse the CSV table ({err}); check the file") from None
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise DataError(f"{path}: cannot parse the CSV table ({first}); check the file") from None
     if "time" not in df.columns:
         raise DataError(f"{path}: no `time` column; map one with csv.columns.time")
     t = np.asarray(df["time"].to_numpy(dtype=np.float64))
