@@ -8,6 +8,11 @@ t_estimate - t_label. A take-off at b is matched the same way to the first falli
 [max(a + 1, t_b - before), next_a) whose estimated air phase lasts at least until b. An
 estimated rising edge inside a labelled air phase that is not matched to a touch-down is a
 failure. A labelled stance phase without any estimated contact sample is a missed contact.
+
+Gaps (a step longer than `gap_factor` sample periods, or a stretch of invalid samples that
+long) split the log into segments: no window reaches across one, and the samples within
+`gap_margin_s` of a gap are left out of every score (`gap_exclusion`), so the filters'
+restart after a gap is neither a failure nor a delay.
 """
 
 from __future__ import annotations
@@ -32,12 +37,14 @@ __all__ = [
     "EventScores",
     "FailureEvent",
     "FootEvaluation",
+    "GapExclusion",
     "MatchedEvent",
     "MissedPhase",
     "SampleScores",
     "delay_stats",
     "evaluate",
     "evaluate_all",
+    "gap_exclusion",
     "sample_scores",
 ]
 
@@ -69,6 +76,9 @@ class EvaluationParams(BaseModel):
     """How late it may come; None: until the labelled phase ends."""
     log_loss_eps: float = Field(default=1e-9, gt=0.0, lt=0.5)
     """Probabilities are clipped to [eps, 1 - eps] for the log-loss."""
+    gap_margin_s: float = Field(default=0.1, ge=0.0)
+    """Samples this close to a gap (either side) are left out of the scores: two matching
+    windows, enough for the differentiators (4 x 6.9 ms) and the filters to restart."""
 
     @classmethod
     def from_config(cls, mapping: Mapping[str, Any] | None) -> EvaluationParams:
@@ -198,6 +208,84 @@ class FootEvaluation:
 
 
 @dataclass(frozen=True)
+class GapExclusion:
+    """The gaps of one clock and the samples left out around them."""
+
+    gaps: int
+    """Steps longer than `gap_factor` sample periods, and long stretches of invalid samples."""
+    gap_s: float
+    """Their total length, seconds without (valid) samples beyond the normal step."""
+    excluded: BoolArray
+    """(T,) True for samples within `gap_margin_s` of a gap."""
+    segment_start: IntArray
+    """(T,) first index of each sample's segment (gap-free stretch)."""
+    segment_end: IntArray
+    """(T,) one past the last index of each sample's segment."""
+
+    @property
+    def excluded_samples(self) -> int:
+        """How many samples the gaps take out of the scores."""
+        return int(np.count_nonzero(self.excluded))
+
+    def note(self, t: FloatArray, margin_s: float) -> str | None:
+        """One line for the report, or None without gaps."""
+        if not self.gaps:
+            return None
+        dt = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+        return (
+            f"{self.gaps} gap{'s' if self.gaps > 1 else ''} in the data ({self.gap_s:.3f} s in "
+            f"all): no event is matched across a gap, and {self.excluded_samples} samples "
+            f"({self.excluded_samples * dt:.3f} s) within {margin_s * 1e3:g} ms of them are "
+            "left out of the scores"
+        )
+
+
+def _runs(mask: BoolArray) -> tuple[IntArray, IntArray]:
+    """Runs of True as (starts, ends), ends exclusive."""
+    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return np.flatnonzero(d == 1).astype(np.int64), np.flatnonzero(d == -1).astype(np.int64)
+
+
+def gap_exclusion(
+    t: FloatArray, valid: BoolArray | None = None, gap_factor: float = 3.0, margin_s: float = 0.1
+) -> GapExclusion:
+    """Where `t` has gaps, the segments between them, and the samples within `margin_s` of one.
+
+    A gap is a step longer than `gap_factor` median steps, or a stretch of invalid samples
+    (`valid` False: another signal's gap, a long NaN run) longer than that and than
+    `margin_s` (shorter glitches are only masked, not treated as gaps).
+    """
+    n = int(t.size)
+    excluded = np.zeros(n, dtype=np.bool_)
+    if n < 3:
+        zeros = np.zeros(n, dtype=np.int64)
+        return GapExclusion(0, 0.0, excluded, zeros, np.full(n, n, dtype=np.int64))
+    step = np.diff(t)
+    dt = float(np.median(step))
+    limit = gap_factor * dt
+    # (last sample before, first sample after) of each gap
+    spans: list[tuple[int, int]] = [(int(i), int(i) + 1) for i in np.flatnonzero(step > limit)]
+    if valid is not None:
+        starts, ends = _runs(~np.asarray(valid, dtype=np.bool_))
+        for j0, j1 in zip(starts.tolist(), ends.tolist(), strict=True):
+            if j0 > 0 and j1 < n and (j1 - j0 + 1) * dt > max(limit, margin_s):
+                spans.append((j0 - 1, j1))
+    merged: list[tuple[int, int]] = []
+    for before, after in sorted(spans):  # a time gap inside an invalid stretch is one gap
+        if merged and before <= merged[-1][1]:
+            merged[-1] = (merged[-1][0], max(after, merged[-1][1]))
+        else:
+            merged.append((before, after))
+    gap_s = 0.0
+    for before, after in merged:
+        excluded |= (t >= t[before] - margin_s) & (t <= t[after] + margin_s)
+        gap_s += max(0.0, float(t[after] - t[before]) - dt)  # time without (valid) samples
+    bounds = np.array([0, *sorted({a for _, a in spans}), n], dtype=np.int64)
+    seg = np.searchsorted(bounds, np.arange(n), side="right") - 1
+    return GapExclusion(len(merged), gap_s, excluded, bounds[seg], bounds[seg + 1])
+
+
+@dataclass(frozen=True)
 class Evaluation:
     """One estimate against one label set."""
 
@@ -217,6 +305,12 @@ class Evaluation:
     missed_phases: tuple[MissedPhase, ...]
     params: EvaluationParams
     notes: tuple[str, ...] = ()
+    gaps: int = 0
+    """Gaps in the data (see `gap_exclusion`)."""
+    gap_excluded_samples: int = 0
+    """Samples (per foot) left out of the scores because they are next to a gap."""
+    gap_note: str | None = None
+    """The line saying so (also in `notes`), None without gaps."""
 
 
 def delay_stats(delays_ms: Sequence[float] | FloatArray) -> DelayStats:
@@ -339,8 +433,10 @@ def _evaluate_foot(
     p: FloatArray | None,
     valid: BoolArray,
     params: EvaluationParams,
+    gaps: GapExclusion,
 ) -> _FootResult:
     n = int(t.size)
+    seg_lo, seg_hi = gaps.segment_start, gaps.segment_end
     starts, ends = phases(y)
     rise, fall = _edges(c)
     before = params.window_before_s
@@ -355,8 +451,9 @@ def _evaluate_foot(
         next_a = int(starts[j + 1]) if j + 1 < starts.size else n
         if a > 0 and valid[a]:
             td_labelled += 1
-            lo = max(prev_b, int(np.searchsorted(t, t[a] - before - 1e-12)))
+            lo = max(prev_b, int(np.searchsorted(t, t[a] - before - 1e-12)), int(seg_lo[a]))
             hi = b if after is None else min(b, int(np.searchsorted(t, t[a] + after + 1e-12)))
+            hi = min(hi, int(seg_hi[a]))  # never across a gap
             event = _match(foot, "touchdown", t, a, _first_lasting(rise, lo, hi, fall, a))
             if event.estimate_index is not None and event.delay_ms is not None:
                 matched_rise.add(event.estimate_index)
@@ -364,12 +461,13 @@ def _evaluate_foot(
             evts.append(event)
         if b < n and valid[b]:
             to_labelled += 1
-            lo = max(a + 1, int(np.searchsorted(t, t[b] - before - 1e-12)))
+            lo = max(a + 1, int(np.searchsorted(t, t[b] - before - 1e-12)), int(seg_lo[b]))
             hi = (
                 next_a
                 if after is None
                 else min(next_a, int(np.searchsorted(t, t[b] + after + 1e-12)))
             )
+            hi = min(hi, int(seg_hi[b]))  # never across a gap
             event = _match(foot, "takeoff", t, b, _first_lasting(fall, lo, hi, rise, b))
             if event.delay_ms is not None:
                 to.append(event.delay_ms)
@@ -378,8 +476,9 @@ def _evaluate_foot(
     for r in rise.tolist():
         if y[r] or not valid[r] or r in matched_rise:
             continue
-        k = _first_in(fall, r + 1, n)
-        stop = n - 1 if k is None else k
+        end = int(seg_hi[r])  # a false contact ends at the latest where its segment does
+        k = _first_in(fall, r + 1, end)
+        stop = end - 1 if k is None else k
         failures.append(FailureEvent(foot, r, float(t[r]), (float(t[stop]) - float(t[r])) * 1e3))
     missed: list[MissedPhase] = []
     for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
@@ -425,8 +524,13 @@ def evaluate(
     labels: ContactLabels,
     valid: BoolArray | None = None,
     params: EvaluationParams | None = None,
+    gap_factor: float = 3.0,
 ) -> Evaluation:
-    """Score `estimate` against `labels` on the feet both have; `valid` (T,) masks samples out."""
+    """Score `estimate` against `labels` on the feet both have; `valid` (T,) masks samples out.
+
+    Gaps (`gap_exclusion` with `gap_factor`, the configuration's `alignment.gap_factor`) cut
+    every matching window, and the samples within `params.gap_margin_s` of them are not scored.
+    """
     prm = params or EvaluationParams()
     t = np.asarray(estimate.t, dtype=np.float64)
     n = int(t.size)
@@ -454,6 +558,11 @@ def evaluate(
     base_valid = np.ones(n, dtype=np.bool_) if valid is None else np.asarray(valid, np.bool_)
     if base_valid.shape != (n,):
         raise DataError(f"valid mask has shape {base_valid.shape}, expected ({n},)")
+    gaps = gap_exclusion(t, base_valid, gap_factor, prm.gap_margin_s)
+    gap_note = gaps.note(t, prm.gap_margin_s)
+    if gap_note is not None:
+        notes.append(gap_note)
+    base_valid = base_valid & ~gaps.excluded
     results: list[_FootResult] = []
     brier_sum = 0.0
     ll_sum: float | None = 0.0
@@ -473,6 +582,7 @@ def evaluate(
             p=p,
             valid=v,
             params=prm,
+            gaps=gaps,
         )
         results.append(res)
         s = res.evaluation.samples
@@ -504,6 +614,9 @@ def evaluate(
         missed_phases=tuple(e for r in results for e in r.missed),
         params=prm,
         notes=tuple(notes),
+        gaps=gaps.gaps,
+        gap_excluded_samples=gaps.excluded_samples,
+        gap_note=gap_note,
     )
 
 
@@ -512,12 +625,13 @@ def evaluate_all(
     truth: GroundTruth,
     valid: BoolArray | None = None,
     params: EvaluationParams | None = None,
+    gap_factor: float = 3.0,
 ) -> dict[str, tuple[Evaluation, ...]]:
     """Every estimate against every label set, the default ground truth first; {} without any."""
     if truth.primary is None:
         return {}
     order = [truth.primary, *(k for k in truth.labels if k != truth.primary)]
     return {
-        est.name: tuple(evaluate(est, truth.labels[k], valid, params) for k in order)
+        est.name: tuple(evaluate(est, truth.labels[k], valid, params, gap_factor) for k in order)
         for est in estimates
     }

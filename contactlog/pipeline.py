@@ -158,7 +158,13 @@ def evaluate_estimates(
     truth = ground_truth(prepared.recording, truth_params)
     if truth.primary is None:
         return truth, truth_params, eval_params, {}
-    evaluations = evaluate_all(estimates, truth, valid=prepared.state.valid, params=eval_params)
+    evaluations = evaluate_all(
+        estimates,
+        truth,
+        valid=prepared.state.valid,
+        params=eval_params,
+        gap_factor=prepared.config.alignment.gap_factor,
+    )
     scored = [e.samples.count for evals in evaluations.values() for e in evals]
     if scored and not any(scored):
         raise DataError(

@@ -158,7 +158,15 @@ def tune(
             estimate = run_estimator(
                 estimator, prepared.robot, prepared.terms, prepared.state, params
             )
-            evaluations.append(evaluate(estimate, labels, prepared.state.valid, eval_params))
+            evaluations.append(
+                evaluate(
+                    estimate,
+                    labels,
+                    prepared.state.valid,
+                    eval_params,
+                    prepared.config.alignment.gap_factor,
+                )
+            )
         trials.append(_score(values, evaluations))
     trials.sort(key=Trial.key)
     return TuneResult(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -188,10 +189,10 @@ def test_invalid_samples_are_excluded() -> None:
     est = _shift(truth, 3)
     est[300:305] = True
     valid = np.ones(truth.size, dtype=bool)
-    valid[290:310] = False
+    valid[295:305] = False  # 25 ms: a glitch, shorter than gap_margin_s, not a gap
     ev = evaluate(_estimate(est), _labels(truth), valid=valid)
-    assert ev.failures == 0
-    assert ev.samples.count == truth.size - 20
+    assert ev.failures == 0 and ev.gaps == 0
+    assert ev.samples.count == truth.size - 10
 
 
 def test_sample_scores_known_confusion() -> None:
@@ -336,3 +337,73 @@ def test_a_rise_on_the_take_off_sample_can_match_the_next_touch_down() -> None:
     assert ev.failures == 0
     assert ev.touchdown.count == 2
     assert ev.touchdown.delay_ms.min == pytest.approx(-50 * DT_MS)
+
+
+def _gapped(n_before: int, gap_s: float, n_after: int) -> np.ndarray:
+    """A 400 Hz clock with one gap of `gap_s` seconds after `n_before` samples."""
+    t = np.arange(n_before + n_after) / RATE
+    t[n_before:] += gap_s
+    return t
+
+
+def _on_clock(t: np.ndarray, truth: np.ndarray, est: np.ndarray) -> tuple[Any, Any]:
+    labels = ContactLabels(feet=("LF",), t=t, contact=truth[:, None], source="forces")
+    estimate = ContactEstimate(
+        name="x", feet=("LF",), t=t, probability=est[:, None].astype(float), contact=est[:, None]
+    )
+    return estimate, labels
+
+
+def test_no_event_is_matched_across_a_gap() -> None:
+    # Issue 14: a take-off just before a 2 s gap matched the first sample after it (2007 ms).
+    t = _gapped(1600, 2.0, 800)  # gap after t = 3.9975 s
+    truth = np.zeros(t.size, dtype=bool)
+    truth[1000:1540] = True  # take-off at 3.85 s, 147.5 ms before the gap
+    truth[1700:1900] = True  # a normal stance after the gap
+    est = truth.copy()
+    est[1540:1600] = True  # the estimate holds contact until the gap ...
+    est[1600:1620] = True  # ... and after it (the filter restarts in contact)
+    est[1705:1895] = True
+    est[1700:1705] = False
+    est[1895:1900] = True
+    ev = evaluate(*_on_clock(t, truth, est))
+    delays = [e.delay_ms for e in ev.events if e.delay_ms is not None]
+    assert max(abs(d) for d in delays) < 50.0  # never ~2000 ms
+    takeoff_at_gap = [e for e in ev.events if e.kind == "takeoff" and e.label_index == 1540]
+    assert takeoff_at_gap and takeoff_at_gap[0].estimate_index is None  # unmatched, not 2 s late
+    assert ev.failures == 0  # the restart in contact after the gap is no false contact
+    td = [e for e in ev.events if e.kind == "touchdown" and e.label_index == 1700]
+    assert td[0].delay_ms == pytest.approx(5 * DT_MS)
+
+
+def test_samples_around_a_gap_are_excluded_and_reported() -> None:
+    t = _gapped(800, 2.0, 800)
+    truth = np.zeros(t.size, dtype=bool)
+    truth[200:400] = True
+    truth[1100:1300] = True
+    est = truth.copy()
+    est[805:830] = True  # restart after the gap: a blip in a labelled air phase
+    prm = EvaluationParams(gap_margin_s=0.1)
+    ev = evaluate(*_on_clock(t, truth, est), params=prm)
+    assert ev.gaps == 1
+    near = (t >= t[799] - 0.1) & (t <= t[800] + 0.1)
+    assert ev.gap_excluded_samples == int(near.sum()) == 82
+    assert ev.samples.count == t.size - 82
+    assert ev.failures == 0
+    assert any("1 gap in the data (2.000 s" in n and "82 samples" in n for n in ev.notes)
+    # Without the margin the restart blip is scored as a failure: the exclusion is what saves it.
+    bare = evaluate(*_on_clock(t, truth, est), params=EvaluationParams(gap_margin_s=0.0))
+    assert bare.failures == 1 and bare.gap_excluded_samples == 2
+
+
+def test_a_long_invalid_stretch_is_a_gap() -> None:
+    # Another signal missing for 1 s (valid False) splits the windows like a time gap.
+    truth = _gait(1600, ((100, 700), (900, 1400)))
+    est = _shift(truth, 4)
+    est[700:1000] = True  # the estimate stays in contact through the invalid stretch
+    valid = np.ones(truth.size, dtype=bool)
+    valid[690:1000] = False
+    ev = evaluate(_estimate(est), _labels(truth), valid=valid)
+    assert ev.gaps == 1
+    assert all(e.delay_ms is None or abs(e.delay_ms) < 20 for e in ev.events)
+    assert ev.failures == 0

@@ -212,6 +212,9 @@ def build_report(
         all_notes.extend(n for n in truth.notes if n not in all_notes)
     if not possible and NO_EVALUATION_MESSAGE not in all_notes:
         all_notes.append(NO_EVALUATION_MESSAGE)
+    gapped = next((ev for evs in evaluations.values() for ev in evs if ev.gaps), None)
+    if gapped is not None and gapped.gap_note is not None and gapped.gap_note not in all_notes:
+        all_notes.append(gapped.gap_note)
     gt_sources = {} if truth is None else {k: v.description for k, v in truth.labels.items()}
     message = (
         f"evaluated against {truth.primary} ground truth"
@@ -246,6 +249,9 @@ def build_report(
             matching_rule=MATCHING_RULE,
             window_before_s=ep.window_before_s,
             window_after_s=ep.window_after_s,
+            gaps=0 if gapped is None else gapped.gaps,
+            gap_excluded_samples=0 if gapped is None else gapped.gap_excluded_samples,
+            gap_margin_s=ep.gap_margin_s,
         ),
         estimators={e.name: _estimator(e, evaluations.get(e.name, ())) for e in estimates},
         notes=all_notes,

@@ -147,6 +147,11 @@ class EvaluationBlock(_Block):
     matching_rule: str
     window_before_s: float
     window_after_s: float | None
+    gaps: int = Field(0, ge=0, description="gaps in the data; no event is matched across one")
+    gap_excluded_samples: int = Field(
+        0, ge=0, description="samples within gap_margin_s of a gap, left out of every score"
+    )
+    gap_margin_s: float = Field(0.1, ge=0.0)
 
 
 class Report(_Block):
