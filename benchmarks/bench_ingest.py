@@ -26,14 +26,14 @@ from typing import Any
 import numpy as np
 
 from contactlog.io import read_recording
-from contactlog.io.fixtures import (
+from contactlog.reconstruct import reconstruct
+from contactlog.robot import RobotSpec, load_robot
+from contactlog.testing import (
     make_typestore,
     synthetic_config,
     synthetic_messages,
     synthetic_signals,
 )
-from contactlog.reconstruct import reconstruct
-from contactlog.robot import RobotSpec, load_robot
 
 RATE = 400.0
 PERIOD_S = 2.0

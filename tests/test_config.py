@@ -18,7 +18,7 @@ from contactlog.config import (
     load_config,
 )
 from contactlog.errors import ConfigError
-from contactlog.io.fixtures import (
+from contactlog.testing import (
     make_typestore,
     synthetic_config,
     synthetic_messages,

@@ -519,7 +519,7 @@ def check_records(path: Path) -> int:
             fh.seek(pos)
             head = fh.read(9)
             op = head[0]
-            (length,) = struct.unpack_from("<Q", head, 1)
+            length = int(struct.unpack_from("<Q", head, 1)[0])
             if pos + 9 + length > size:
                 break  # cut by a crash: readers stop here
             if op == _OP_CHUNK:

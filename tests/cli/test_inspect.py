@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 from contactlog.cli import app
 from contactlog.config import load_config
 from contactlog.io import read_recording
-from contactlog.io.fixtures import (
+from contactlog.testing import (
     make_typestore,
     synthetic_config,
     synthetic_messages,

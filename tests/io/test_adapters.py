@@ -11,7 +11,7 @@ import pytest
 from contactlog.errors import DataError
 from contactlog.io import read_recording
 from contactlog.io.adapters import UNITREE_JOINTS, adapter_for
-from contactlog.io.fixtures import (
+from contactlog.testing import (
     Message,
     make_typestore,
     synthetic_config,

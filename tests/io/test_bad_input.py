@@ -10,7 +10,9 @@ import pytest
 
 from contactlog.errors import ConfigError, DataError, RobotModelError, UsageError
 from contactlog.io import read_recording
-from contactlog.io.fixtures import (
+from contactlog.reconstruct import reconstruct
+from contactlog.robot import RobotSpec, load_robot
+from contactlog.testing import (
     Message,
     make_typestore,
     synthetic_config,
@@ -18,8 +20,6 @@ from contactlog.io.fixtures import (
     synthetic_signals,
     write_log,
 )
-from contactlog.reconstruct import reconstruct
-from contactlog.robot import RobotSpec, load_robot
 
 SIG = synthetic_signals(0.5, 400.0)
 

@@ -9,14 +9,14 @@ import numpy as np
 from contactlog.io.adapters import adapter_for
 from contactlog.io.bulk import decode_fixed, probe_layout
 from contactlog.io.columns import ObjectExtractor, Strings
-from contactlog.io.fixtures import (
+from contactlog.io.sources import _extract_fast
+from contactlog.testing import (
     make_typestore,
     synthetic_config,
     synthetic_messages,
     synthetic_signals,
     write_log,
 )
-from contactlog.io.sources import _extract_fast
 
 SIG = synthetic_signals(0.1, 400.0)
 

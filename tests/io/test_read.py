@@ -9,7 +9,7 @@ import pytest
 
 from contactlog.config import parse_config
 from contactlog.io import read_recording
-from contactlog.io.fixtures import (
+from contactlog.testing import (
     make_typestore,
     synthetic_config,
     synthetic_messages,

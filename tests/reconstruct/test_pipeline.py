@@ -11,18 +11,18 @@ import pytest
 
 from contactlog.config import parse_config
 from contactlog.io import read_recording
-from contactlog.io.fixtures import (
+from contactlog.io.recording import Recording
+from contactlog.reconstruct import ReconstructOptions, reconstruct
+from contactlog.reconstruct.base import LegKinematics, kinematic_inertial_velocity
+from contactlog.reconstruct.quat import rotate_inverse
+from contactlog.robot import RobotSpec, load_robot
+from contactlog.testing import (
     make_typestore,
     synthetic_config,
     synthetic_messages,
     synthetic_signals,
     write_log,
 )
-from contactlog.io.recording import Recording
-from contactlog.reconstruct import ReconstructOptions, reconstruct
-from contactlog.reconstruct.base import LegKinematics, kinematic_inertial_velocity
-from contactlog.reconstruct.quat import rotate_inverse
-from contactlog.robot import RobotSpec, load_robot
 
 SIG = synthetic_signals(1.0, 400.0)
 ROBOT = load_robot(RobotSpec(preset="anymal_b"))

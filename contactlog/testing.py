@@ -1,4 +1,22 @@
-"""Synthetic logs in the simulated topic layout, with analytic truth (tests and benchmarks)."""
+"""Synthetic logs with analytic truth, for testing code that reads logs (public).
+
+`contactlog.testing` is contactlog's own test kit, kept public so that a lab can test its
+configuration and tooling the same way: `synthetic_signals` gives smooth known joint, base,
+IMU and force signals; `synthetic_messages` turns them into ROS messages in the simulated
+topic layout; `write_log` writes them as MCAP, ROS 2 (mcap or sqlite3) or ROS 1 bags, and
+`write_csv` as a canonical CSV table, each carrying `synthetic_config()` unless told
+otherwise. Reading such a log back must give the signals exactly (`tests/io/`).
+
+    from contactlog.testing import make_typestore, synthetic_messages, synthetic_signals
+    from contactlog.testing import synthetic_config, write_log
+
+    sig = synthetic_signals(duration=2.0, rate=400.0)
+    ts = make_typestore()
+    write_log(tmp / "x.mcap", "mcap", synthetic_messages(sig, ts), ts, config=synthetic_config())
+
+The bad-input corpus built from the sample logs lives with the tests (`tests/corpus/`,
+docs/reliability.md): it needs the repository's sample logs, which the package does not ship.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +40,7 @@ __all__ = [
     "synthetic_config",
     "synthetic_messages",
     "synthetic_signals",
+    "write_csv",
     "write_log",
 ]
 
