@@ -105,7 +105,10 @@ def parse_grid(estimator: str, specs: Sequence[str]) -> dict[str, list[Any]]:
     grid: dict[str, list[Any]] = {}
     for spec in specs:
         key, sep, raw = spec.partition("=")
-        values = [yaml.safe_load(v) for v in raw.split(",") if v.strip()]
+        try:
+            values = [yaml.safe_load(v) for v in raw.split(",") if v.strip()]
+        except yaml.YAMLError:
+            values = []
         if not sep or not key.strip() or not values:
             msg = f"--grid {spec!r}: expected key=v1,v2,... e.g. --grid gain=10,50,100"
             raise UsageError(msg)

@@ -7,6 +7,7 @@ names the row and column of the first cell of a CSV signal that is not a number.
 
 from __future__ import annotations
 
+import codecs
 import re
 from pathlib import Path
 
@@ -23,35 +24,55 @@ _SQLITE_MAGIC = b"SQLite format 3\x00"
 
 
 def check_text_file(path: Path, what: str = "a CSV table") -> None:
-    """DataError unless the start of `path` is UTF-8 text (no NUL bytes)."""
+    """DataError unless `path` is UTF-8 text without NUL bytes (the line of the first bad byte).
+
+    The whole file is scanned (an incremental decode, much cheaper than parsing the table).
+    """
+    decoder = codecs.getincrementaldecoder("utf-8")()
+    line, offset = 1, 0
     try:
         with path.open("rb") as fh:
-            head = fh.read(_TEXT_PROBE)
+            while block := fh.read(_TEXT_PROBE):
+                if b"\x00" in block:
+                    at = line + block.count(b"\n", 0, block.index(b"\x00"))
+                    raise DataError(
+                        f"{path}: not {what}: line {at} holds binary data (a NUL byte); "
+                        "check the file"
+                    )
+                try:
+                    decoder.decode(block)
+                except UnicodeDecodeError as err:
+                    at = line + block.count(b"\n", 0, max(err.start, 0))
+                    raise DataError(
+                        f"{path}: not {what}: line {at} is not UTF-8 text (byte "
+                        f"{offset + max(err.start, 0)}); check the file or its encoding"
+                    ) from None
+                line += block.count(b"\n")
+                offset += len(block)
+            decoder.decode(b"", final=True)
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: not {what}: it ends inside a UTF-8 character") from None
     except OSError as err:
         raise DataError(f"{path}: cannot read the file ({err.strerror})") from None
-    if b"\x00" in head:
-        raise DataError(f"{path}: not {what} (it holds binary data); check the file")
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as err:
-        if err.start < len(head) - 4:  # not just a character cut by the probe's end
-            line = head.count(b"\n", 0, err.start) + 1
-            raise DataError(
-                f"{path}: not {what}: line {line} is not UTF-8 text (byte {err.start}); "
-                "check the file or its encoding"
-            ) from None
 
 
 def check_log_structure(path: Path, fmt: LogFormat) -> None:
-    """DataError when the log's own structure is broken (used before asking for a config)."""
+    """DataError when the log's own structure is broken: damaged chunks, records or index.
+
+    Used before asking for a configuration and by `inspect` (which otherwise reads only the
+    index): MCAP records are walked and every chunk checked (`mcapfast.check_records`), ROS 1
+    chunks decompressed, ROS 2 bags opened.
+    """
     if fmt == "mcap":
         from contactlog.io.mcapfast import check_records
 
         check_records(path)
     elif fmt == "ros1":
+        from contactlog.io.ros1fast import check_chunks
         from contactlog.io.sources import RosbagsSource
 
         RosbagsSource(path, fmt).topics()
+        check_chunks(path)
     elif fmt == "ros2":
         for db3 in sorted(path.glob("*.db3")):
             with db3.open("rb") as fh:
@@ -81,7 +102,7 @@ def numeric_table(df: pd.DataFrame, path: Path) -> pd.DataFrame:
     """
     for col in df.columns:
         name = str(col)
-        if not _CANONICAL.match(name) or df[col].dtype != object:
+        if not _CANONICAL.match(name) or pd.api.types.is_numeric_dtype(df[col].dtype):
             continue
         values = pd.to_numeric(df[col], errors="coerce")
         bad = values.isna() & df[col].notna() & (df[col].astype(str).str.strip() != "")

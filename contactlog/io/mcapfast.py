@@ -130,11 +130,11 @@ def _check_chunk_index(path: Path, size: int, k: int, chunk: Any) -> None:
             raise _corrupt(path, f"the message index of {where} points outside the file")
 
 
-def topic_list(names: set[str]) -> str:
-    """Up to three topic names, then how many more."""
+def topic_list(names: set[str], limit: int = 8) -> str:
+    """Up to `limit` topic names, then how many more."""
     shown = sorted(names)
-    more = f" and {len(shown) - 3} more" if len(shown) > 3 else ""
-    return ", ".join(shown[:3]) + more if shown else "no indexed topic"
+    more = f" and {len(shown) - limit} more" if len(shown) > limit else ""
+    return ", ".join(shown[:limit]) + more if shown else "no indexed topic"
 
 
 def _chunk_topics(index: McapIndex, chunk: Any) -> str:
@@ -514,20 +514,27 @@ def check_records(path: Path) -> int:
     with path.open("rb") as fh:
         if fh.read(len(_MAGIC)) != _MAGIC:
             raise _corrupt(path, "not an MCAP file (bad magic bytes)")
-        pos, k = len(_MAGIC), 0
+        fh.seek(max(size - len(_MAGIC), 0))
+        complete = size >= 2 * len(_MAGIC) and fh.read(len(_MAGIC)) == _MAGIC
+        pos, k, records = len(_MAGIC), 0, 0
         while pos + 9 <= size:
             fh.seek(pos)
             head = fh.read(9)
             op = head[0]
             length = int(struct.unpack_from("<Q", head, 1)[0])
             if pos + 9 + length > size:
+                if complete:  # the file ends as a whole MCAP does: not a crash, damage
+                    raise _corrupt(path, f"the record at byte {pos} runs past the end")
                 break  # cut by a crash: readers stop here
+            records += 1
             if op == _OP_CHUNK:
                 _check_chunk_record(fh, path, pos, length, k)
                 k += 1
             elif op == _OP_FOOTER:
                 return pos + 9 + length
             pos += 9 + length
+    if records == 0:
+        raise _corrupt(path, "not a readable MCAP file: no complete record after its magic bytes")
     return pos
 
 

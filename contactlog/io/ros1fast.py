@@ -32,7 +32,7 @@ from contactlog.io.mcapfast import (
     topic_list,
 )
 
-__all__ = ["BagIndex", "extract_fixed_ros1", "read_bag_index"]
+__all__ = ["BagIndex", "check_chunks", "extract_fixed_ros1", "read_bag_index"]
 
 U8 = NDArray[np.uint8]
 
@@ -295,3 +295,17 @@ def extract_fixed_ros1(
             batch.add(data)
         batch.flush()
     return collect_columns(states, requests)
+
+
+def check_chunks(path: Path) -> None:
+    """Decompress every chunk of an indexed bag (bounded), a `DataError` naming a damaged one.
+
+    `inspect` reads only the index and the receive times; this is what lets it say that the
+    data behind them is damaged. Bags this reader does not index are left to rosbags.
+    """
+    index = read_bag_index(path)
+    if index is None:
+        return
+    with path.open("rb") as fh:
+        for k in range(len(index.chunks)):
+            _chunk(fh, path, index, k)

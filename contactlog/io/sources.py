@@ -387,8 +387,14 @@ class RosbagsSource(LogSource):
     def log_times(self) -> dict[str, NDArray[np.int64]]:
         """Receive times per topic (no deserialization)."""
         parts: dict[str, list[int]] = {}
-        for conn, stamp, _raw in self.reader.messages():
-            parts.setdefault(conn.topic, []).append(stamp)
+        try:
+            for conn, stamp, _raw in self.reader.messages():
+                parts.setdefault(conn.topic, []).append(stamp)
+        except Exception as err:  # rosbags and the decompressors raise many types
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            raise DataError(
+                f"{self.path}: reading failed ({first}); the bag may be corrupt"
+            ) from None
         return {t: np.sort(np.asarray(p, dtype=np.int64)) for t, p in parts.items()}
 
 

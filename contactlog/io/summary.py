@@ -10,7 +10,7 @@ import pandas as pd
 
 from contactlog.errors import DataError
 from contactlog.io.adapters import adapter_for, short_type
-from contactlog.io.checks import check_text_file, numeric_table
+from contactlog.io.checks import check_log_structure, check_text_file, numeric_table
 from contactlog.io.discover import LogFormat, detect_format, embedded_config_text
 from contactlog.io.sources import LogSource, open_log
 
@@ -110,6 +110,7 @@ def summarize_log(path: Path | str) -> LogSummary:
     if fmt == "csv":
         return _summarize_csv(path, where)
     source = open_log(path)
+    check_log_structure(path, fmt)  # the index alone says nothing of damaged data
     times = source.log_times()
     infos = source.topics()
     if not times or all(v.size == 0 for v in times.values()):

@@ -9,6 +9,7 @@ contactlog writes (`owned` patterns, checked over the whole tree); nothing else 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fnmatch
 import os
 import re
@@ -135,13 +136,18 @@ def _foreign(target: Path, owned: Collection[str]) -> list[str]:
     dirs = [p[:-1] for p in owned if p.endswith("/")]
     files = [p for p in owned if not p.endswith("/")]
     out: list[str] = []
-    for root, subdirs, names in os.walk(target):
+    def fail(err: OSError) -> None:
+        raise err
+
+    for root, subdirs, names in os.walk(target, onerror=fail):
         rel_root = Path(root).relative_to(target)
         for name in sorted(subdirs):
             rel = (rel_root / name).as_posix()
             full = Path(root) / name
             if full.is_symlink() or not any(fnmatch.fnmatchcase(rel, p) for p in dirs):
                 out.append(rel + "/")
+            elif not os.access(full, os.R_OK | os.W_OK | os.X_OK):
+                raise PermissionError(errno.EACCES, "a read-only folder inside", rel)
         subdirs[:] = [d for d in subdirs if (rel_root / d).as_posix() + "/" not in out]
         for name in sorted(names):
             rel = (rel_root / name).as_posix()
@@ -176,11 +182,14 @@ def check_output_dir(
             raise UsageError(
                 f"{what} {target}: is the current directory or one of its parents; choose a new one"
             )
+        if not os.access(target, os.W_OK | os.X_OK):
+            raise UsageError(f"{what} {target}: is read-only; choose another folder")
         try:
             foreign = _foreign(target, owned)
         except OSError as err:
+            inside = f" ({err.filename})" if err.filename else ""
             raise UsageError(
-                f"{what} {target}: cannot look inside ({err.strerror}); choose another folder"
+                f"{what} {target}: cannot replace it: {err.strerror}{inside}; choose another folder"
             ) from None
         if foreign:
             shown = ", ".join(foreign[:3]) + (" ..." if len(foreign) > 3 else "")

@@ -84,9 +84,9 @@ def check_analysis_outputs(out_dir: Path, rerun: Path | None = None) -> None:
     if rerun is not None:
         if rerun.suffix != ".rrd":
             raise UsageError(f"--rerun {rerun}: the recording file must end in .rrd")
-        check_output_file(rerun, "--rerun")
         if rerun.resolve() == out_dir.resolve() or out_dir.resolve() in rerun.resolve().parents:
             raise UsageError(f"--rerun {rerun}: put the recording outside --out {out_dir}")
+        check_output_file(rerun, "--rerun")
 
 
 def write_analysis(

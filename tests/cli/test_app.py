@@ -2,13 +2,29 @@
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
+import typer
 from typer.testing import CliRunner
 
 from contactlog import __version__, native
 from contactlog.cli import app
+from contactlog.cli._common import (
+    EXIT_INTERRUPTED,
+    EXIT_TERMINATED,
+    Terminated,
+    configure_logging,
+    echo,
+    guarded,
+    install_signal_handlers,
+    log,
+)
 
 runner = CliRunner()
 
@@ -69,3 +85,71 @@ def test_version_names_a_loop_that_did_not_build(monkeypatch: pytest.MonkeyPatch
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
     assert "in Python, slower: foot terms" in result.output
+
+
+def _tiny_app(fn: object) -> typer.Typer:
+    tiny = typer.Typer()
+    tiny.command()(guarded(fn))  # type: ignore[arg-type]
+
+    @tiny.callback()
+    def _cb() -> None:
+        configure_logging(0, False, False)
+
+    return tiny
+
+
+def test_sigterm_unwinds_with_exit_143_and_ctrl_c_with_130() -> None:
+    def terminated() -> None:
+        raise Terminated(signal.SIGTERM)
+
+    def interrupted() -> None:
+        raise KeyboardInterrupt
+
+    result = runner.invoke(_tiny_app(terminated), ["terminated"])
+    assert result.exit_code == EXIT_TERMINATED == 143
+    assert "terminated (SIGTERM)" in result.output
+    result = runner.invoke(_tiny_app(interrupted), ["interrupted"])
+    assert result.exit_code == EXIT_INTERRUPTED == 130
+
+
+def test_install_signal_handlers_turns_sigterm_into_terminated() -> None:
+    old = signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        install_signal_handlers()
+        with pytest.raises(Terminated):
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(1.0)
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def test_a_warning_prints_once(capsys: pytest.CaptureFixture[str]) -> None:
+    configure_logging(0, False, False)
+    for _ in range(3):
+        log.warning("x.mcap: 3 NaN samples excluded")
+    log.warning("another")
+    assert capsys.readouterr().err.count("3 NaN samples excluded") == 1
+
+
+def test_echo_survives_a_closed_pipe(monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(*_a: object, **_k: object) -> None:
+        raise BrokenPipeError
+
+    monkeypatch.setattr(typer, "echo", broken)
+    echo("a table nobody reads")  # no exception: the command goes on to write its files
+
+
+def test_output_into_a_closed_pipe_is_not_an_internal_error(tmp_path: Path) -> None:
+    # `contactlog robots | head -0`: the reader is gone before anything is printed.
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "from contactlog.cli import main; main()", "robots"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])},
+    )
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 0, err
+    assert "internal error" not in err and "Traceback" not in err and "BrokenPipe" not in err

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 from typing import Any
 
@@ -228,3 +229,99 @@ def test_imu_without_orientation_is_reported(tmp_path: Path) -> None:
             q.x = q.y = q.z = q.w = 0.0
     rec = read_recording(_log(tmp_path, msgs))
     assert any("gives no orientation" in w for w in rec.warnings)
+
+
+def _records(data: bytes) -> list[tuple[int, int, int]]:
+    """(opcode, position, total length) of the top-level MCAP records."""
+    out, pos = [], 8
+    while pos + 9 <= len(data):
+        (length,) = struct.unpack_from("<Q", data, pos + 1)
+        out.append((data[pos], pos, 9 + length))
+        pos += 9 + length
+    return out
+
+
+def _damaged(tmp_path: Path, name: str, edit: Any) -> Path:
+    ts = make_typestore()
+    full = write_log(
+        tmp_path / "full.mcap", "mcap", synthetic_messages(SIG, ts), ts, config=synthetic_config()
+    )
+    data = bytearray(full.read_bytes())
+    edit(data, _records(bytes(data)))
+    out = tmp_path / name
+    out.write_bytes(bytes(data))
+    return out
+
+
+def test_damaged_chunk_is_a_data_error_naming_it(tmp_path: Path) -> None:
+    # Issue 14, cause 1: 16 flipped bytes inside an indexed chunk once ended in rerun's reader
+    # asking for 9.2 TB. Now the chunk's zstd data or its CRC says so first.
+    def flip(data: bytearray, recs: list[tuple[int, int, int]]) -> None:
+        _, pos, n = next(r for r in recs if r[0] == 0x06)
+        for i in range(pos + n // 2, pos + n // 2 + 16):
+            data[i] ^= 0xFF
+
+    path = _damaged(tmp_path, "flip.mcap", flip)
+    with pytest.raises(DataError) as err:
+        read_recording(path, synthetic_config_obj())
+    text = _one_line(err)
+    assert "chunk 0 (byte " in text and "/joint_states" in text and "corrupt" in text
+
+
+def test_chunk_claiming_a_huge_size_is_refused_before_allocating(tmp_path: Path) -> None:
+    def huge(data: bytearray, recs: list[tuple[int, int, int]]) -> None:
+        _, pos, _ = next(r for r in recs if r[0] == 0x06)
+        struct.pack_into("<Q", data, pos + 1 + 8 + 16, 9_200_000_000_000)  # uncompressed size
+
+    path = _damaged(tmp_path, "huge.mcap", huge)
+    with pytest.raises(DataError) as err:
+        read_recording(path, synthetic_config_obj())
+    assert "chunk 0" in _one_line(err)
+    # Without its summary the file goes to the recovering reader: walked and checked first.
+    cut = tmp_path / "huge-cut.mcap"
+    data = path.read_bytes()
+    end = next(pos for op, pos, _ in _records(data) if op == 0x0F)
+    cut.write_bytes(data[:end])
+    with pytest.raises(DataError) as err:
+        read_recording(cut, synthetic_config_obj())
+    assert "claims 9200000000000 bytes" in _one_line(err)
+
+
+def test_message_index_outside_its_chunk_is_a_data_error(tmp_path: Path) -> None:
+    def outside(data: bytearray, recs: list[tuple[int, int, int]]) -> None:
+        _, pos, _ = next(r for r in recs if r[0] == 0x07)
+        struct.pack_into("<Q", data, pos + 15 + 8, 2**40)  # first entry's record offset
+
+    path = _damaged(tmp_path, "index.mcap", outside)
+    with pytest.raises(DataError) as err:
+        read_recording(path, synthetic_config_obj())
+    assert "outside its chunk" in _one_line(err)
+
+
+def test_garbage_after_the_magic_is_recognised_before_asking_for_a_config(
+    tmp_path: Path,
+) -> None:
+    path = tmp_path / "x.mcap"
+    path.write_bytes(b"\x89MCAP0\r\n" + b"\xff" * 64)
+    with pytest.raises(DataError, match="no complete record"):
+        read_recording(path)  # no --config: still a data error, not "no configuration"
+    csv = tmp_path / "x.csv"
+    csv.write_bytes(b"\x00\x01binary")
+    with pytest.raises(DataError, match="binary"):
+        read_recording(csv)
+
+
+def test_non_numeric_csv_cell_names_row_and_column(tmp_path: Path) -> None:
+    from contactlog.testing import write_csv
+
+    path = write_csv(tmp_path / "log.csv", SIG, synthetic_config())
+    lines = path.read_text().splitlines(keepends=True)
+    head = lines[0].split(",")
+    col = next(i for i, c in enumerate(head) if c.startswith("joint/"))
+    cells = lines[10].split(",")
+    cells[col] = "oops"
+    lines[10] = ",".join(cells)
+    path.write_text("".join(lines))
+    with pytest.raises(DataError) as err:
+        read_recording(path)
+    assert f"column {head[col]}, row 10 (line 11): 'oops' is not a number" in _one_line(err)
