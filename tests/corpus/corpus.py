@@ -42,8 +42,9 @@ class Case:
     message: str | None = None
     """Regular expression the `error:` line must match when the exit code is not 0."""
     runner: str = "worker"
-    """worker (in-process, memory-limited), noroot (without root's file-permission
-    override) or signal (its own process, signalled during a phase)."""
+    """worker (in a memory-limited worker), noroot (a worker without root's file-permission
+    override), signal (a worker signalled during a phase) or process (a `contactlog`
+    process of its own, signalled during a phase)."""
     signal: str | None = None
     """`NAME@phase`: the signal and the progress line after which it is sent."""
     outputs: tuple[str, ...] = ("out",)
@@ -1113,6 +1114,7 @@ def _signal_cases(p: Plan, log: Path) -> None:
     phases = {
         "TERM@reading": "reading",
         "TERM@reconstructing": "reconstructing",
+        "TERM@rigid-body": "rigid-body",
         "TERM@estimator": "estimator",
         "TERM@evaluating": "evaluating",
         "TERM@writing": "writing",
@@ -1133,6 +1135,20 @@ def _signal_cases(p: Plan, log: Path) -> None:
                 setup=earlier,
             )
         )
+    # One in a contactlog process of its own, end to end (the others are signalled inside a
+    # warm worker: the same handlers and unwinding, without a process start each).
+    p.add(
+        Case(
+            "signal/TERM-writing-own-process",
+            "signal",
+            ("analyze", "--out", "{case}/out", "--rerun", "{case}/rec.rrd", arg),
+            frozenset({143}),
+            None,
+            runner="process",
+            signal="TERM@writing",
+            setup=earlier,
+        )
+    )
     p.add(
         Case(
             "signal/KILL-writing-then-rerun",
@@ -1171,3 +1187,13 @@ def iter_files(root: Path) -> Iterator[Path]:
     for base, dirs, files in os.walk(root):
         for name in dirs + files:
             yield Path(base) / name
+
+
+if __name__ == "__main__":  # python tests/corpus/corpus.py: the counts of docs/reliability.md
+    import collections
+
+    found = plan(Path(__file__).resolve().parents[2] / "sample_logs")
+    counts = collections.Counter(c.cls for c in found.cases)
+    print(f"{len(found.cases)} cases")
+    for cls, n in sorted(counts.items()):
+        print(f"{cls:12s} {n}")

@@ -104,12 +104,41 @@ class Worker:
         if ready is None or "ready" not in ready:
             raise RuntimeError(f"corpus worker did not start: {self.log.read_text()[-2000:]}")
 
-    def run(self, case_id: str, argv: list[str], cwd: Path) -> dict[str, Any]:
-        """One case; a dead or hung worker is reported as the case's result."""
+    def run(
+        self, case_id: str, argv: list[str], cwd: Path, signal_spec: str | None = None
+    ) -> dict[str, Any]:
+        """One case; a dead or hung worker is reported as the case's result.
+
+        With `signal_spec` (`NAME@phase`) the worker gets signal NAME as soon as the case's
+        stderr shows `... phase`: the same unwinding as in a `contactlog` process of its own.
+        """
         if self.proc is None or self.proc.poll() is not None:
             self._start()
         assert self.proc is not None and self.proc.stdin is not None
-        job = {"id": case_id, "argv": argv, "cwd": str(cwd), "timeout": CASE_TIMEOUT_S}
+        job: dict[str, Any] = {
+            "id": case_id,
+            "argv": argv,
+            "cwd": str(cwd),
+            "timeout": CASE_TIMEOUT_S,
+        }
+        ended = threading.Event()
+        sent: list[float] = []
+        if signal_spec is not None:
+            errfile = self.root / "logs" / (case_id.replace("/", "_") + ".err")
+            errfile.parent.mkdir(exist_ok=True)
+            errfile.write_bytes(b"")
+            job["stderr_path"] = str(errfile)
+            name, phase = signal_spec.split("@")
+            pid = self.proc.pid
+
+            def watch() -> None:
+                while not ended.wait(0.005):
+                    if f"... {phase}".encode() in errfile.read_bytes():
+                        os.kill(pid, _SIGNALS[name])
+                        sent.append(time.perf_counter())
+                        return
+
+            threading.Thread(target=watch, daemon=True).start()
         began = time.perf_counter()
         try:
             self.proc.stdin.write(json.dumps(job) + "\n")
@@ -117,6 +146,22 @@ class Worker:
             line = self.lines.get(timeout=CASE_TIMEOUT_S + 30)
         except (BrokenPipeError, queue.Empty):
             line = None
+        ended.set()
+        if signal_spec is not None and not sent:
+            return {
+                "code": f"phase of {signal_spec} never reported",
+                "stdout": "",
+                "stderr": "",
+                "wall_s": time.perf_counter() - began,
+            }
+        if line is None and signal_spec is not None and signal_spec.startswith("KILL"):
+            self.proc.wait()
+            return {
+                "code": self.proc.returncode,
+                "stdout": "",
+                "stderr": "",
+                "wall_s": time.perf_counter() - began,
+            }
         if line is None:
             self.proc.kill()
             self.proc.wait()
@@ -263,7 +308,7 @@ class Corpus:
         main: queue.Queue[Any] = queue.Queue()
         noroot: queue.Queue[Any] = queue.Queue()
         # Slow kinds first, so they overlap the many quick cases.
-        order = sorted(PLAN.cases, key=lambda c: c.runner != "signal")
+        order = sorted(PLAN.cases, key=lambda c: c.runner != "process")
         for case in order:
             (noroot if case.runner == "noroot" else main).put(case)
         slots = [
@@ -305,8 +350,11 @@ class Corpus:
         argv = case.args(self.root)
         inputs = _inputs_of(argv, self.root / "in")
         before, inputs_before = snapshot(folder), _input_digests(inputs)
-        if case.runner == "signal":
-            result = run_signalled(argv, folder, case.signal)
+        if case.runner in ("signal", "process"):
+            if case.runner == "process":
+                result = run_signalled(argv, folder, case.signal)
+            else:
+                result = worker.run(case.id, argv, folder, case.signal)
             if case.then:
                 first = result
                 result = worker.run(case.id, case.args(self.root, case.then), folder)
@@ -334,6 +382,9 @@ def running(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Corpus]:
     for w in runner.workers:
         w.close()
     sys.stderr.write(f"\ncorpus: {len(PLAN.cases)} cases in {runner.wall_s:.1f} s\n")
+    slow = sorted(runner.outcomes.items(), key=lambda kv: -float(kv[1].result["wall_s"]))
+    for case_id, got in slow[:12]:
+        sys.stderr.write(f"  {got.result['wall_s']:6.1f} s  {case_id}\n")
 
 
 def _under(path: str, outputs: tuple[str, ...]) -> bool:
@@ -392,7 +443,7 @@ def test_case(case: Any, running: Corpus) -> None:
     assert not added, f"{case.id}: unexpected output {added}{context}"
     if code == 0 and case.check is not None:
         CHECKS[case.check](running.root / "cases" / case.id)
-    if case.runner == "signal" and case.then:
+    if case.then:
         assert res["first"]["code"] == -signal.SIGKILL, res["first"]
 
 

@@ -12,6 +12,7 @@ in-process (imports paid once) with stdout and stderr captured at the file-descr
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -32,7 +33,13 @@ def _alarm(_signum: int, _frame: FrameType | None) -> None:
 
 
 def _run(case: dict[str, Any], app: Any) -> dict[str, Any]:
-    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+    """One case; its stderr goes to `case["stderr_path"]` when given (the caller watches it)."""
+    with contextlib.ExitStack() as stack:
+        out = stack.enter_context(tempfile.TemporaryFile())
+        if case.get("stderr_path"):
+            err = stack.enter_context(open(case["stderr_path"], "w+b", buffering=0))
+        else:
+            err = stack.enter_context(tempfile.TemporaryFile())
         return _captured(case, app, out, err)
 
 
@@ -90,7 +97,7 @@ def _drop_override() -> None:
 
 
 def main() -> None:
-    """Serve cases until stdin closes."""
+    """Serve cases until stdin closes (SIGTERM, SIGHUP and SIGINT reach the running case)."""
     if "--noroot" in sys.argv and os.geteuid() == 0:
         _drop_override()
     limit = int(sys.argv[1])
@@ -98,13 +105,19 @@ def main() -> None:
     signal.signal(signal.SIGALRM, _alarm)
     reply = os.fdopen(os.dup(1), "w", buffering=1)
     from contactlog.cli import app
-    from contactlog.cli._common import install_signal_handlers
+    from contactlog.cli._common import Terminated, install_signal_handlers
 
     install_signal_handlers()
-    reply.write(json.dumps({"ready": True}) + "\n")
-    for line in sys.stdin:
-        if line.strip():
-            reply.write(json.dumps(_run(json.loads(line), app)) + "\n")
+    reply.write(json.dumps({"ready": True, "pid": os.getpid()}) + "\n")
+    while True:
+        try:  # a signal meant for a case that just ended must not end the worker
+            line = sys.stdin.readline()
+            if not line:
+                return
+            if line.strip():
+                reply.write(json.dumps(_run(json.loads(line), app)) + "\n")
+        except (KeyboardInterrupt, Terminated):
+            continue
 
 
 if __name__ == "__main__":
