@@ -325,3 +325,64 @@ def test_non_numeric_csv_cell_names_row_and_column(tmp_path: Path) -> None:
     with pytest.raises(DataError) as err:
         read_recording(path)
     assert f"column {head[col]}, row 10 (line 11): 'oops' is not a number" in _one_line(err)
+
+
+def _lz4_logs(tmp_path: Path) -> tuple[Path, Path]:
+    """The synthetic log as an MCAP and a ROS 1 bag with lz4 chunks."""
+    from mcap.writer import CompressionType
+    from mcap.writer import Writer as McapWriter
+    from rosbags.rosbag1 import Writer as Writer1
+
+    ts = make_typestore()
+    mcap_path = tmp_path / "lz4.mcap"
+    with mcap_path.open("wb") as fh:
+        writer = McapWriter(fh, compression=CompressionType.LZ4, chunk_size=16384)
+        writer.start(profile="ros2", library="test")
+        channels: dict[str, int] = {}
+        for m in synthetic_messages(SIG, ts):
+            if m.topic not in channels:
+                schema = writer.register_schema(
+                    m.msgtype, "ros2msg", ts.generate_msgdef(m.msgtype, ros_version=2)[0].encode()
+                )
+                channels[m.topic] = writer.register_channel(m.topic, "cdr", schema)
+            writer.add_message(
+                channels[m.topic], m.log_ns, ts.serialize_cdr(m.msg, m.msgtype), m.log_ns
+            )
+        writer.finish()
+    ts1 = make_typestore(ros1=True)
+    bag = tmp_path / "lz4.bag"
+    w1 = Writer1(bag)
+    w1.set_compression(Writer1.CompressionFormat.LZ4)
+    conns: dict[str, Any] = {}
+    with w1:
+        for m in synthetic_messages(SIG, ts1):
+            if m.topic not in conns:
+                conns[m.topic] = w1.add_connection(m.topic, m.msgtype, typestore=ts1)
+            w1.write(conns[m.topic], m.log_ns, ts1.serialize_ros1(m.msg, m.msgtype))
+    return mcap_path, bag
+
+
+def test_lz4_chunks_read_exactly_and_damaged_ones_are_named(tmp_path: Path) -> None:
+    mcap_path, bag = _lz4_logs(tmp_path)
+    cfg = synthetic_config_obj()
+    for path in (mcap_path, bag):
+        rec = read_recording(path, cfg)
+        np.testing.assert_allclose(rec.joint_position, SIG.q, atol=1e-12)
+        data = bytearray(path.read_bytes())
+        if path.suffix == ".mcap":
+            _, pos, n = next(r for r in _records(bytes(data)) if r[0] == 0x06)
+        else:
+            pos, n = len(data) // 3, 16
+        for i in range(pos + n // 2, pos + n // 2 + 16):
+            data[i] ^= 0x5A
+        damaged = tmp_path / f"damaged{path.suffix}"
+        damaged.write_bytes(bytes(data))
+        if path.suffix == ".mcap":  # CRC32 per chunk: always detected
+            with pytest.raises(DataError) as err:
+                read_recording(damaged, cfg)
+            assert "chunk 0" in _one_line(err)
+        else:  # lz4 frames in bags carry no checksum: detected only when the framing breaks
+            try:
+                read_recording(damaged, cfg)
+            except DataError as err:
+                assert "\n" not in str(err)
