@@ -54,6 +54,9 @@ class Case:
     setup: Setup | None = field(default=None, compare=False, repr=False)
     then: tuple[str, ...] = ()
     """A second command run after a killed first one (the next run cleans up)."""
+    fresh: bool = False
+    """Run in a freshly started worker (rerun's recording stream reserves address space that
+    a worker grown by a hundred earlier cases may not have left under the limit)."""
 
     def args(self, root: Path, argv: tuple[str, ...] | None = None) -> list[str]:
         """The command line with the folders filled in."""
@@ -862,6 +865,7 @@ def _output_cases(p: Plan, log: Path, quick: Path) -> None:
         ),
     ]
     for label, argv, codes, message, setup, outputs in cases:
+        fresh = label == "rerun-written"
         p.add(
             Case(
                 f"output/{label}",
@@ -872,6 +876,7 @@ def _output_cases(p: Plan, log: Path, quick: Path) -> None:
                 setup=setup,
                 outputs=outputs,
                 check="no-leftovers" if label == "leftovers-removed" else None,
+                fresh=fresh,
             )
         )
 

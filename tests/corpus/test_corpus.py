@@ -176,7 +176,7 @@ class Worker:
         return result
 
     def close(self) -> None:
-        """Stop the worker."""
+        """Stop the worker (the next `run` starts a new one)."""
         if self.proc is not None and self.proc.poll() is None:
             assert self.proc.stdin is not None
             self.proc.stdin.close()
@@ -184,6 +184,7 @@ class Worker:
                 self.proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
+                self.proc.wait()
 
 
 _SIGNALS = {
@@ -360,6 +361,8 @@ class Corpus:
                 result = worker.run(case.id, case.args(self.root, case.then), folder)
                 result["first"] = {k: first[k] for k in ("code", "stderr")}
         else:
+            if case.fresh:
+                worker.close()
             result = worker.run(case.id, argv, folder)
         after = snapshot(folder)
         leftovers = [str(p) for p in corpus.iter_files(self.root / "in") if LEFTOVER.search(p.name)]
