@@ -169,8 +169,7 @@ class McapSource(LogSource):
                 f"{file}: MCAP summary missing or invalid (crashed recorder?); read "
                 f"{info.message_count or 0} messages up to the truncation"
             )
-            self.warnings.append(msg)
-            log.warning(msg)
+            self.warnings.append(msg)  # printed once, by whoever reports the warnings
         for ch in info.channels:
             msgtype = ch.schema.name if ch.schema is not None else "?"
             count = int(ch.message_count) if ch.message_count is not None else -1
