@@ -29,8 +29,13 @@ def progress_printer() -> Callable[[str], None]:
 
 @guarded
 def analyze(
-    log_path: Annotated[
-        Path, typer.Argument(metavar="LOG", help="MCAP, ROS 1 bag, ROS 2 bag folder or CSV log.")
+    logs: Annotated[
+        list[Path],
+        typer.Argument(
+            metavar="LOG... | DIR",
+            help="MCAP, ROS 1 bag, ROS 2 bag folder or CSV log; several, or folders to search, "
+            "make a batch (see --jobs).",
+        ),
     ],
     config: Annotated[
         Path | None,
@@ -64,8 +69,61 @@ def analyze(
         float | None, typer.Option(help="End, s from the first joint-state sample.")
     ] = None,
     no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the PNG figures.")] = False,
+    label: Annotated[
+        str | None, typer.Option(help="Run label in report.json and fleet.json, for compare.")
+    ] = None,
+    write_mcap: Annotated[
+        Path | None,
+        typer.Option(
+            "--write-mcap",
+            help="Also write OUT.mcap: the log's messages plus the estimates (docs/mcap.md).",
+        ),
+    ] = None,
+    jobs: Annotated[
+        int | None,
+        typer.Option(
+            "--jobs", "-j", help="Batch: parallel worker processes; default the number of cores."
+        ),
+    ] = None,
+    engine: Annotated[
+        str | None, typer.Option(help="Batch: local (process pool) or ray (pip extra [ray]).")
+    ] = None,
+    ray_address: Annotated[
+        str | None,
+        typer.Option(help="Batch on Ray: join this cluster (HOST:PORT); default a local one."),
+    ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Batch: analyse logs whose outputs are up to date.")
+    ] = False,
 ) -> None:
-    """Run the contact estimators on LOG, evaluate them against its ground truth, write reports."""
+    """Run the contact estimators on LOG, evaluate them against its ground truth, write reports.
+
+    With several logs or a folder of logs (a batch), each log gets its folder under --out
+    (default ./contactlog-out/), beside fleet.json, fleet.md and fleet.csv; see docs/fleet.md.
+    """
+    if _is_batch(logs, jobs, engine, ray_address, force):
+        if rerun is not None or write_mcap is not None:
+            msg = "--rerun and --write-mcap write one file for one log; give them one log"
+            raise UsageError(msg)
+        from contactlog.cli._batch import analyze_batch
+
+        analyze_batch(
+            logs,
+            config=config,
+            estimators=tuple(estimator) if estimator else DEFAULT_ESTIMATORS,
+            out=out,
+            overrides=set_ or (),
+            start=start,
+            end=end,
+            figures=not no_figures,
+            label=label,
+            jobs=jobs,
+            engine=engine or "local",
+            ray_address=ray_address,
+            force=force,
+        )
+        return
+    log_path = logs[0]
     from contactlog.report.markdown import summary_table
     from contactlog.report.outputs import default_out_dir, write_analysis
 
@@ -78,13 +136,17 @@ def analyze(
     if not log_path.exists():
         msg = f"{log_path}: no such log file or folder"
         raise UsageError(msg)
+    if write_mcap is not None:
+        from contactlog.report.mcap import check_mcap_target
+
+        check_mcap_target(write_mcap, log_path)
     cfg = load_config(config) if config is not None else None
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
     analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show)
     out_dir = out if out is not None else default_out_dir(log_path)
     show(f"writing {out_dir}")
-    outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures)
+    outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures, label=label)
     rec = analysis.prepared.recording
     echo(
         f"{log_path}: {rec.duration:.2f} s at {rec.rate:.0f} Hz, "
@@ -97,3 +159,20 @@ def analyze(
     echo(f"wrote {out_dir}/ ({top}{'' if no_figures else ', figures/'})")
     if outputs.rerun is not None:
         echo(f"wrote {outputs.rerun} (open it with `contactlog view {outputs.rerun}`)")
+    if write_mcap is not None:
+        from contactlog.report.mcap import write_estimates_mcap
+
+        show(f"writing {write_mcap}")
+        written = write_estimates_mcap(write_mcap, analysis)
+        echo(f"wrote {write_mcap} ({written.copied} messages of the log, {written.added} added)")
+
+
+def _is_batch(
+    logs: list[Path], jobs: int | None, engine: str | None, address: str | None, force: bool
+) -> bool:
+    """Several logs, a folder that is not a bag, or a batch option: the batch mode."""
+    from contactlog.fleet.discover import is_bag_folder
+
+    if len(logs) != 1 or jobs is not None or engine is not None or address is not None or force:
+        return True
+    return logs[0].is_dir() and not is_bag_folder(logs[0])

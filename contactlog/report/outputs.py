@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,7 +22,9 @@ __all__ = [
     "write_analysis",
 ]
 
-OUTPUT_NAMES = frozenset({"report.json", "report.md", "events.csv", "estimates.parquet", "figures"})
+OUTPUT_NAMES = frozenset(
+    {"report.json", "report.md", "events.csv", "estimates.parquet", "figures", "run.json"}
+)
 """What `write_analysis` puts in its directory: an existing one holding only these is replaced."""
 
 
@@ -69,8 +72,13 @@ def write_analysis(
     rerun: Path | None = None,
     figures: bool = True,
     label: str | None = None,
+    extra: Mapping[str, bytes] | None = None,
 ) -> AnalysisOutputs:
-    """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd)."""
+    """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd).
+
+    `extra` files (name -> bytes, e.g. a batch's run.json) go into the folder with the rest,
+    so that they appear together with it or not at all.
+    """
     from contactlog.report.estimates import write_estimates_parquet
     from contactlog.report.plots import write_figures
 
@@ -88,6 +96,8 @@ def write_analysis(
         )
         if figures and analysis.estimates:
             write_figures(tmp / "figures", analysis.estimates, labels)
+        for name, data in (extra or {}).items():
+            (tmp / name).write_bytes(data)
     rrd: Path | None = None
     if rerun is not None:
         from contactlog.report.rerun import write_rrd
