@@ -115,8 +115,7 @@ def _progress(total: int) -> LineProgress:
 
 
 def _summary_lines(summary: FleetSummary) -> list[list[str]]:
-    rows = [["estimator", "group", "logs", "touch-down ms", "take-off ms", "fail", "missed",
-             "F1"]]
+    rows = [["estimator", "group", "logs", "touch-down ms", "take-off ms", "fail", "missed", "F1"]]
     groups = [("all", summary.overall), *summary.robots.items()]
     for name in summary.estimators:
         for group, block in groups:
@@ -128,8 +127,17 @@ def _summary_lines(summary: FleetSummary) -> list[list[str]]:
                 d = ev.delay_ms
                 cells.append("-" if d.mean is None else f"{d.mean:.2f} ± {d.std or 0.0:.2f}")
             f1 = est.samples.f1
-            rows.append([name, group, str(est.logs), *cells, str(est.failures), str(est.missed),
-                         "-" if f1 is None else f"{f1:.3f}"])
+            rows.append(
+                [
+                    name,
+                    group,
+                    str(est.logs),
+                    *cells,
+                    str(est.failures),
+                    str(est.missed),
+                    "-" if f1 is None else f"{f1:.3f}",
+                ]
+            )
     return rows
 
 

@@ -16,7 +16,15 @@ from contactlog.report.atomic import atomic_write_text
 from contactlog.report.json import load_report
 from contactlog.report.model import Report
 from contactlog.report.outputs import build_analysis_report
-from contactlog.report.tables import TableSource, comparison_table, to_csv, to_latex, to_markdown
+from contactlog.report.tables import (
+    ComparisonTable,
+    Metric,
+    TableSource,
+    comparison_table,
+    to_csv,
+    to_latex,
+    to_markdown,
+)
 
 __all__ = ["compare", "parse_variant"]
 
@@ -50,7 +58,9 @@ def compare(
     inputs: Annotated[
         list[Path],
         typer.Argument(
-            metavar="INPUT...", help="report.json files, analyze output folders, or logs."
+            metavar="INPUT...",
+            help="report.json files, analyze output folders or logs; or fleet.json files "
+            "(batch output folders) to compare whole fleets.",
         ),
     ],
     estimator: Annotated[
@@ -79,7 +89,11 @@ def compare(
         typer.Option(help="Write OUT.md, OUT.csv and OUT.tex (OUT without a suffix)."),
     ] = None,
 ) -> None:
-    """Compare estimators or configurations on one log or many, as the paper's Table III."""
+    """Compare estimators or configurations on one log or many, as the paper's Table III.
+
+    Given fleet summaries (fleet.json of `analyze LOG... | DIR`), compare whole fleets: the
+    pooled scores per robot and overall, and (two fleets) the logs whose F1 changed most.
+    """
     if metric not in ("touchdown", "takeoff"):
         msg = f"--metric {metric!r}: choose touchdown or takeoff"
         raise UsageError(msg)
@@ -89,6 +103,8 @@ def compare(
     variants: list[tuple[str | None, list[str]]] = [(None, [])]
     if variant:
         variants = [parse_variant(v) for v in variant]
+    if _compare_fleets(inputs, metric, fmt, out):  # type: ignore[arg-type]
+        return
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     cfg = load_config(config) if config is not None else None
     show = progress_printer()
@@ -106,9 +122,64 @@ def compare(
             analysis = analyze_prepared(prepared, names, overrides, progress=show)
             sources.append(build_analysis_report(analysis, label))
     table = comparison_table(sources, metric=metric)  # type: ignore[arg-type]
+    _render(table, fmt, out)
+
+
+def _render(table: ComparisonTable, fmt: str, out: Path | None, extra: str = "") -> None:
+    """Print the table in `fmt` (and `extra` lines after a Markdown one); write OUT.*."""
     render = {"md": to_markdown, "csv": to_csv, "latex": to_latex}
     echo(render[fmt](table).rstrip("\n"))
+    if extra and fmt == "md":
+        echo(extra.rstrip("\n"))
     if out is not None:
         for suffix, fn in ((".md", to_markdown), (".csv", to_csv), (".tex", to_latex)):
-            atomic_write_text(out.with_name(out.name + suffix), fn(table))
+            text = fn(table) + (("\n" + extra) if suffix == ".md" and extra else "")
+            atomic_write_text(out.with_name(out.name + suffix), text)
         echo(f"wrote {out}.md, {out}.csv, {out}.tex")
+
+
+def _compare_fleets(inputs: list[Path], metric: Metric, fmt: str, out: Path | None) -> bool:
+    """Compare fleet summaries if the inputs are fleet.json files; False if none is."""
+    from contactlog.fleet.compare import (
+        f1_markdown,
+        fleet_labels,
+        fleet_path,
+        fleet_table,
+        log_changes,
+    )
+    from contactlog.fleet.files import load_fleet
+
+    paths = [fleet_path(item) for item in inputs]
+    if all(p is None for p in paths):
+        return False
+    others = [str(item) for item, p in zip(inputs, paths, strict=True) if p is None]
+    if others:
+        msg = (
+            f"{others[0]}: not a fleet summary; compare fleet.json files with each other, "
+            "and reports or logs with each other, not both"
+        )
+        raise UsageError(msg)
+    fleets = [(p, load_fleet(p)) for p in paths if p is not None]
+    table = fleet_table(fleets, metric)
+    extra = "\n" + f1_markdown(table)
+    if len(fleets) == 2 and fleets[0][1].estimators:
+        (_, a), (_, b) = fleets
+        name = a.estimators[0]
+        labels = fleet_labels(fleets)
+        changes = [c for c in log_changes(a, b, name) if c.delta is not None][:10]
+        if changes:
+            lines = [
+                "",
+                f"F1 of {name} per log, {labels[0]} -> {labels[1]}, largest drop first:",
+                "",
+                f"| log | {labels[0]} | {labels[1]} | change |",
+                "|---|---|---|---|",
+            ]
+            lines += [
+                f"| {c.name} | {c.before:.3f} | {c.after:.3f} | {c.delta:+.3f} |"
+                for c in changes
+                if c.before is not None and c.after is not None and c.delta is not None
+            ]
+            extra += "\n".join(lines) + "\n"
+    _render(table, fmt, out, extra)
+    return True

@@ -60,9 +60,7 @@ def _search(folder: Path, skip: Sequence[Path]) -> list[Path]:
                 continue
             keep.append(d)
         dirs[:] = keep
-        found.extend(
-            here / f for f in sorted(files) if not f.startswith(".") and is_log(here / f)
-        )
+        found.extend(here / f for f in sorted(files) if not f.startswith(".") and is_log(here / f))
     return sorted(found, key=lambda p: p.relative_to(folder).as_posix())
 
 

@@ -186,7 +186,10 @@ def start_ray(address: str | None, jobs: int | None) -> tuple[Any, bool, str]:
 
 
 def run_ray(
-    tasks: Sequence[LogTask], address: str | None, jobs: int | None, on_done: OnDone,
+    tasks: Sequence[LogTask],
+    address: str | None,
+    jobs: int | None,
+    on_done: OnDone,
     announce: Callable[[str], None] = lambda _: None,
 ) -> None:
     """Run each task as a Ray task of 1 CPU; at most `jobs` at a time if given."""

@@ -110,13 +110,17 @@ def fleet_markdown(summary: FleetSummary) -> str:
         lines += [f"- `{f.name}` ({f.path}): {f.error}" for f in summary.failed]
     calibrated = {r: b.calibration for r, b in summary.robots.items() if b.calibration}
     if calibrated:
-        lines += ["", "## Calibration found, per robot", "", "| robot | value | logs | min "
-                  "| median | max |", "|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "## Calibration found, per robot",
+            "",
+            "| robot | value | logs | min | median | max |",
+            "|---|---|---|---|---|---|",
+        ]
         for robot, spreads in calibrated.items():
             for key, s in spreads.items():
                 lines.append(
-                    f"| {robot} | {key} | {s.logs} | {s.min:.6g} | {s.median:.6g} "
-                    f"| {s.max:.6g} |"
+                    f"| {robot} | {key} | {s.logs} | {s.min:.6g} | {s.median:.6g} | {s.max:.6g} |"
                 )
     return "\n".join(lines) + "\n"
 
@@ -165,13 +169,15 @@ def _events(e: EventBlock | None) -> list[str]:
     if e is None:
         return [""] * 7
     d = e.delay_ms
-    return [str(e.count), str(e.labelled), str(e.unmatched), *map(_v, (d.mean, d.std, d.min,
-                                                                       d.max))]
+    return [
+        str(e.count),
+        str(e.labelled),
+        str(e.unmatched),
+        *map(_v, (d.mean, d.std, d.min, d.max)),
+    ]
 
 
-def _scores(
-    est: LogEstimator | PooledEstimator | None, per_min: float | None = None
-) -> list[str]:
+def _scores(est: LogEstimator | PooledEstimator | None, per_min: float | None = None) -> list[str]:
     if est is None:
         return [""] * 20
     s = est.samples
@@ -181,8 +187,11 @@ def _scores(
         _v(est.failures),
         _v(per_min),
         _v(est.missed),
-        *(["", "", "", "", ""] if s is None else map(_v, (s.count, s.precision, s.recall, s.f1,
-                                                          s.brier))),
+        *(
+            ["", "", "", "", ""]
+            if s is None
+            else map(_v, (s.count, s.precision, s.recall, s.f1, s.brier))
+        ),
     ]
 
 
@@ -204,9 +213,22 @@ def fleet_csv(summary: FleetSummary) -> str:
     def group_rows(scope: str, name: str, block: PooledBlock) -> None:
         cal = [_v(block.calibration[k].median) if k in block.calibration else "" for k in keys]
         for est_name, est in block.estimators.items():
-            w.writerow([scope, name, name if scope == "robot" else "", "", block.logs,
-                        _v(block.duration_s), block.steps, est_name, "",
-                        *_scores(est, est.failures_per_min), "", *cal])
+            w.writerow(
+                [
+                    scope,
+                    name,
+                    name if scope == "robot" else "",
+                    "",
+                    block.logs,
+                    _v(block.duration_s),
+                    block.steps,
+                    est_name,
+                    "",
+                    *_scores(est, est.failures_per_min),
+                    "",
+                    *cal,
+                ]
+            )
 
     group_rows("overall", "all", summary.overall)
     for robot, block in summary.robots.items():
@@ -271,4 +293,3 @@ def load_fleet(path: str | Path) -> FleetSummary:
         first = err.errors()[0]
         where = ".".join(str(x) for x in first["loc"])
         raise DataError(f"{p}: invalid fleet summary at {where}: {first['msg']}; {hint}") from None
-

@@ -67,6 +67,7 @@ class LogEntry(_Block):
 
     name: str = Field(description="the log's output folder, relative to the fleet folder")
     path: str
+    log_sha256: str | None = Field(description="content hash of the log (run.json)")
     status: Status
     error: str | None = Field(description="why the log failed (status failed)")
     robot: str | None

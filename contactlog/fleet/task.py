@@ -63,7 +63,7 @@ def calibration_of(report: Report) -> dict[str, Any] | None:
 
 
 def entry_from_report(
-    task: LogTask, report: Report, robot: str, status: str, warnings: list[str]
+    task: LogTask, report: Report, stamp: RunStamp, status: str, warnings: list[str]
 ) -> LogEntry:
     """The fleet entry of a log from its report."""
     estimators = {
@@ -81,9 +81,10 @@ def entry_from_report(
     return LogEntry(
         name=task.name,
         path=task.display_path,
+        log_sha256=stamp.log_sha256,
         status=status,  # type: ignore[arg-type]
         error=None,
-        robot=robot,
+        robot=stamp.robot,
         duration_s=report.log.duration_s,
         steps=report.log.steps,
         rate_hz=report.log.rate_hz,
@@ -99,6 +100,7 @@ def failed_entry(task: LogTask, error: str, robot: str | None = None) -> LogEntr
     return LogEntry(
         name=task.name,
         path=task.display_path,
+        log_sha256=None,
         status="failed",
         error=error,
         robot=robot,
@@ -205,13 +207,11 @@ def _run(task: LogTask, warnings: list[str], known: dict[str, str]) -> LogEntry:
         old = read_stamp(task.out_dir)
         if old is not None and old.key == stamp.key and (task.out_dir / "report.json").is_file():
             report = load_report(task.out_dir / "report.json")
-            return entry_from_report(task, report, old.robot, "skipped", [])
+            return entry_from_report(task, report, old, "skipped", [])
     from contactlog.pipeline import analyze_log
     from contactlog.report.outputs import write_analysis
 
-    analysis = analyze_log(
-        task.log, config, task.estimators, start=task.start, end=task.end
-    )
+    analysis = analyze_log(task.log, config, task.estimators, start=task.start, end=task.end)
     robot = known["robot"] = analysis.prepared.robot.name
     final = RunStamp.model_validate({**stamp.model_dump(), "robot": robot})
     outputs = write_analysis(
@@ -221,4 +221,4 @@ def _run(task: LogTask, warnings: list[str], known: dict[str, str]) -> LogEntry:
         label=task.label,
         extra={RUN_FILE: stamp_bytes(final)},
     )
-    return entry_from_report(task, outputs.report, robot, "analysed", list(warnings))
+    return entry_from_report(task, outputs.report, final, "analysed", list(warnings))

@@ -135,7 +135,10 @@ def _mcap_files(path: Path, files: list[Path]) -> LogCopy:
             with file.open("rb") as fh:
                 for _, ch, msg in make_reader(fh).iter_messages(log_time_order=True):
                     yield RawMessage(
-                        index[(n, ch.id)], msg.log_time, msg.publish_time, msg.sequence,
+                        index[(n, ch.id)],
+                        msg.log_time,
+                        msg.publish_time,
+                        msg.sequence,
                         bytes(msg.data),
                     )
 
@@ -214,13 +217,13 @@ def _csv(path: Path, config: Config) -> LogCopy:
     stamps = np.round(df[time_col].to_numpy(dtype=np.float64) * _TIME_SCALE[cfg.time_unit])
     stamps_ns = stamps.astype(np.int64)
     columns = [
-        str(c) for c in df.columns
-        if str(c) != time_col and pd.api.types.is_numeric_dtype(df[c])
+        str(c) for c in df.columns if str(c) != time_col and pd.api.types.is_numeric_dtype(df[c])
     ]
     schema = b"float64 data\n"
     channels = tuple(
-        RawChannel(csv_topic(c), "std_msgs/msg/Float64", "ros2msg", schema, "cdr",
-                   {"csv_column": c})
+        RawChannel(
+            csv_topic(c), "std_msgs/msg/Float64", "ros2msg", schema, "cdr", {"csv_column": c}
+        )
         for c in columns
     )
     values = {c: df[c].to_numpy(dtype=np.float64) for c in columns}
@@ -248,4 +251,3 @@ def log_copy(path: Path, config: Config) -> LogCopy:
     if fmt == "ros1":
         return _rosbags(path, ros1=True)
     return _csv(path, config)
-

@@ -137,22 +137,37 @@ class _Added:
         for est in analysis.estimates:
             ns = self._ns(est.t)
             for j, foot in enumerate(est.feet):
-                self._add(estimate_topic(est.name, foot, "probability"), "std_msgs/msg/Float64",
-                          ns, float64_cdr(est.probability[:, j]))
-                self._add(estimate_topic(est.name, foot, "contact"), "std_msgs/msg/Bool", ns,
-                          _bools(est.contact[:, j]))
+                self._add(
+                    estimate_topic(est.name, foot, "probability"),
+                    "std_msgs/msg/Float64",
+                    ns,
+                    float64_cdr(est.probability[:, j]),
+                )
+                self._add(
+                    estimate_topic(est.name, foot, "contact"),
+                    "std_msgs/msg/Bool",
+                    ns,
+                    _bools(est.contact[:, j]),
+                )
                 if est.force is not None:
-                    self._add(estimate_topic(est.name, foot, "force"),
-                              "geometry_msgs/msg/WrenchStamped", ns,
-                              _wrenches(ns, est.force[:, j, :]))
+                    self._add(
+                        estimate_topic(est.name, foot, "force"),
+                        "geometry_msgs/msg/WrenchStamped",
+                        ns,
+                        _wrenches(ns, est.force[:, j, :]),
+                    )
         truth = analysis.truth
         if truth is not None:
             for source, labels in truth.labels.items():
                 ns = self._ns(labels.t)
                 for j, foot in enumerate(labels.feet):
                     ok = np.ones(len(ns), bool) if labels.valid is None else labels.valid[:, j]
-                    self._add(truth_topic(source, foot), "std_msgs/msg/Bool", ns[ok],
-                              _bools(labels.contact[ok, j]))
+                    self._add(
+                        truth_topic(source, foot),
+                        "std_msgs/msg/Bool",
+                        ns[ok],
+                        _bools(labels.contact[ok, j]),
+                    )
             self._truth_events(analysis)
         for name, evals in analysis.evaluations.items():
             if evals:
@@ -163,7 +178,8 @@ class _Added:
 
     def _ns(self, t: NDArray[np.float64]) -> NDArray[np.int64]:
         """Seconds of the recording clock to absolute nanoseconds on the log's clock."""
-        return np.asarray(self.t0_ns + np.round(np.asarray(t) * 1e9), dtype=np.int64)
+        offset = np.round(np.asarray(t, dtype=np.float64) * 1e9).astype(np.int64)
+        return np.asarray(self.t0_ns + offset, dtype=np.int64)  # int + int: exact ns
 
     def _ns1(self, t: float) -> int:
         return int(self.t0_ns + round(t * 1e9))
@@ -189,11 +205,16 @@ class _Added:
             return
         for fe in events(labels.contact, labels.t, labels.feet):
             for t in fe.touchdown_t.tolist():
-                self._event(self._ns1(t), _LOG_INFO, "truth",
-                            f"{fe.foot} touch-down ({truth.primary} labels)")
+                self._event(
+                    self._ns1(t),
+                    _LOG_INFO,
+                    "truth",
+                    f"{fe.foot} touch-down ({truth.primary} labels)",
+                )
             for t in fe.takeoff_t.tolist():
-                self._event(self._ns1(t), _LOG_INFO, "truth",
-                            f"{fe.foot} take-off ({truth.primary} labels)")
+                self._event(
+                    self._ns1(t), _LOG_INFO, "truth", f"{fe.foot} take-off ({truth.primary} labels)"
+                )
 
     def _scored_events(self, name: str, ev: Any) -> None:
         """Matched events (their delay), failures and missed contacts against the default truth."""
@@ -201,26 +222,43 @@ class _Added:
         for e in ev.events:
             what = "touch-down" if e.kind == "touchdown" else "take-off"
             if e.estimate_t is None:
-                self._event(self._ns1(e.label_t), _LOG_WARN, name,
-                            f"{e.foot} {what} not detected ({name} vs {ev.truth_source})")
+                self._event(
+                    self._ns1(e.label_t),
+                    _LOG_WARN,
+                    name,
+                    f"{e.foot} {what} not detected ({name} vs {ev.truth_source})",
+                )
                 continue
             ns = self._ns1(e.estimate_t)
-            self._event(ns, _LOG_INFO, name,
-                        f"{e.foot} {what} ({name}), delay {e.delay_ms:+.2f} ms")
+            self._event(
+                ns, _LOG_INFO, name, f"{e.foot} {what} ({name}), delay {e.delay_ms:+.2f} ms"
+            )
             per_foot.setdefault((e.foot, f"{e.kind}_delay_ms"), []).append((ns, e.delay_ms))
         for f in ev.failure_events:
             ns = self._ns1(f.t)
-            self._event(ns, _LOG_WARN, name,
-                        f"{f.foot} false contact ({name}), {f.duration_ms:.1f} ms in the air")
+            self._event(
+                ns,
+                _LOG_WARN,
+                name,
+                f"{f.foot} false contact ({name}), {f.duration_ms:.1f} ms in the air",
+            )
             per_foot.setdefault((f.foot, "failure_ms"), []).append((ns, f.duration_ms))
         for m in ev.missed_phases:
-            self._event(self._ns1(m.start_t), _LOG_WARN, name,
-                        f"{m.foot} stance of {m.duration_ms:.1f} ms missed ({name})")
+            self._event(
+                self._ns1(m.start_t),
+                _LOG_WARN,
+                name,
+                f"{m.foot} stance of {m.duration_ms:.1f} ms missed ({name})",
+            )
         for (foot, signal), points in sorted(per_foot.items()):
             points.sort()
             ns_arr = np.asarray([p[0] for p in points], dtype=np.int64)
-            self._add(estimate_topic(name, foot, signal), "std_msgs/msg/Float64", ns_arr,
-                      float64_cdr(np.asarray([p[1] for p in points])))
+            self._add(
+                estimate_topic(name, foot, signal),
+                "std_msgs/msg/Float64",
+                ns_arr,
+                float64_cdr(np.asarray([p[1] for p in points])),
+            )
 
     def messages(self, first_channel: int) -> Iterator[RawMessage]:
         """Every added message in time order (channels numbered from `first_channel`)."""
@@ -233,8 +271,11 @@ class _Added:
         if self.events:
             ch = len(self.channels) - 1
             streams.append(
-                one(ch, np.asarray([e[0] for e in self.events], np.int64),
-                    [e[1] for e in self.events])
+                one(
+                    ch,
+                    np.asarray([e[0] for e in self.events], np.int64),
+                    [e[1] for e in self.events],
+                )
             )
         yield from heapq.merge(*streams, key=lambda m: m.log_time)
 
@@ -264,8 +305,10 @@ def write_estimates_mcap(path: str | Path, analysis: Analysis) -> McapWritten:
                 )
             ids.append(
                 writer.register_channel(
-                    topic=ch.topic, message_encoding=ch.message_encoding,
-                    schema_id=schema_ids[key], metadata=ch.metadata,
+                    topic=ch.topic,
+                    message_encoding=ch.message_encoding,
+                    schema_id=schema_ids[key],
+                    metadata=ch.metadata,
                 )
             )
         for name, data in source.metadata:
@@ -273,9 +316,7 @@ def write_estimates_mcap(path: str | Path, analysis: Analysis) -> McapWritten:
         for name, log_time, media_type, blob in source.attachments:
             writer.add_attachment(log_time, log_time, name, media_type, blob)
         n_source = len(source.channels)
-        merged = heapq.merge(
-            source.messages(), added.messages(n_source), key=lambda m: m.log_time
-        )
+        merged = heapq.merge(source.messages(), added.messages(n_source), key=lambda m: m.log_time)
         for m in merged:
             writer.add_message(ids[m.channel], m.log_time, m.data, m.publish_time, m.sequence)
             count += 1
