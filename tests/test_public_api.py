@@ -26,3 +26,15 @@ def test_analyze_log_on_the_bundled_rail_leg_hop() -> None:
     (estimate,) = analysis.estimates
     assert estimate.probability.shape == (4000, 1)
     assert analysis.evaluations["prob"][0].touchdown.count > 10
+
+
+def test_ray_is_an_optional_extra_not_a_core_dependency() -> None:
+    import tomllib
+    from pathlib import Path
+
+    project = tomllib.loads(
+        (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
+    )["project"]
+    assert not any(dep.split(">")[0].split("[")[0].strip() == "ray"
+                   for dep in project["dependencies"])
+    assert any(dep.startswith("ray") for dep in project["optional-dependencies"]["ray"])
