@@ -52,11 +52,11 @@ def _init_worker(started: Any) -> None:
     _started = started
 
 
-def _run_reporting(task: LogTask) -> LogEntry:
-    """`run_task`, after telling the driver which log this worker process now runs."""
+def _run_reporting(fn: Callable[[LogTask], LogEntry], task: LogTask) -> LogEntry:
+    """`fn(task)`, after telling the driver which log this worker process now runs."""
     if _started is not None:
         _started.put((os.getpid(), task.name))
-    return run_task(task)
+    return fn(task)
 
 
 def _context() -> multiprocessing.context.BaseContext:
@@ -68,8 +68,13 @@ def _context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context("spawn")
 
 
-def run_local(tasks: Sequence[LogTask], jobs: int, on_done: OnDone) -> None:
-    """Run the tasks in a pool of `jobs` worker processes.
+def run_local(
+    tasks: Sequence[LogTask],
+    jobs: int,
+    on_done: OnDone,
+    fn: Callable[[LogTask], LogEntry] = run_task,
+) -> None:
+    """Run `fn` (default `run_task`) on each task in a pool of `jobs` worker processes.
 
     A worker that dies (killed, out of memory, a crash in compiled code) breaks the
     standard library's pool: the logs it did not finish go to a new pool, and a log that
@@ -81,16 +86,17 @@ def run_local(tasks: Sequence[LogTask], jobs: int, on_done: OnDone) -> None:
     while pending:
         started = ctx.SimpleQueue()
         running: dict[int, str] = {}
-        with ProcessPoolExecutor(
+        pool = ProcessPoolExecutor(
             max_workers=min(jobs, len(pending)),
             mp_context=ctx,
             initializer=_init_worker,
             initargs=(started,),
-        ) as pool:
+        )
+        broken: list[LogTask] = []
+        try:
             futures: dict[Future[LogEntry], LogTask] = {
-                pool.submit(_run_reporting, t): t for t in pending
+                pool.submit(_run_reporting, fn, t): t for t in pending
             }
-            broken: list[LogTask] = []
             todo = set(futures)
             while todo:
                 done, todo = wait(todo, return_when=FIRST_COMPLETED)
@@ -105,6 +111,10 @@ def run_local(tasks: Sequence[LogTask], jobs: int, on_done: OnDone) -> None:
                         broken.append(task)
                         continue
                     on_done(entry)
+        except BaseException:  # Ctrl-C: drop the queued logs instead of running them all
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
         while not started.empty():
             pid, name = started.get()
             running[pid] = name

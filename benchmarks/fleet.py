@@ -1,0 +1,108 @@
+"""Batch analysis: --jobs 1 against --jobs 2, and the Ray engine against the process pool.
+
+    python benchmarks/fleet.py                      # 8 simulated 10 s logs in ./bench-fleet/
+    python benchmarks/fleet.py --logs 12 --repeat 3 --no-ray
+
+Simulates the logs once (kept in --dir for later runs), then times `contactlog analyze DIR
+--force` as a subprocess (what a user runs: interpreter start, imports, pool, hashing, outputs)
+per engine and job count. Per-log overhead = (wall x jobs - summed analysis time) / logs, the
+analysis time being each report.json's `timing.wall_s` (read, reconstruct, estimate, evaluate).
+The figures go in docs/performance.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+CLI = "from contactlog.cli import main; main()"
+SCENARIOS = (("trot", "anymal_b"), ("walk", "anymal_b"), ("trot", "go1"), ("walk", "anymal_c"))
+
+
+def make_logs(folder: Path, n: int, duration: float) -> list[Path]:
+    """n simulated logs (scenarios and robots in turn, one seed each), made once."""
+    from contactlog.io.writers import write_log
+    from contactlog.sim import SimConfig, simulate
+
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for i in range(n):
+        scenario, robot = SCENARIOS[i % len(SCENARIOS)]
+        path = folder / f"{i:02d}_{scenario}_{robot}.mcap"
+        if not path.exists():
+            began = time.perf_counter()
+            result = simulate(
+                SimConfig(scenario=scenario, robot=robot, duration=duration, seed=100 + i)
+            )
+            write_log(result, path)
+            print(f"simulated {path.name} in {time.perf_counter() - began:.1f} s", flush=True)
+        paths.append(path)
+    return paths
+
+
+def run(logs: Path, out: Path, *args: str) -> tuple[float, dict]:  # type: ignore[type-arg]
+    """Wall time of one `contactlog analyze` batch and its fleet.json."""
+    began = time.perf_counter()
+    done = subprocess.run(
+        [sys.executable, "-c", CLI, "-q", "analyze", str(logs), "--out", str(out), *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    wall = time.perf_counter() - began
+    if done.returncode != 0:
+        raise SystemExit(f"batch failed ({done.returncode}):\n{done.stdout}\n{done.stderr}")
+    return wall, json.loads((out / "fleet.json").read_text())
+
+
+def main() -> None:
+    """Time the engines and print the table for docs/performance.md."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dir", type=Path, default=Path("bench-fleet"))
+    parser.add_argument("--logs", type=int, default=8)
+    parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--no-ray", action="store_true", help="skip the Ray engine")
+    args = parser.parse_args()
+    logs = args.dir / "logs"
+    make_logs(logs, args.logs, args.duration)
+    print(f"{args.logs} logs of {args.duration:g} s, {os.cpu_count()} cores, load "
+          f"{os.getloadavg()[0]:.2f}", flush=True)
+    cases = [("local", 1, ("--jobs", "1")), ("local", 2, ("--jobs", "2"))]
+    if not args.no_ray:
+        cases.append(("ray", 2, ("--engine", "ray", "--jobs", "2")))
+    walls: dict[str, list[float]] = {}
+    analysis: dict[str, list[float]] = {}
+    for _ in range(args.repeat):
+        for engine, jobs, extra in cases:
+            key = f"{engine} --jobs {jobs}"
+            wall, summary = run(logs, args.dir / "out", "--force", *extra)
+            walls.setdefault(key, []).append(wall)
+            analysis.setdefault(key, []).append(sum(e["wall_s"] for e in summary["logs"]))
+            print(f"{key}: {wall:.1f} s (analysis {analysis[key][-1]:.1f} s)", flush=True)
+    skip_wall, _ = run(logs, args.dir / "out", "--jobs", "2")
+    n = args.logs
+    base = min(walls["local --jobs 1"])
+    print("\n| engine | wall s (min, range) | vs --jobs 1 | summed analysis s "
+          "| overhead per log s |")
+    print("|---|---|---|---|---|")
+    for engine, jobs, _ in cases:
+        key = f"{engine} --jobs {jobs}"
+        w, a = min(walls[key]), statistics.median(analysis[key])
+        overhead = (w * jobs - a) / n
+        print(f"| {key} | {w:.1f} ({min(walls[key]):.1f}-{max(walls[key]):.1f}) "
+              f"| {w / base:.2f}x | {a:.1f} | {overhead:.2f} |")
+    if not args.no_ray:
+        extra_ray = (min(walls["ray --jobs 2"]) - min(walls["local --jobs 2"])) / n
+        print(f"\nRay against the process pool (both 2 jobs): {extra_ray:+.2f} s per log")
+    print(f"up-to-date batch (every log skipped, --jobs 2): {skip_wall:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
