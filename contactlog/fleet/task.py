@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 import socket
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,10 +56,28 @@ class LogTask:
         }
 
 
-def calibration_of(report: Report) -> dict[str, Any] | None:
-    """The calibration block of a report.json, as it is there, or None if it has none."""
-    found = report.model_dump(mode="json").get("calibration")
-    return found if isinstance(found, dict) and found else None
+def calibration_of(report: Report | Mapping[str, Any]) -> dict[str, Any] | None:
+    """What a report says was calibrated from its log, or None if nothing was.
+
+    The report's `calibration` block (as it is there), and under `calibrated_parameters`,
+    per estimator, every effective parameter whose `parameter_sources` entry says
+    `calibrated`. Read from the report's data, so that reports without these blocks (older
+    ones, or logs with calibration off) simply give None.
+    """
+    data = report.model_dump(mode="json") if not isinstance(report, Mapping) else report
+    found: dict[str, Any] = {}
+    block = data.get("calibration")
+    if isinstance(block, Mapping) and block:
+        found.update(block)
+    calibrated: dict[str, dict[str, Any]] = {}
+    for name, est in (data.get("estimators") or {}).items():
+        params = est.get("parameters") or {}
+        for key, src in (est.get("parameter_sources") or {}).items():
+            if isinstance(src, Mapping) and src.get("source") == "calibrated" and key in params:
+                calibrated.setdefault(name, {})[key] = params[key]
+    if calibrated:
+        found["calibrated_parameters"] = calibrated
+    return found or None
 
 
 def entry_from_report(

@@ -146,3 +146,26 @@ def test_the_run_key_changes_with_the_log_the_config_and_the_options(tmp_path: o
     first = content_hash(bag)
     (bag / "metadata.yaml").write_text("b")
     assert content_hash(bag) != first
+
+
+def test_the_calibration_is_what_the_report_says_was_calibrated() -> None:
+    from contactlog.fleet.task import calibration_of
+
+    report = {
+        "estimators": {
+            "prob": {
+                "parameters": {"sigma_tau": 1.5, "sigma_d": 2.0},
+                "parameter_sources": {
+                    "sigma_tau": {"source": "calibrated", "detail": "residuals"},
+                    "sigma_d": {"source": "scaled", "detail": "0.1 x speed"},
+                },
+            },
+            "gm": {"parameters": {"gain": 30.0}},
+        },
+    }
+    assert calibration_of(report) == {"calibrated_parameters": {"prob": {"sigma_tau": 1.5}}}
+    assert calibration_of({**report, "calibration": {"torque_noise": 0.3}}) == {
+        "torque_noise": 0.3,
+        "calibrated_parameters": {"prob": {"sigma_tau": 1.5}},
+    }
+    assert calibration_of({"estimators": {"gm": {"parameters": {"gain": 3.0}}}}) is None
