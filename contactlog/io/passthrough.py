@@ -15,7 +15,7 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -43,14 +43,15 @@ class RawChannel:
     metadata: dict[str, str] = field(default_factory=dict)
 
 
-@dataclass(frozen=True)
-class RawMessage:
-    """One serialized message of channel `channel` (an index into `LogCopy.channels`)."""
+class RawMessage(NamedTuple):
+    """One serialized message of channel `channel` (an index into `LogCopy.channels`).
 
-    channel: int
+    A tuple led by the log time, so that streams merge in time order (`heapq.merge`)."""
+
     log_time: int
-    publish_time: int
+    channel: int
     sequence: int
+    publish_time: int
     data: bytes
 
 
@@ -66,7 +67,7 @@ class LogCopy:
     _messages: Any
 
     def messages(self) -> Iterator[RawMessage]:
-        """The messages in log-time order."""
+        """The messages, in log-time order where the log has them so (recorders do)."""
         yield from self._messages()
 
 
@@ -133,17 +134,18 @@ def _mcap_files(path: Path, files: list[Path]) -> LogCopy:
 
         def one(n: int, file: Path) -> Iterator[RawMessage]:
             with file.open("rb") as fh:
-                for _, ch, msg in make_reader(fh).iter_messages(log_time_order=True):
+                # File order: the mcap reader's time-ordered queue costs more than the
+                # copy; a recorder writes in time order, and MCAP needs no order anyway.
+                for _, ch, msg in make_reader(fh).iter_messages(log_time_order=False):
                     yield RawMessage(
-                        index[(n, ch.id)],
                         msg.log_time,
-                        msg.publish_time,
+                        index[(n, ch.id)],
                         msg.sequence,
+                        msg.publish_time,
                         bytes(msg.data),
                     )
 
-        streams = [one(n, f) for n, f in enumerate(files)]
-        yield from heapq.merge(*streams, key=lambda m: m.log_time)
+        yield from heapq.merge(*(one(n, f) for n, f in enumerate(files)))
 
     return LogCopy(path, tuple(channels), tuple(metadata), tuple(attachments), messages)
 
@@ -197,7 +199,7 @@ def _rosbags(path: Path, ros1: bool) -> LogCopy:
             for conn, stamp, raw in again.messages(connections=list(conns.values())):
                 data = bytes(target.ros1_to_cdr(raw, convert[conn.id])) if ros1 else bytes(raw)
                 ch = index[conn.id]
-                yield RawMessage(ch, int(stamp), int(stamp), counts[ch], data)
+                yield RawMessage(int(stamp), ch, counts[ch], int(stamp), data)
                 counts[ch] += 1
 
     return LogCopy(path, tuple(channels), _config_metadata(path), (), messages)
@@ -234,7 +236,7 @@ def _csv(path: Path, config: Config) -> LogCopy:
         for k, ns in enumerate(stamps_ns.tolist()):
             for i, c in enumerate(columns):
                 if values[c][k] == values[c][k]:  # not NaN: an empty cell sends nothing
-                    yield RawMessage(i, ns, ns, seq[i], packed[c][k])
+                    yield RawMessage(ns, i, seq[i], ns, packed[c][k])
                     seq[i] += 1
 
     return LogCopy(path, channels, _config_metadata(path), (), messages)

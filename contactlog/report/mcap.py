@@ -264,8 +264,9 @@ class _Added:
         """Every added message in time order (channels numbered from `first_channel`)."""
 
         def one(ch: int, ns: NDArray[np.int64], data: Sequence[bytes]) -> Iterator[RawMessage]:
+            channel = first_channel + ch
             for i, (t, d) in enumerate(zip(ns.tolist(), data, strict=True)):
-                yield RawMessage(first_channel + ch, t, t, i, d)
+                yield RawMessage(t, channel, i, t, d)
 
         streams = [one(ch, ns, data) for ch, ns, data in self.series]
         if self.events:
@@ -277,13 +278,14 @@ class _Added:
                     [e[1] for e in self.events],
                 )
             )
-        yield from heapq.merge(*streams, key=lambda m: m.log_time)
+        yield from heapq.merge(*streams)
 
 
 def write_estimates_mcap(path: str | Path, analysis: Analysis) -> McapWritten:
     """Write the log's messages and the analysis's estimates into one MCAP, atomically."""
-    from mcap.writer import CompressionType, Writer
     from rosbags.typesys import Stores, get_typestore
+
+    from contactlog.io.mcapwrite import McapChunkWriter
 
     out = Path(path)
     prepared = analysis.prepared
@@ -293,7 +295,7 @@ def write_estimates_mcap(path: str | Path, analysis: Analysis) -> McapWritten:
     channels = [*source.channels, *added.channels]
     copied = count = 0
     with atomic_path(out) as tmp, tmp.open("wb") as stream:
-        writer = Writer(stream, compression=CompressionType.ZSTD)
+        writer = McapChunkWriter(stream)
         writer.start(profile="ros2", library=f"contactlog {__version__}")
         schema_ids: dict[tuple[str, str, bytes], int] = {}
         ids: list[int] = []
@@ -314,14 +316,16 @@ def write_estimates_mcap(path: str | Path, analysis: Analysis) -> McapWritten:
         for name, data in source.metadata:
             writer.add_metadata(name, data)
         for name, log_time, media_type, blob in source.attachments:
-            writer.add_attachment(log_time, log_time, name, media_type, blob)
+            writer.add_attachment(log_time, 0, name, media_type, blob)
         n_source = len(source.channels)
-        merged = heapq.merge(source.messages(), added.messages(n_source), key=lambda m: m.log_time)
-        for m in merged:
-            writer.add_message(ids[m.channel], m.log_time, m.data, m.publish_time, m.sequence)
+        add = writer.add_message
+        for log_time, channel, sequence, publish_time, payload in heapq.merge(
+            source.messages(), added.messages(n_source)
+        ):
+            add(ids[channel], sequence, log_time, publish_time, payload)
             count += 1
-            copied += m.channel < n_source
-        writer.finish()  # type: ignore[no-untyped-call]
+            copied += channel < n_source
+        writer.finish()
     return McapWritten(
         path=out,
         copied=copied,
