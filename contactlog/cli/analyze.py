@@ -32,7 +32,7 @@ def analyze(
     logs: Annotated[
         list[Path],
         typer.Argument(
-            metavar="LOG... | DIR",
+            metavar="LOG|DIR",
             help="MCAP, ROS 1 bag, ROS 2 bag folder or CSV log; several, or folders to search, "
             "make a batch (see --jobs).",
         ),
@@ -86,7 +86,7 @@ def analyze(
         ),
     ] = None,
     engine: Annotated[
-        str | None, typer.Option(help="Batch: local (process pool) or ray (pip extra [ray]).")
+        str | None, typer.Option(help="Batch: local (process pool) or ray (the ray extra).")
     ] = None,
     ray_address: Annotated[
         str | None,

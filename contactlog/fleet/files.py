@@ -161,6 +161,10 @@ CSV_COLUMNS = (
 )
 
 
+_SCORE_FIELDS = CSV_COLUMNS.index("error") - CSV_COLUMNS.index("touchdown_count")
+"""Columns from touchdown_count to brier, as `_scores` gives them."""
+
+
 def _v(x: float | int | None) -> str:
     return "" if x is None else (str(x) if isinstance(x, int) else f"{x:.10g}")
 
@@ -179,7 +183,7 @@ def _events(e: EventBlock | None) -> list[str]:
 
 def _scores(est: LogEstimator | PooledEstimator | None, per_min: float | None = None) -> list[str]:
     if est is None:
-        return [""] * 20
+        return [""] * _SCORE_FIELDS
     s = est.samples
     return [
         *_events(est.touchdown),

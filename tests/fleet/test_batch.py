@@ -60,6 +60,13 @@ def test_summary_files_are_valid_and_worst_first(local_batch: Batch) -> None:
     assert set(logs.name) == NAMES
     assert logs[logs.name == "u_broken"].error.str.contains("MCAP").all()
     assert set(table[table.scope == "robot"].name) == {"anymal_b", "rail_leg"}
+    entry = next(e for e in s["logs"] if e["name"] == "trot_anymal_b")["estimators"]["prob"]
+    row = logs[(logs.name == "trot_anymal_b") & (logs.estimator == "prob")].iloc[0]
+    assert row.f1 == pytest.approx(entry["samples"]["f1"])
+    assert row.touchdown_mean_ms == pytest.approx(entry["touchdown"]["delay_ms"]["mean"])
+    assert row.failures == entry["failures"] and row.truth == entry["truth"]
+    overall = table[(table.scope == "overall") & (table.estimator == "gm")].iloc[0]
+    assert overall.f1 == pytest.approx(s["overall"]["estimators"]["gm"]["samples"]["f1"])
 
 
 def _reports(batch: Batch) -> dict[str, dict]:  # type: ignore[type-arg]
