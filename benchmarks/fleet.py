@@ -61,6 +61,26 @@ def run(logs: Path, out: Path, *args: str) -> tuple[float, dict]:  # type: ignor
     return wall, json.loads((out / "fleet.json").read_text())
 
 
+def write_back(log: Path, out: Path) -> str:
+    """Time `write_estimates_mcap` (what --write-mcap adds to an analysis) on one log."""
+    from contactlog.pipeline import analyze_log
+    from contactlog.report.mcap import write_estimates_mcap
+
+    analysis = analyze_log(log)
+    times = []
+    for _ in range(3):
+        began = time.perf_counter()
+        written = write_estimates_mcap(out, analysis)
+        times.append(time.perf_counter() - began)
+    n = written.copied + written.added
+    best = min(times)
+    return (
+        f"--write-mcap on {log.name}: {best:.2f} s ({min(times):.2f}-{max(times):.2f}) for "
+        f"{written.copied} + {written.added} messages, {best / n * 1e6:.1f} us per message; "
+        f"the analysis itself {analysis.wall_s:.2f} s"
+    )
+
+
 def main() -> None:
     """Time the engines and print the table for docs/performance.md."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -87,6 +107,7 @@ def main() -> None:
             analysis.setdefault(key, []).append(sum(e["wall_s"] for e in summary["logs"]))
             print(f"{key}: {wall:.1f} s (analysis {analysis[key][-1]:.1f} s)", flush=True)
     skip_wall, _ = run(logs, args.dir / "out", "--jobs", "2")
+    mcap_line = write_back(sorted(logs.glob("*.mcap"))[0], args.dir / "est.mcap")
     n = args.logs
     base = min(walls["local --jobs 1"])
     print("\n| engine | wall s (min, range) | vs --jobs 1 | summed analysis s "
@@ -102,6 +123,7 @@ def main() -> None:
         extra_ray = (min(walls["ray --jobs 2"]) - min(walls["local --jobs 2"])) / n
         print(f"\nRay against the process pool (both 2 jobs): {extra_ray:+.2f} s per log")
     print(f"up-to-date batch (every log skipped, --jobs 2): {skip_wall:.1f} s")
+    print(mcap_line)
 
 
 if __name__ == "__main__":

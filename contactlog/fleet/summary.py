@@ -8,6 +8,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from contactlog import __version__
+from contactlog.evaluate import _scores as sample_scores
 from contactlog.fleet.model import (
     FLEET_FORMAT,
     FLEET_FORMAT_VERSION,
@@ -21,6 +22,7 @@ from contactlog.fleet.model import (
     empty_delay,
 )
 from contactlog.report.json import _num
+from contactlog.report.json import _samples as samples_block
 from contactlog.report.model import DelayBlock, EventBlock, SamplesBlock
 
 __all__ = [
@@ -91,20 +93,15 @@ def pool_samples(blocks: Iterable[SamplesBlock | None]) -> SamplesBlock:
     given = [b for b in blocks if b is not None]
     tp, fp = sum(b.tp for b in given), sum(b.fp for b in given)
     tn, fn = sum(b.tn for b in given), sum(b.fn for b in given)
-    count = sum(b.count for b in given)
-    return SamplesBlock(
-        count=count,
-        tp=tp,
-        fp=fp,
-        tn=tn,
-        fn=fn,
-        accuracy=_ratio(tp + tn, tp + fp + tn + fn),
-        precision=_ratio(tp, tp + fp),
-        recall=_ratio(tp, tp + fn),
-        f1=_ratio(2 * tp, 2 * tp + fp + fn),
+    scores = sample_scores(  # the same accuracy, precision, recall and F1 as each log's
+        tp,
+        fp,
+        tn,
+        fn,
         brier=_weighted([(b.count, b.brier) for b in given]),
         log_loss=_weighted([(b.count, b.log_loss) for b in given]),
     )
+    return samples_block(scores)
 
 
 def pool_estimator(entries: Sequence[LogEntry], name: str) -> PooledEstimator:

@@ -12,11 +12,25 @@ import pytest
 from typer.testing import CliRunner
 
 from contactlog.cli import app
+from contactlog.fleet.task import LogTask
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 END_S = "2.5"
 """Each log is analysed up to this time: the batch mechanics, not the scores, are tested."""
 BATCH_ARGS = ("--end", END_S, "--no-figures", "--jobs", "2")
+
+
+def make_task(name: str) -> LogTask:
+    """A task for log `name` that never reaches a file (for engine and progress tests)."""
+    return LogTask(
+        log=Path(name),
+        name=name,
+        out_dir=Path(name),
+        display_path=name,
+        config=None,
+        overrides=(),
+        estimators=("gm",),
+    )
 
 
 def copy_samples(folder: Path) -> Path:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 from contactlog.fleet.engines import run_local
 from contactlog.fleet.model import LogEntry
 from contactlog.fleet.task import LogTask, failed_entry
+
+from .conftest import make_task
 
 
 def crash_on_b(task: LogTask) -> LogEntry:
@@ -17,21 +18,9 @@ def crash_on_b(task: LogTask) -> LogEntry:
     return failed_entry(task, f"ran in {os.getpid()}")
 
 
-def _task(name: str) -> LogTask:
-    return LogTask(
-        log=Path(name),
-        name=name,
-        out_dir=Path(name),
-        display_path=name,
-        config=None,
-        overrides=(),
-        estimators=("gm",),
-    )
-
-
 def test_a_dying_worker_fails_its_log_and_the_others_finish() -> None:
     entries: list[LogEntry] = []
-    run_local([_task(n) for n in "abc"], 1, entries.append, fn=crash_on_b)
+    run_local([make_task(n) for n in "abc"], 1, entries.append, fn=crash_on_b)
     by_name = {e.name: e.error or "" for e in entries}
     assert sorted(by_name) == ["a", "b", "c"]  # each log reported once
     assert "the worker process died while analysing this log" in by_name["b"]

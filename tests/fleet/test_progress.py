@@ -3,25 +3,17 @@
 from __future__ import annotations
 
 import io
-from pathlib import Path
 
 from rich.console import Console
 
 from contactlog.cli._batch import BarProgress, LineProgress
-from contactlog.fleet.task import LogTask, failed_entry
+from contactlog.fleet.task import failed_entry
+
+from .conftest import make_task
 
 
 def _failed(name: str) -> object:
-    task = LogTask(
-        log=Path(name),
-        name=name,
-        out_dir=Path(name),
-        display_path=name,
-        config=None,
-        overrides=(),
-        estimators=("gm",),
-    )
-    return failed_entry(task, "cannot read it")
+    return failed_entry(make_task(name), "cannot read it")
 
 
 def test_lines_carry_a_running_count() -> None:
