@@ -56,7 +56,23 @@ def _run_reporting(fn: Callable[[LogTask], LogEntry], task: LogTask) -> LogEntry
     """`fn(task)`, after telling the driver which log this worker process now runs."""
     if _started is not None:
         _started.put((os.getpid(), task.name))
-    return fn(task)
+    try:
+        return fn(task)
+    except KeyboardInterrupt:  # Ctrl-C reaches every worker: stop, do not take the next log
+        os._exit(130)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Drop the queued logs and end the worker processes now (Ctrl-C, SIGTERM)."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if terminate is not None:
+        terminate()
+        return
+    # Before 3.14 there is no public way; shutdown() forgets the processes, so take them first.
+    processes: dict[int, Any] = dict(getattr(pool, "_processes", None) or {})
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes.values():
+        proc.terminate()
 
 
 def _context() -> multiprocessing.context.BaseContext:
@@ -112,7 +128,7 @@ def run_local(
                         continue
                     on_done(entry)
         except BaseException:  # Ctrl-C: drop the queued logs instead of running them all
-            pool.shutdown(wait=False, cancel_futures=True)
+            _stop(pool)
             raise
         pool.shutdown(wait=True)
         while not started.empty():

@@ -65,3 +65,34 @@ def test_a_killed_batch_restarts_without_computing_a_log_twice(
     assert analysed.isdisjoint(before) and len(analysed | skipped) == 4
     after = _done(out)
     assert {n: after[n] for n in before} == before  # the same files, untouched
+
+
+def test_ctrl_c_drops_the_queued_logs(fleet_logs: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    args = [
+        sys.executable,
+        "-c",
+        CLI,
+        "analyze",
+        str(fleet_logs),
+        "--out",
+        str(out),
+        *BATCH_ARGS[:-1],
+        "1",
+    ]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not _done(out) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)  # the driver only, as `kill -INT` would
+        code = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert code == 130
+    assert len(_done(out)) <= 2  # the first log, perhaps the running one; none of the queue
+    assert not (out / "fleet.json").exists()
