@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from contactlog import __version__
-from contactlog.errors import ContactlogError
+from contactlog.errors import ContactlogError, DataError
 from contactlog.fleet.model import LogEntry, LogEstimator, RunStamp
 
 if TYPE_CHECKING:
@@ -224,8 +224,12 @@ def _run(task: LogTask, warnings: list[str], known: dict[str, str]) -> LogEntry:
     if not task.force:
         old = read_stamp(task.out_dir)
         if old is not None and old.key == stamp.key and (task.out_dir / "report.json").is_file():
-            report = load_report(task.out_dir / "report.json")
-            return entry_from_report(task, report, old, "skipped", [])
+            try:
+                report = load_report(task.out_dir / "report.json")
+            except DataError:  # damaged since: compute it again
+                log.warning("%s: report.json is unreadable; analysing the log again", task.name)
+            else:
+                return entry_from_report(task, report, old, "skipped", [])
     from contactlog.pipeline import analyze_log
     from contactlog.report.outputs import write_analysis
 

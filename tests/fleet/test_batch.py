@@ -160,6 +160,13 @@ def test_a_rerun_skips_what_is_up_to_date_and_force_recomputes(
     )
     assert forced.summary["timing"]["analysed"] == 4
     assert not [ln for ln in forced.output.splitlines() if ln.startswith("[")]  # --quiet
+    (out / "trot_anymal_b" / "report.json").write_text("{ damaged")
+    repaired = run_batch(
+        local_batch.logs, out, "-e", "gm", "--set", "estimators.gm.threshold_on=50"
+    )
+    status = {e["name"]: e["status"] for e in repaired.summary["logs"]}
+    assert status["trot_anymal_b"] == "analysed"  # an unreadable report is computed again
+    assert repaired.summary["timing"]["skipped"] == 3
 
 
 def test_compare_reads_fleet_summaries(local_batch: Batch, tmp_path: Path) -> None:
