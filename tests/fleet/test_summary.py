@@ -169,3 +169,11 @@ def test_the_calibration_is_what_the_report_says_was_calibrated() -> None:
         "calibrated_parameters": {"prob": {"sigma_tau": 1.5}},
     }
     assert calibration_of({"estimators": {"gm": {"parameters": {"gain": 3.0}}}}) is None
+
+
+def test_the_checked_in_fleet_schema_is_current() -> None:
+    from contactlog.fleet.schema import check_fleet_schema
+    from contactlog.schemas import main
+
+    assert check_fleet_schema()
+    assert main(["--check"]) == 0
