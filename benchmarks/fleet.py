@@ -47,18 +47,38 @@ def make_logs(folder: Path, n: int, duration: float) -> list[Path]:
 
 
 def run(logs: Path, out: Path, *args: str) -> tuple[float, dict]:  # type: ignore[type-arg]
-    """Wall time of one `contactlog analyze` batch and its fleet.json."""
+    """Wall time of one `contactlog analyze` batch and its fleet.json, with `cpu_s` added: the
+    CPU time of the batch's whole process tree (driver, forkserver, workers, Ray), sampled
+    every 0.1 s, which the load of a shared machine changes less than the wall time."""
+    import psutil
+
     began = time.perf_counter()
-    done = subprocess.run(
+    proc = psutil.Popen(
         [sys.executable, "-c", CLI, "-q", "analyze", str(logs), "--out", str(out), *args],
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        check=False,
     )
+    seen: dict[int, float] = {}
+    while proc.poll() is None:
+        try:
+            tree = [proc, *proc.children(recursive=True)]
+        except psutil.Error:
+            tree = []
+        for p in tree:
+            try:
+                t = p.cpu_times()
+                seen[p.pid] = max(seen.get(p.pid, 0.0), t.user + t.system)
+            except psutil.Error:
+                continue
+        time.sleep(0.1)
+    stdout, stderr = proc.communicate()
     wall = time.perf_counter() - began
-    if done.returncode != 0:
-        raise SystemExit(f"batch failed ({done.returncode}):\n{done.stdout}\n{done.stderr}")
-    return wall, json.loads((out / "fleet.json").read_text())
+    if proc.returncode != 0:
+        raise SystemExit(f"batch failed ({proc.returncode}):\n{stdout}\n{stderr}")
+    summary = json.loads((out / "fleet.json").read_text())
+    summary["cpu_s"] = sum(seen.values())
+    return wall, summary
 
 
 def write_back(log: Path, out: Path) -> str:
@@ -99,26 +119,29 @@ def main() -> None:
         cases.append(("ray", 2, ("--engine", "ray", "--jobs", "2")))
     walls: dict[str, list[float]] = {}
     analysis: dict[str, list[float]] = {}
+    cpu: dict[str, list[float]] = {}
     for _ in range(args.repeat):
         for engine, jobs, extra in cases:
             key = f"{engine} --jobs {jobs}"
             wall, summary = run(logs, args.dir / "out", "--force", *extra)
             walls.setdefault(key, []).append(wall)
             analysis.setdefault(key, []).append(sum(e["wall_s"] for e in summary["logs"]))
-            print(f"{key}: {wall:.1f} s (analysis {analysis[key][-1]:.1f} s)", flush=True)
+            cpu.setdefault(key, []).append(summary["cpu_s"])
+            print(f"{key}: {wall:.1f} s (analysis {analysis[key][-1]:.1f} s, CPU "
+                  f"{summary['cpu_s']:.1f} s, load {os.getloadavg()[0]:.1f})", flush=True)
     skip_wall, _ = run(logs, args.dir / "out", "--jobs", "2")
     mcap_line = write_back(sorted(logs.glob("*.mcap"))[0], args.dir / "est.mcap")
     n = args.logs
     base = min(walls["local --jobs 1"])
     print("\n| engine | wall s (min, range) | vs --jobs 1 | summed analysis s "
-          "| overhead per log s |")
-    print("|---|---|---|---|---|")
+          "| overhead per log s | CPU s (process tree) |")
+    print("|---|---|---|---|---|---|")
     for engine, jobs, _ in cases:
         key = f"{engine} --jobs {jobs}"
         w, a = min(walls[key]), statistics.median(analysis[key])
         overhead = (w * jobs - a) / n
         print(f"| {key} | {w:.1f} ({min(walls[key]):.1f}-{max(walls[key]):.1f}) "
-              f"| {w / base:.2f}x | {a:.1f} | {overhead:.2f} |")
+              f"| {w / base:.2f}x | {a:.1f} | {overhead:.2f} | {min(cpu[key]):.1f} |")
     if not args.no_ray:
         extra_ray = (min(walls["ray --jobs 2"]) - min(walls["local --jobs 2"])) / n
         print(f"\nRay against the process pool (both 2 jobs): {extra_ray:+.2f} s per log")
