@@ -78,6 +78,7 @@ def run(logs: Path, out: Path, *args: str) -> tuple[float, dict]:  # type: ignor
         raise SystemExit(f"batch failed ({proc.returncode}):\n{stdout}\n{stderr}")
     summary = json.loads((out / "fleet.json").read_text())
     summary["cpu_s"] = sum(seen.values())
+    summary["driver_cpu_s"] = seen.get(proc.pid, 0.0)
     return wall, summary
 
 
@@ -128,7 +129,8 @@ def main() -> None:
             analysis.setdefault(key, []).append(sum(e["wall_s"] for e in summary["logs"]))
             cpu.setdefault(key, []).append(summary["cpu_s"])
             print(f"{key}: {wall:.1f} s (analysis {analysis[key][-1]:.1f} s, CPU "
-                  f"{summary['cpu_s']:.1f} s, load {os.getloadavg()[0]:.1f})", flush=True)
+                  f"{summary['cpu_s']:.1f} s of which the driver {summary['driver_cpu_s']:.1f} s,"
+                  f" load {os.getloadavg()[0]:.1f})", flush=True)
     skip_wall, _ = run(logs, args.dir / "out", "--jobs", "2")
     mcap_line = write_back(sorted(logs.glob("*.mcap"))[0], args.dir / "est.mcap")
     n = args.logs
