@@ -53,8 +53,8 @@ def test_a_killed_batch_restarts_without_computing_a_log_twice(
     before = _done(out)
     assert 1 <= len(before) < 4, "the batch should be killed after its first log"
     assert not (out / "fleet.json").exists()
-    again = subprocess.run(
-        [*args[:-1], "1"], capture_output=True, text=True, timeout=300, check=False
+    again = subprocess.run(  # the restart may use both cores
+        [*args[:-1], "2"], capture_output=True, text=True, timeout=300, check=False
     )
     assert again.returncode == 1, again.stderr  # u_broken fails, every time
     summary = json.loads((out / "fleet.json").read_text())
