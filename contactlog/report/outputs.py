@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,8 +25,10 @@ __all__ = [
     "write_analysis",
 ]
 
-OUTPUT_NAMES = frozenset({"report.json", "report.md", "events.csv", "estimates.parquet", "figures"})
-"""The top-level names `write_analysis` puts in its directory."""
+OUTPUT_NAMES = frozenset(
+    {"report.json", "report.md", "events.csv", "estimates.parquet", "figures", "run.json"}
+)
+"""The top-level names `write_analysis` puts in its directory (run.json: a batch's)."""
 
 OUTPUT_PATTERNS = frozenset(
     {
@@ -33,6 +36,7 @@ OUTPUT_PATTERNS = frozenset(
         "report.md",
         "events.csv",
         "estimates.parquet",
+        "run.json",
         "figures/",
         "figures/contact_*.png",
     }
@@ -96,12 +100,14 @@ def write_analysis(
     rerun: Path | None = None,
     figures: bool = True,
     label: str | None = None,
+    extra: Mapping[str, bytes] | None = None,
 ) -> AnalysisOutputs:
     """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd).
 
     Everything is built under temporary names and renamed into place together at the end
     (the .rrd with the folder): a failure or an interrupt leaves the earlier outputs as they
-    were and no temporary file behind.
+    were and no temporary file behind. `extra` files (name -> bytes, e.g. a batch's run.json)
+    go into the folder with the rest, so that they appear together with it or not at all.
     """
     from contactlog.report.estimates import write_estimates_parquet
     from contactlog.report.plots import write_figures
@@ -122,6 +128,8 @@ def write_analysis(
         )
         if figures and analysis.estimates:
             write_figures(tmp / "figures", analysis.estimates, labels)
+        for name, data in (extra or {}).items():
+            (tmp / name).write_bytes(data)
         if rerun is not None:
             from contactlog.report.rerun import write_rrd
 
