@@ -231,7 +231,10 @@ def _config_of(log: Path, folders: list[Path]) -> str:
 
 def _both(p: Plan, cls: str, name: str, codes: frozenset[int], message: str | None) -> None:
     """analyze and inspect on one input."""
-    p.add(Case(f"{cls}/{name}/analyze", cls, (*ANALYZE, f"{{in}}/{name}"), codes, message))
+    # `analyze FOLDER` on a folder that is not a bag is a batch (docs/fleet.md): a folder
+    # without logs is then a usage error (2), where `inspect` says it is not a bag (1).
+    batch = codes | {2} if cls == "folder" else codes
+    p.add(Case(f"{cls}/{name}/analyze", cls, (*ANALYZE, f"{{in}}/{name}"), batch, message))
     p.add(Case(f"{cls}/{name}/inspect", cls, ("inspect", f"{{in}}/{name}"), codes, message))
 
 
