@@ -7,12 +7,12 @@ from typing import Annotated, Literal
 
 import typer
 
-from contactlog.cli._common import echo, guarded
+from contactlog.cli._common import check_input, echo, guarded
 from contactlog.cli.analyze import progress_printer
 from contactlog.config import load_config
 from contactlog.errors import UsageError
 from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_prepared, prepare_log
-from contactlog.report.atomic import atomic_write_text
+from contactlog.report.atomic import check_output_file, staged_outputs
 from contactlog.report.json import load_report
 from contactlog.report.model import Report
 from contactlog.report.outputs import build_analysis_report
@@ -42,6 +42,13 @@ def parse_variant(spec: str) -> tuple[str, list[str]]:
         )
         raise UsageError(msg)
     return label.strip(), overrides
+
+
+def _out_files(out: Path | None) -> tuple[Path, ...]:
+    """OUT.md, OUT.csv and OUT.tex of `--out OUT` (none without it)."""
+    if out is None:
+        return ()
+    return tuple(out.with_name(out.name + suffix) for suffix in (".md", ".csv", ".tex"))
 
 
 def _report_path(item: Path) -> Path | None:
@@ -103,6 +110,10 @@ def compare(
     variants: list[tuple[str | None, list[str]]] = [(None, [])]
     if variant:
         variants = [parse_variant(v) for v in variant]
+    for item in inputs:
+        check_input(item, "report, output folder or log")
+    for target in _out_files(out):  # before any work
+        check_output_file(target, "--out")
     if _compare_fleets(inputs, metric, fmt, out):  # type: ignore[arg-type]
         return
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
@@ -114,9 +125,6 @@ def compare(
         if report_file is not None:
             sources.append(load_report(report_file))
             continue
-        if not item.exists():
-            msg = f"{item}: no such report, output folder or log"
-            raise UsageError(msg)
         prepared = prepare_log(item, cfg, set_ or (), progress=show)
         for label, overrides in variants:
             analysis = analyze_prepared(prepared, names, overrides, progress=show)
@@ -131,10 +139,12 @@ def _render(table: ComparisonTable, fmt: str, out: Path | None, extra: str = "")
     echo(render[fmt](table).rstrip("\n"))
     if extra and fmt == "md":
         echo(extra.rstrip("\n"))
-    if out is not None:
-        for suffix, fn in ((".md", to_markdown), (".csv", to_csv), (".tex", to_latex)):
-            text = fn(table) + (("\n" + extra) if suffix == ".md" and extra else "")
-            atomic_write_text(out.with_name(out.name + suffix), text)
+    targets = _out_files(out)
+    if targets:
+        with staged_outputs() as staged:  # all three files, or none of them
+            for target, fn in zip(targets, (to_markdown, to_csv, to_latex), strict=True):
+                text = fn(table) + (("\n" + extra) if fn is to_markdown and extra else "")
+                staged.file(target).write_text(text, encoding="utf-8")
         echo(f"wrote {out}.md, {out}.csv, {out}.tex")
 
 
