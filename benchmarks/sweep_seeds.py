@@ -73,21 +73,20 @@ def main() -> None:
             if row["duration"] == args.duration:
                 done[(row["robot"], row["gait"], row["seed"])] = row
     gaits = args.gaits.split(",")
+    combos = [(robot, gait) for robot in args.robots.split(",") for gait in ROBOTS[robot]
+              if gait in gaits]
     with args.out.open("a", encoding="utf-8") as stream:
-        for robot in args.robots.split(","):
-            for gait in ROBOTS[robot]:
-                if gait not in gaits:
+        for seed in _seeds(args.seeds):  # seed by seed, so that a partial sweep covers all
+            for robot, gait in combos:
+                if (robot, gait, seed) in done:
                     continue
-                for seed in _seeds(args.seeds):
-                    if (robot, gait, seed) in done:
-                        continue
-                    row = _run(robot, gait, seed, args.duration)
-                    done[(robot, gait, seed)] = row
-                    stream.write(json.dumps(row) + "\n")
-                    stream.flush()
-                    if row["fell_at"] is not None:
-                        print(f"FELL: {robot} {gait} seed {seed} at {row['fell_at']:.2f} s",
-                              flush=True)
+                row = _run(robot, gait, seed, args.duration)
+                done[(robot, gait, seed)] = row
+                stream.write(json.dumps(row) + "\n")
+                stream.flush()
+                if row["fell_at"] is not None:
+                    print(f"FELL: {robot} {gait} seed {seed} at {row['fell_at']:.2f} s",
+                          flush=True)
     _summary(list(done.values()), args.duration)
 
 

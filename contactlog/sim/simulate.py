@@ -222,7 +222,7 @@ def simulate(config: SimConfig) -> SimResult:
             q0[2] -= float(np.mean(scales.weight_per_foot / drawn.feet.stiffness))
     world = World(robot, dt, terrain, config.added_mass, drawn.feet)
     try:
-        raw = _run(resolved, robot, world, terrain, q0, drawn, n_sub, dt, T, streams)
+        raw = _run(resolved, robot, world, terrain, q0, drawn, n_sub, dt, T, streams, scales)
     finally:
         world.close()
     result = _measure(resolved, robot, scales, raw, drawn, terrain, world.added, streams)
@@ -258,7 +258,7 @@ class _Raw:
 
 def _run(  # noqa: PLR0917 (internal helper of simulate)
     config: SimConfig, robot: RobotModel, world: World, terrain: Terrain, q0: FloatArray,
-    drawn: DrawnPhysics, n_sub: int, dt: float, T: int, streams: Streams,
+    drawn: DrawnPhysics, n_sub: int, dt: float, T: int, streams: Streams, scales: RobotScales,
 ) -> _Raw:
     F = len(robot.legs)
     quadruped = config.scenario != "rail-leg"
@@ -277,7 +277,7 @@ def _run(  # noqa: PLR0917 (internal helper of simulate)
         height = float(q0[robot.base_v_idx[0]])
     world.reset(q0)
     actuators = Actuators(drawn.actuators, dt, streams("actuators.ripple"))
-    command_step = pow2(1e-4 * robot_scales(robot, q0).torque)
+    command_step = pow2(1e-4 * scales.torque)
     nq, nv, na = robot.nq, robot.nv, len(robot.joint_names)
     out = {
         "q": np.empty((T, nq)), "v": np.empty((T, nv)), "command": np.empty((T, na)),
