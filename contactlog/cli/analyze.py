@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from contactlog.cli._common import check_input, echo, guarded, log
+from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.config import load_config
 from contactlog.errors import UsageError
 from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
@@ -95,12 +96,14 @@ def analyze(
     force: Annotated[
         bool, typer.Option("--force", help="Batch: analyse logs whose outputs are up to date.")
     ] = False,
+    torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
 ) -> None:
     """Run the contact estimators on LOG, evaluate them against its ground truth, write reports.
 
     With several logs or a folder of logs (a batch), each log gets its folder under --out
     (default ./contactlog-out/), beside fleet.json, fleet.md and fleet.csv; see docs/fleet.md.
     """
+    overrides = [*(set_ or ()), *torque_overrides(torque)]
     if _is_batch(logs, jobs, engine, ray_address, force):
         if rerun is not None or write_mcap is not None:
             msg = "--rerun and --write-mcap write one file for one log; give them one log"
@@ -112,7 +115,7 @@ def analyze(
             config=config,
             estimators=tuple(estimator) if estimator else DEFAULT_ESTIMATORS,
             out=out,
-            overrides=set_ or (),
+            overrides=overrides,
             start=start,
             end=end,
             figures=not no_figures,
@@ -141,7 +144,7 @@ def analyze(
     cfg = load_config(config) if config is not None else None
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
-    analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show)
+    analysis = analyze_log(log_path, cfg, names, overrides, start=start, end=end, progress=show)
     show(f"writing {out_dir}")
     outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures, label=label)
     rec = analysis.prepared.recording

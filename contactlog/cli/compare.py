@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 import typer
 
 from contactlog.cli._common import check_input, echo, guarded
+from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.cli.analyze import progress_printer
 from contactlog.config import load_config
 from contactlog.errors import UsageError
@@ -95,6 +96,7 @@ def compare(
         Path | None,
         typer.Option(help="Write OUT.md, OUT.csv and OUT.tex (OUT without a suffix)."),
     ] = None,
+    torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
 ) -> None:
     """Compare estimators or configurations on one log or many, as the paper's Table III.
 
@@ -107,6 +109,7 @@ def compare(
     if fmt not in ("md", "csv", "latex"):
         msg = f"--format {fmt!r}: choose md, csv or latex"
         raise UsageError(msg)
+    base_overrides = [*(set_ or ()), *torque_overrides(torque)]
     variants: list[tuple[str | None, list[str]]] = [(None, [])]
     if variant:
         variants = [parse_variant(v) for v in variant]
@@ -125,9 +128,9 @@ def compare(
         if report_file is not None:
             sources.append(load_report(report_file))
             continue
-        prepared = prepare_log(item, cfg, set_ or (), progress=show)
-        for label, overrides in variants:
-            analysis = analyze_prepared(prepared, names, overrides, progress=show)
+        prepared = prepare_log(item, cfg, base_overrides, progress=show)
+        for label, variant_overrides in variants:
+            analysis = analyze_prepared(prepared, names, variant_overrides, progress=show)
             sources.append(build_analysis_report(analysis, label))
     table = comparison_table(sources, metric=metric)  # type: ignore[arg-type]
     _render(table, fmt, out)
