@@ -53,6 +53,11 @@ class RobotConfig(_Section):
     package_dirs: list[Path] = Field(default_factory=list, description="package:// roots.")
     legs: dict[str, list[str]] | None = Field(None, description="Foot frame -> leg joints.")
     foot_radius: float | None = Field(None, ge=0.0, description="Foot sphere radius, m.")
+    passive_joints: list[str] = Field(
+        default_factory=list,
+        description="Unactuated joints (URDF names): their torque is 0 and needs no column or "
+        "effort field.",
+    )
 
     def spec(self) -> RobotSpec:
         """The `RobotSpec` for `load_robot`."""
@@ -90,12 +95,18 @@ class TopicsConfig(_Section):
     pose: str | None = Field(None, description="geometry_msgs/PoseStamped base pose (world).")
     twist: str | None = Field(None, description="geometry_msgs/TwistStamped base twist (base).")
     tf: str | None = Field(None, description="tf2_msgs/TFMessage, for the base pose only.")
-    tf_parent: str = Field("odom", description="World frame of the tf base transform.")
+    tf_static: str | None = Field(
+        None, description="tf2_msgs/TFMessage of static transforms (usually /tf_static)."
+    )
+    tf_parent: str = Field(
+        "odom", description="World frame of the tf base transform (chains are composed)."
+    )
     tf_child: str = Field("base", description="Base frame of the tf base transform.")
     foot_forces: dict[str, str] = Field(
         default_factory=dict,
-        description="Foot frame -> WrenchStamped topic; `topic#frame_id` selects one frame_id "
-        "of a topic shared by several feet.",
+        description="Foot frame -> WrenchStamped topic (or a std_msgs number: a one-axis "
+        "normal sensor); `topic#frame_id` selects one frame_id of a topic shared by several "
+        "feet.",
     )
     contact_truth: str | None = Field(None, description="contactlog_msgs/ContactState.")
     joint_commands: str | None = Field(
@@ -107,10 +118,16 @@ class TopicsConfig(_Section):
         default_factory=dict,
         description="Foot frame -> std_msgs/Bool topic of a contact switch (ground truth).",
     )
+    contact_labels: dict[str, str] = Field(
+        default_factory=dict,
+        description="Foot frame -> std_msgs/Bool (or a 0/1 number) topic of contact labels "
+        "made by hand (ground truth).",
+    )
     mocap: dict[str, str] = Field(
         default_factory=dict,
-        description="Foot frame -> geometry_msgs/PoseStamped or TransformStamped topic of the "
-        "foot's motion-capture position in the world (ground truth by height).",
+        description="Foot frame -> geometry_msgs/PoseStamped, TransformStamped or PointStamped "
+        "topic of the foot's motion-capture position in the world (ground truth by height); "
+        "`/tf#<frame>` takes the frame's position in topics.tf_parent from the tf tree.",
     )
     truth_forces: dict[str, str] = Field(
         default_factory=dict,
@@ -126,7 +143,24 @@ class UnitsConfig(_Section):
     """Units of the log's raw values."""
 
     joint_angles: Literal["rad", "deg"] = Field("rad", description="Revolute joints only.")
-    foot_force_scale: float = Field(1.0, description="Newton per raw foot-force unit.")
+    foot_force_scale: float | dict[str, float] = Field(
+        1.0,
+        description="Newton per raw foot-force unit; one value, or foot frame -> value (feet "
+        "not named: 1).",
+    )
+    foot_force_bias: float | dict[str, float] = Field(
+        0.0,
+        description="Raw foot-force reading at zero load, subtracted before the scale; one "
+        "value, or foot frame -> value (feet not named: 0).",
+    )
+
+    def force_scale_bias(self, foot: str) -> tuple[float, float]:
+        """(scale, bias) of one foot's force readings: newton = scale * (raw - bias)."""
+        scale = self.foot_force_scale
+        bias = self.foot_force_bias
+        s = scale.get(foot, 1.0) if isinstance(scale, dict) else scale
+        b = bias.get(foot, 0.0) if isinstance(bias, dict) else bias
+        return float(s), float(b)
 
 
 class TimeConfig(_Section):
@@ -143,7 +177,11 @@ class CsvConfig(_Section):
         default_factory=dict,
         description="Canonical column (e.g. `joint/LF_HAA/position`) -> column in the file.",
     )
-    time_unit: Literal["s", "ms", "us", "ns"] = "s"
+    time_unit: Literal["auto", "s", "ms", "us", "ns"] = Field(
+        "auto",
+        description="Unit of the time column; auto: from its name (`_ms`, `[us]`), else from "
+        "the median step (a 0.1-20 ms sample period).",
+    )
     delimiter: str = ","
 
 
@@ -170,6 +208,17 @@ class ReconstructionConfig(_Section):
     imu_frame: str | None = Field(
         None, description="URDF frame of the IMU; null means the base frame."
     )
+    twist_frame: Literal["base", "world"] = Field(
+        "base",
+        description="Frame of the odometry twist (Odometry, TwistStamped, CSV odom/*_velocity): "
+        "base (REP 105, default) or world.",
+    )
+    orientation_filter_hz: float = Field(
+        0.1,
+        gt=0.0,
+        description="Crossover of the Mahony filter that estimates the base orientation from "
+        "a gyro and an accelerometer when the IMU gives no orientation.",
+    )
     torque: Literal["measured", "commanded", "none"] = Field(
         "measured",
         description="Joint torques fed to the estimators: the measured effort of "
@@ -191,7 +240,7 @@ class Config(_Section):
     )
     units: UnitsConfig = Field(default_factory=UnitsConfig)  # type: ignore[arg-type]
     time: TimeConfig = Field(default_factory=TimeConfig)
-    csv: CsvConfig = Field(default_factory=CsvConfig)
+    csv: CsvConfig = Field(default_factory=CsvConfig)  # type: ignore[arg-type]
     alignment: AlignmentConfig = Field(default_factory=AlignmentConfig)  # type: ignore[arg-type]
     reconstruction: ReconstructionConfig = Field(
         default_factory=ReconstructionConfig  # type: ignore[arg-type]

@@ -12,17 +12,17 @@ failure. A labelled stance phase without any estimated contact sample is a misse
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from contactlog.errors import ConfigError, DataError
+from contactlog.errors import DataError
 from contactlog.estimators.result import ContactEstimate
-from contactlog.groundtruth import ContactLabels, GroundTruth, GroundTruthParams, phases
+from contactlog.evalparams import EvaluationParams
+from contactlog.groundtruth import ContactLabels, GroundTruth, phases
 
 __all__ = [
     "MATCHING_RULE",
@@ -56,49 +56,6 @@ MATCHING_RULE = (
     "matches no touch-down is a failure; a labelled stance phase without any estimated contact "
     "is a missed contact."
 )
-
-
-class EvaluationParams(BaseModel):
-    """The matching window and score options; the config's `ground_truth.evaluation` mapping."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    window_before_s: float = Field(default=0.05, ge=0.0)
-    """How early an estimated edge may come and still match a labelled event."""
-    window_after_s: float | None = Field(default=None, gt=0.0)
-    """How late it may come; None: until the labelled phase ends."""
-    log_loss_eps: float = Field(default=1e-9, gt=0.0, lt=0.5)
-    """Probabilities are clipped to [eps, 1 - eps] for the log-loss."""
-
-    @classmethod
-    def from_config(cls, mapping: Mapping[str, Any] | None) -> EvaluationParams:
-        """Validate the `evaluation` entry of the config's `ground_truth` mapping."""
-        raw = dict(mapping or {}).get("evaluation") or {}
-        if not isinstance(raw, Mapping):
-            raise ConfigError("config ground_truth.evaluation must be a mapping of matching keys")
-        try:
-            return cls.model_validate(dict(raw))
-        except ValidationError as err:
-            first = err.errors()[0]
-            where = ".".join(str(p) for p in first["loc"]) or "evaluation"
-            raise ConfigError(
-                f"config ground_truth.evaluation.{where}: {first['msg']} "
-                "(see docs/evaluation.md for the keys)"
-            ) from None
-
-    @classmethod
-    def from_ground_truth(cls, params: GroundTruthParams) -> EvaluationParams:
-        """The evaluation parameters held in validated ground-truth parameters."""
-        return cls.from_config({"evaluation": params.evaluation})
-
-    def describe(self) -> str:
-        """The matching window in one line."""
-        after = (
-            "until the labelled phase ends"
-            if self.window_after_s is None
-            else f"at most {self.window_after_s * 1e3:g} ms late (and within the phase)"
-        )
-        return f"estimated edge at most {self.window_before_s * 1e3:g} ms early, {after}"
 
 
 @dataclass(frozen=True)

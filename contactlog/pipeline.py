@@ -15,7 +15,7 @@ from contactlog.estimators.params import EstimatorParams, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate_all
-from contactlog.groundtruth import GroundTruth, GroundTruthParams, ground_truth
+from contactlog.groundtruth import GroundTruth, GroundTruthParams, LabelScales, ground_truth
 from contactlog.io.read import read_recording, resolve_config
 from contactlog.io.recording import Recording
 from contactlog.reconstruct.pipeline import ReconstructOptions, reconstruct
@@ -71,10 +71,14 @@ class Analysis:
 def reconstruction_notes(state: RobotState) -> tuple[str, ...]:
     """How the state was reconstructed, as report notes."""
     info = state.info
-    return (
+    notes = [
         f"base pose: {info.base_pose}; base velocity: {info.base_velocity}",
         f"joint velocity: {info.joint_velocity}; joint acceleration: {info.joint_acceleration}",
-    )
+    ]
+    derived = info.derived_note()
+    if derived is not None:
+        notes.append(derived)
+    return tuple(notes)
 
 
 def _noop(_: str) -> None:
@@ -143,7 +147,10 @@ def evaluate_estimates(
     """Label the log and score every estimate against every label set it has."""
     truth_params = GroundTruthParams.from_config(prepared.config.ground_truth)
     eval_params = EvaluationParams.from_ground_truth(truth_params)
-    truth = ground_truth(prepared.recording, truth_params)
+    scales = LabelScales.from_robot(prepared.robot)
+    truth = ground_truth(prepared.recording, truth_params, scales)
+    for warning in truth.warnings:
+        log.warning("%s", warning)
     if truth.primary is None:
         return truth, truth_params, eval_params, {}
     evaluations = evaluate_all(estimates, truth, valid=prepared.state.valid, params=eval_params)

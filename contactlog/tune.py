@@ -22,7 +22,7 @@ from contactlog.errors import DataError, UsageError
 from contactlog.estimators.params import deep_merge, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, run_estimator
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate
-from contactlog.groundtruth import GroundTruthParams, ground_truth
+from contactlog.groundtruth import GroundTruthParams, LabelScales, ground_truth
 from contactlog.pipeline import PreparedLog
 
 __all__ = [
@@ -138,9 +138,13 @@ def tune(
     labelled = []
     for prepared in logs:
         gt_params = GroundTruthParams.from_config(prepared.config.ground_truth)
-        truth = ground_truth(prepared.recording, gt_params)
+        scales = LabelScales.from_robot(prepared.robot)
+        truth = ground_truth(prepared.recording, gt_params, scales)
         if truth.default is None:
-            msg = f"{prepared.path}: no ground truth (foot forces or exact flags) to tune against"
+            msg = (
+                f"{prepared.path}: no ground truth (forces, switches, mocap, labels or exact "
+                "flags) to tune against"
+            )
             raise DataError(msg)
         labelled.append((prepared, truth.default, EvaluationParams.from_ground_truth(gt_params)))
     keys = list(grid)

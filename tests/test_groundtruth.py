@@ -89,9 +89,9 @@ def test_labels_from_forces_with_known_stance() -> None:
 def test_bias_removal_initial_window() -> None:
     fz = np.full(300, 50.0)  # 50 N offset: always "on" without bias removal
     fz[100:200] += 100.0
-    raw = labels_from_forces(_t(300), _forces(fz), GroundTruthParams())
+    raw = labels_from_forces(_t(300), _forces(fz), GroundTruthParams(f_on=30, f_off=20))
     assert raw.contact.all()
-    p = GroundTruthParams(bias="initial", bias_window_s=0.05)
+    p = GroundTruthParams(bias="initial", bias_window_s=0.05, f_on=30, f_off=20)
     fixed = labels_from_forces(_t(300), _forces(fz), p)
     assert np.flatnonzero(fixed.contact[:, 0]).tolist() == list(range(100, 200))
     assert "largest removed bias 50 N" in fixed.description
@@ -100,8 +100,9 @@ def test_bias_removal_initial_window() -> None:
 def test_bias_removal_from_the_lowest_readings() -> None:
     fz = np.full(400, -40.0)  # a negative offset hides the first 40 N of every stance
     fz[100:300] += 60.0  # stance reads +20 N raw, 60 N corrected
-    assert not labels_from_forces(_t(400), _forces(fz), GroundTruthParams()).contact.any()
-    p = GroundTruthParams(bias="air", bias_quantile=0.2)
+    fixed = GroundTruthParams(f_on=30, f_off=20)
+    assert not labels_from_forces(_t(400), _forces(fz), fixed).contact.any()
+    p = GroundTruthParams(bias="air", bias_quantile=0.2, f_on=30, f_off=20)
     got = labels_from_forces(_t(400), _forces(fz), p)
     assert np.flatnonzero(got.contact[:, 0]).tolist() == list(range(100, 300))
 
@@ -109,8 +110,10 @@ def test_bias_removal_from_the_lowest_readings() -> None:
 def test_norm_counts_tangential_force_but_normal_component_does_not() -> None:
     fz = np.zeros(100)
     forces = _forces(fz, extra=(40.0, 0.0, 0.0))
-    assert not labels_from_forces(_t(100), forces, GroundTruthParams()).contact.any()
-    assert labels_from_forces(_t(100), forces, GroundTruthParams(component="norm")).contact.all()
+    fixed = GroundTruthParams(f_on=30, f_off=20)
+    assert not labels_from_forces(_t(100), forces, fixed).contact.any()
+    norm = GroundTruthParams(component="norm", f_on=30, f_off=20)
+    assert labels_from_forces(_t(100), forces, norm).contact.all()
 
 
 def test_tilted_normal_is_normalized() -> None:
@@ -123,7 +126,7 @@ def test_tilted_normal_is_normalized() -> None:
 def test_nan_forces_mark_labels_invalid() -> None:
     fz = np.zeros(50)
     fz[10:20] = np.nan
-    labels = labels_from_forces(_t(50), _forces(fz), GroundTruthParams())
+    labels = labels_from_forces(_t(50), _forces(fz), GroundTruthParams(f_on=30, f_off=20))
     assert labels.valid is not None
     assert np.flatnonzero(~labels.valid[:, 0]).tolist() == list(range(10, 20))
 
@@ -138,7 +141,7 @@ def test_params_from_config_validates_keys_and_thresholds() -> None:
         GroundTruthParams.from_config({"f_onn": 5})
     with pytest.raises(ConfigError, match="f_off"):
         GroundTruthParams.from_config({"f_on": 10, "f_off": 20})
-    with pytest.raises(ConfigError, match=r"ground_truth\.evaluation: .*window_befor"):
+    with pytest.raises(ConfigError, match=r"ground_truth\.evaluation\.window_befor_s"):
         GroundTruthParams.from_config({"evaluation": {"window_befor_s": 0.1}})
     with pytest.raises(ConfigError, match=r"ground_truth\.component"):
         GroundTruthParams.from_config({"component": "z"})
@@ -210,6 +213,7 @@ def test_simulator_bounces_merge_into_one_stance_by_default() -> None:
     want = np.zeros(300, dtype=bool)
     want[100:280] = True
     assert np.array_equal(merged.contact[:, 0], want)
-    assert "min air 50 ms" in merged.description
+    assert "min air 4 ms (4 samples)" in merged.description
+    assert "1 air gaps shorter than 4 ms filled" in merged.description
     raw = labels_from_truth(_t(300), truth, GroundTruthParams(min_contact_s=0, min_air_s=0))
     assert np.array_equal(raw.contact, flags)

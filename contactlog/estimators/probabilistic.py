@@ -429,10 +429,10 @@ def _availability(robot: RobotModel, state: RobotState, params: ProbParams) -> _
             f"T(N|F) widens the foot velocity by {params.base_velocity_sigma} m/s"
         )
     extra_v = 0.0 if (state.has_base_velocity or not floating) else params.base_velocity_sigma
-    no_imu = floating and not state.has_imu
+    no_imu = floating and not state.has_base_acceleration
     if no_imu and use_dyn:
         notes.append(
-            "no IMU: base acceleration unknown, dynamics noise widened by "
+            "no base acceleration (no accelerometer, no odometry): dynamics noise widened by "
             f"{params.base_acceleration_sigma} (m/s^2, rad/s^2) on the base coordinates"
         )
     return _Availability(use_dyn, use_diff, no_imu, extra_v, tuple(notes))

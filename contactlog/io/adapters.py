@@ -13,6 +13,7 @@ from contactlog.io.columns import Column, FieldSpec, Strings
 
 __all__ = [
     "ADAPTERS",
+    "SCALAR_TYPES",
     "UNITREE_FEET",
     "UNITREE_JOINTS",
     "Adapter",
@@ -28,6 +29,14 @@ UNITREE_JOINTS = tuple(
 )
 """Unitree motor order: FR, FL, RR, RL legs; hip, thigh, calf."""
 UNITREE_FEET = ("FR_foot", "FL_foot", "RR_foot", "RL_foot")
+SCALAR_TYPES = tuple(
+    f"std_msgs/{name}"
+    for name in (
+        "Bool", "Float32", "Float64", "Int8", "Int16", "Int32", "Int64",
+        "UInt8", "UInt16", "UInt32", "UInt64",
+    )
+)
+"""One-number messages: a contact switch or hand label (Bool, 0/1), a one-axis force."""
 
 
 @dataclass(frozen=True)
@@ -35,7 +44,8 @@ class Series:
     """One signal of one topic, before alignment: stamps and named value arrays."""
 
     role: str
-    """joints, imu, pose, twist, force, truth."""
+    """joints, imu, pose, twist, force, truth, scalar (one number per message), position,
+    tf (one transform edge: `names` = (parent, child))."""
     topic: str
     msgtype: str
     stamp_ns: NDArray[np.int64]
@@ -44,6 +54,23 @@ class Series:
     clock: str = "header"
     """Which clock the stamps are: "header" or "log"."""
     warnings: tuple[str, ...] = field(default=())
+    columns: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+    """Value key -> the names of its columns (CSV column names, or message fields), so that
+    errors can name them; missing keys are named `key[i]`."""
+    axes: str = "xyz"
+    """For a force: the axes the sensor measures ("z": a one-axis normal sensor)."""
+
+    def column_names(self, key: str) -> tuple[str, ...]:
+        """Names of the columns of value `key`, for messages."""
+        names = self.columns.get(key)
+        if names:
+            return names
+        arr = self.values[key]
+        width = 1 if arr.ndim == 1 else int(np.prod(arr.shape[1:]))
+        axes = {3: "xyz", 4: "xyzw"}.get(width)
+        if axes is not None and arr.ndim == 2:
+            return tuple(f"{key}.{a}" for a in axes)
+        return (key,) if width == 1 else tuple(f"{key}[{i}]" for i in range(width))
 
 
 def short_type(msgtype: str) -> str:
@@ -161,11 +188,32 @@ def _joint_state(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) 
 
 
 def _imu(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> list[Series]:
-    values = {
-        "orientation": _stack(cols, "orientation", "xyzw"),
-        "angular_velocity": _stack(cols, "angular_velocity"),
-        "linear_acceleration": _stack(cols, "linear_acceleration"),
-    }
+    """Orientation, gyro and accelerometer; a part the IMU does not give is left out: REP 145
+    (covariance[0] = -1, or a zero quaternion), or all zeros for the whole log."""
+    values: dict[str, FloatArray] = {}
+    for key, axes in (
+        ("orientation", "xyzw"),
+        ("angular_velocity", "xyz"),
+        ("linear_acceleration", "xyz"),
+    ):
+        arr = _stack(cols, key, axes)
+        cov = cols.get(f"{key}_covariance")
+        declared_absent = (
+            isinstance(cov, np.ndarray)
+            and cov.ndim == 2
+            and cov.shape[0] > 0
+            and cov.shape[1] > 0
+            and bool(np.all(cov[:, 0] == -1.0))
+        )
+        if declared_absent:
+            continue
+        if arr.shape[0] and bool(np.all(arr == 0.0)):
+            continue
+        if key == "orientation" and arr.shape[0]:
+            norms = np.linalg.norm(arr, axis=1)
+            if float(np.median(norms[np.isfinite(norms)])) < 0.5:
+                continue
+        values[key] = arr
     return [Series("imu", topic, mt, _stamp(cols), values)]
 
 
@@ -206,30 +254,39 @@ def _wrench(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> li
 
 
 def _tf(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> list[Series]:
+    """One `tf` series per (parent, child) edge; chains are composed by `io.tfchain`."""
     parent, child = cols["frame_id"], cols["child_frame_id"]
-    want_parent = str(ctx.get("tf_parent", "odom")).lstrip("/")
-    want_child = str(ctx.get("tf_child", "base")).lstrip("/")
     if not isinstance(parent, Strings) or not isinstance(child, Strings):
         return []
-    p_names = np.array([s.lstrip("/") for s in parent.vocab] + [""], dtype=object)
-    c_names = np.array([s.lstrip("/") for s in child.vocab] + [""], dtype=object)
-    sel = np.flatnonzero(
-        (p_names[parent.codes] == want_parent) & (c_names[child.codes] == want_child)
-    )
-    if sel.size == 0:
-        pairs = sorted(
-            {(p_names[a], c_names[b]) for a, b in zip(parent.codes, child.codes, strict=True)}
-        )
-        listed = ", ".join(f"{a}->{b}" for a, b in pairs[:8])
-        raise DataError(
-            f"{topic}: no transform {want_parent}->{want_child}; set topics.tf_parent and "
-            f"topics.tf_child to one of: {listed}"
-        )
+    p_names = [s.lstrip("/") for s in parent.vocab]
+    c_names = [s.lstrip("/") for s in child.vocab]
+    pair = parent.codes.astype(np.int64) * (len(c_names) + 1) + child.codes.astype(np.int64)
+    position = _stack(cols, "position")
+    orientation = _stack(cols, "orientation", "xyzw")
+    stamp = _stamp(cols)
+    out: list[Series] = []
+    for code in np.unique(pair).tolist():
+        sel = np.flatnonzero(pair == code)
+        a, b = divmod(int(code), len(c_names) + 1)
+        values = {"position": position[sel], "orientation": orientation[sel]}
+        out.append(Series("tf", topic, mt, stamp[sel], values, (p_names[a], c_names[b])))
+    return out
+
+
+def _transform(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> list[Series]:
     pose = {
-        "position": _stack(cols, "position")[sel],
-        "orientation": _stack(cols, "orientation", "xyzw")[sel],
+        "position": _stack(cols, "position"),
+        "orientation": _stack(cols, "orientation", "xyzw"),
     }
-    return [Series("pose", topic, mt, _stamp(cols)[sel], pose)]
+    return [Series("pose", topic, mt, _stamp(cols), pose)]
+
+
+def _point(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> list[Series]:
+    return [Series("position", topic, mt, _stamp(cols), {"position": _stack(cols, "position")})]
+
+
+def _scalar(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> list[Series]:
+    return [Series("scalar", topic, mt, _stamp(cols), {"data": _floats(cols, "data")})]
 
 
 def _contact_state(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> list[Series]:
@@ -276,7 +333,9 @@ def _lowstate(cols: Mapping[str, Column], topic: str, mt: str, ctx: Context) -> 
     for i, foot in enumerate(UNITREE_FEET):
         force = np.zeros((raw.shape[0], 3))
         force[:, 2] = raw[:, i]
-        out.append(Series("force", topic, mt, stamp, {"force": force}, (foot,), clock="log"))
+        out.append(
+            Series("force", topic, mt, stamp, {"force": force}, (foot,), clock="log", axes="z")
+        )
     return out
 
 
@@ -314,6 +373,11 @@ ADAPTERS: tuple[Adapter, ...] = (
             *_vec("orientation", "orientation", "xyzw"),
             *_vec("angular_velocity", "angular_velocity"),
             *_vec("linear_acceleration", "linear_acceleration"),
+            FieldSpec("orientation_covariance", "orientation_covariance", "fv", True),
+            FieldSpec("angular_velocity_covariance", "angular_velocity_covariance", "fv", True),
+            FieldSpec(
+                "linear_acceleration_covariance", "linear_acceleration_covariance", "fv", True
+            ),
         ),
         _imu,
         ("imu",),
@@ -338,7 +402,7 @@ ADAPTERS: tuple[Adapter, ...] = (
             *_vec("pose.orientation", "orientation", "xyzw"),
         ),
         _pose,
-        ("pose",),
+        ("pose", "position"),
     ),
     Adapter(
         ("geometry_msgs/TwistStamped",),
@@ -362,8 +426,31 @@ ADAPTERS: tuple[Adapter, ...] = (
             *_vec("transform.rotation", "orientation", "xyzw"),
         ),
         _tf,
-        ("pose",),
+        ("pose", "position"),
         explode="transforms",
+    ),
+    Adapter(
+        ("geometry_msgs/TransformStamped",),
+        (
+            _STAMP,
+            *_vec("transform.translation", "position"),
+            *_vec("transform.rotation", "orientation", "xyzw"),
+        ),
+        _transform,
+        ("pose", "position"),
+    ),
+    Adapter(
+        ("geometry_msgs/PointStamped",),
+        (_STAMP, *_vec("point", "position")),
+        _point,
+        ("position",),
+    ),
+    Adapter(
+        SCALAR_TYPES,
+        (FieldSpec("data", "data", "f"),),
+        _scalar,
+        ("scalar",),
+        has_header=False,
     ),
     Adapter(
         ("contactlog_msgs/ContactState",),

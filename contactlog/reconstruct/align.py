@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -123,6 +123,27 @@ class AlignedSignal:
     values: dict[str, FloatArray]
     invalid: BoolArray
     warnings: tuple[str, ...]
+    absent: tuple[str, ...] = ()
+    """Columns without a single finite value: treated as not in the log (left NaN)."""
+
+
+def _names(columns: Mapping[str, Sequence[str]], key: str, width: int) -> list[str]:
+    given = list(columns.get(key, ()))
+    if len(given) == width:
+        return given
+    return [key] if width == 1 else [f"{key}[{i}]" for i in range(width)]
+
+
+def _first_run(bad: BoolArray, t: FloatArray) -> str:
+    """Where the first run of bad samples starts and ends, in seconds of the recording."""
+    idx = np.flatnonzero(bad)
+    start = int(idx[0])
+    end = start
+    while end + 1 < bad.size and bad[end + 1]:
+        end += 1
+    if end == start:
+        return f"at t = {t[start]:.3f} s"
+    return f"from t = {t[start]:.3f} s to {t[end]:.3f} s"
 
 
 def align_signal(
@@ -137,8 +158,17 @@ def align_signal(
     gap_factor: float = 3.0,
     max_bad_fraction: float = 0.05,
     max_backwards_s: float = 0.5,
+    columns: Mapping[str, Sequence[str]] | None = None,
+    strict: bool = True,
 ) -> AlignedSignal:
-    """Clean one signal's stamps, drop NaN/inf rows, resample it on `t_ref`, flag gaps."""
+    """Clean one signal's stamps, drop NaN/inf rows, resample it on `t_ref`, flag gaps.
+
+    A column without any finite value is absent (left NaN, not a bad row); `columns` names
+    the columns of each value for messages ("column q_hip", "field orientation.x"). With
+    `strict`, more than `max_bad_fraction` of bad rows is an error naming the worst column
+    and its first bad run; without (ground-truth signals, which may be partial), the bad rows
+    are only marked invalid."""
+    names_of = columns or {}
     warnings: list[str] = []
     clean = clean_stamps(stamp_ns, t0_ns, label, max_backwards_s)
     if clean.out_of_order:
@@ -152,20 +182,43 @@ def align_signal(
         k: np.asarray(v, dtype=np.float64) if identity else np.asarray(v, np.float64)[clean.order]
         for k, v in values.items()
     }
-    bad = bad_rows(vals)
+    absent: list[str] = []
+    bad = np.zeros(clean.t.size, dtype=bool)
+    worst: tuple[int, str, BoolArray] | None = None
+    for key, arr in vals.items():
+        flat = arr.reshape(arr.shape[0], -1)
+        finite = np.isfinite(flat)
+        names = _names(names_of, key, flat.shape[1])
+        present = np.asarray(finite.any(axis=0), dtype=bool)
+        absent.extend(n for n, ok in zip(names, present.tolist(), strict=True) if not ok)
+        for j in np.flatnonzero(present).tolist():
+            col_bad = ~finite[:, j]
+            n_col = int(col_bad.sum())
+            if n_col and (worst is None or n_col > worst[0]):
+                worst = (n_col, names[j], col_bad)
+            bad |= col_bad
     n_bad = int(bad.sum())
     if n_bad:
         frac = n_bad / bad.size
         runs = int(np.count_nonzero(np.diff(np.concatenate([[0], bad.astype(np.int8)])) == 1))
-        if frac > max_bad_fraction or n_bad == bad.size:
+        where = ""
+        if worst is not None:
+            first = _first_run(worst[2], clean.t)
+            where = f" (worst: {worst[1]}, {worst[0]} samples, the first {first})"
+        if strict and (frac > max_bad_fraction or n_bad == bad.size):
             raise DataError(
-                f"{label}: {frac:.1%} of the samples are NaN or inf ({n_bad} in {runs} runs), "
-                f"more than alignment.max_bad_fraction={max_bad_fraction}; clean the log or "
-                "raise the limit"
+                f"{label}: {frac:.1%} of the samples are NaN or inf ({n_bad} in {runs} runs)"
+                f"{where}, more than alignment.max_bad_fraction={max_bad_fraction}; clean the "
+                "log, unmap the column, or raise the limit"
             )
-        warnings.append(f"{label}: {n_bad} NaN/inf samples in {runs} runs excluded")
+        warnings.append(f"{label}: {n_bad} NaN/inf samples in {runs} runs excluded{where}")
     good = ~bad
     t_good = clean.t[good]
+    if t_good.size == 0:
+        out_nan = {k: np.full((t_ref.size, *v.shape[1:]), np.nan) for k, v in vals.items()}
+        return AlignedSignal(
+            out_nan, np.ones(t_ref.size, dtype=bool), tuple(warnings), tuple(absent)
+        )
     out: dict[str, FloatArray] = {}
     same_clock = t_good.size == t_ref.size and np.array_equal(t_good, t_ref)
     for key, raw in vals.items():
@@ -183,4 +236,4 @@ def align_signal(
         idx = np.clip(np.searchsorted(clean.t, t_ref), 0, clean.t.size - 1)
         prev = np.clip(idx - 1, 0, clean.t.size - 1)
         invalid |= bad[idx] | bad[prev]
-    return AlignedSignal(out, np.asarray(invalid), tuple(warnings))
+    return AlignedSignal(out, np.asarray(invalid), tuple(warnings), tuple(absent))

@@ -12,7 +12,12 @@ from scipy import signal
 from contactlog.reconstruct.quat import rotate, rotate_inverse
 from contactlog.robot.model import RobotModel
 
-__all__ = ["LegKinematics", "kinematic_inertial_velocity", "leg_kinematics"]
+__all__ = [
+    "LegKinematics",
+    "kinematic_inertial_velocity",
+    "leg_kinematics",
+    "leg_odometry_velocity",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -48,6 +53,30 @@ def leg_kinematics(robot: RobotModel, q_joints: FloatArray, v_joints: FloatArray
     return LegKinematics(pos, vel)
 
 
+def _stance_velocity(
+    orientation: FloatArray, angular_velocity: FloatArray, kin: LegKinematics, stance_band: float
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Base-frame leg-odometry velocity `v_b = -(w x p_f + v_f)`, averaged over the feet
+    within `stance_band` m of the lowest foot (world z), and that stance mask."""
+    feet_world = rotate(orientation[:, None, :], kin.position)
+    height = feet_world[..., 2]
+    stance = height <= height.min(axis=1, keepdims=True) + stance_band
+    v_each = -(np.cross(angular_velocity[:, None, :], kin.position) + kin.velocity)
+    weight = stance[..., None].astype(np.float64)
+    v_kin_b = (v_each * weight).sum(axis=1) / np.maximum(weight.sum(axis=1), 1.0)
+    return np.asarray(v_kin_b, dtype=np.float64), np.asarray(stance)
+
+
+def leg_odometry_velocity(
+    orientation: FloatArray,
+    angular_velocity: FloatArray,
+    kin: LegKinematics,
+    stance_band: float = 0.02,
+) -> FloatArray:
+    """Base linear velocity (base frame) from leg odometry alone (no accelerometer)."""
+    return _stance_velocity(orientation, angular_velocity, kin, stance_band)[0]
+
+
 def kinematic_inertial_velocity(
     t: FloatArray,
     orientation: FloatArray,
@@ -67,12 +96,7 @@ def kinematic_inertial_velocity(
     first order: leg odometry dominates below `f_c`, the IMU above it.
     """
     steps = t.shape[0]
-    feet_world = rotate(orientation[:, None, :], kin.position)
-    height = feet_world[..., 2]
-    stance = height <= height.min(axis=1, keepdims=True) + stance_band
-    v_each = -(np.cross(angular_velocity[:, None, :], kin.position) + kin.velocity)
-    weight = stance[..., None].astype(np.float64)
-    v_kin_b = (v_each * weight).sum(axis=1) / np.maximum(weight.sum(axis=1), 1.0)
+    v_kin_b, stance = _stance_velocity(orientation, angular_velocity, kin, stance_band)
     v_kin_w = rotate(orientation, v_kin_b)
     a_w = rotate(orientation, accel_base)
     dt = float(np.median(np.diff(t))) if steps > 1 else 0.0

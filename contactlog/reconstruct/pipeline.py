@@ -12,8 +12,13 @@ from numpy.typing import NDArray
 from contactlog.config import ReconstructionConfig
 from contactlog.errors import DataError, RobotModelError
 from contactlog.io.recording import Recording
-from contactlog.reconstruct.base import kinematic_inertial_velocity, leg_kinematics
-from contactlog.reconstruct.differentiate import Differentiator, differentiate
+from contactlog.reconstruct.base import (
+    kinematic_inertial_velocity,
+    leg_kinematics,
+    leg_odometry_velocity,
+)
+from contactlog.reconstruct.differentiate import Differentiator, differentiate, lowpass
+from contactlog.reconstruct.orientation import integrate_gyro, mahony_orientation
 from contactlog.reconstruct.quat import (
     gravity_in_body,
     normalize,
@@ -42,12 +47,18 @@ class ReconstructOptions:
     velocity_filter_hz: float = 2.0
     imu_frame: str | None = None
     """URDF frame the IMU is mounted at (rigidly on the base); None: the base frame itself."""
+    orientation_filter_hz: float = 0.1
+    """Mahony filter crossover, for an IMU without orientation."""
 
     @classmethod
     def from_config(cls, cfg: ReconstructionConfig) -> ReconstructOptions:
         """Options from the `reconstruction:` section of a configuration."""
         return cls(
-            cfg.differentiator == "causal", cfg.cutoff_hz, cfg.velocity_filter_hz, cfg.imu_frame
+            cfg.differentiator == "causal",
+            cfg.cutoff_hz,
+            cfg.velocity_filter_hz,
+            cfg.imu_frame,
+            cfg.orientation_filter_hz,
         )
 
 
@@ -103,6 +114,50 @@ def _set_joint_q(
             q[:, joint.idx_q] = values[:, j]
 
 
+def _joint_velocity(
+    recording: Recording,
+    *,
+    t: FloatArray,
+    qj: FloatArray,
+    cols: NDArray[np.intp] | slice,
+    names: tuple[str, ...],
+    diff: Differentiator,
+    dt: float,
+    derived: list[str],
+) -> tuple[FloatArray, str]:
+    """Measured joint velocities where the log has them, differentiated positions elsewhere."""
+    how = f"differentiated from positions ({diff.describe(dt)})"
+    if recording.joint_velocity is None:
+        return differentiate(t, qj, diff), how
+    vj = np.array(recording.joint_velocity[:, cols], dtype=np.float64)
+    missing = np.flatnonzero(~np.isfinite(vj).all(axis=0))
+    if missing.size == 0:
+        return vj, "measured"
+    vj[:, missing] = differentiate(t, qj[:, missing], diff)
+    which = ", ".join(names[j] for j in missing.tolist())
+    derived.append(f"joint velocity of {which}: {how}, the log has none for them")
+    return vj, f"measured, except {which}: {how}"
+
+
+def _joint_torque(
+    recording: Recording, cols: NDArray[np.intp] | slice, names: tuple[str, ...],
+    derived: list[str],
+) -> FloatArray | None:
+    """The measured torques in model order; None when an actuated joint has none."""
+    if recording.joint_torque is None:
+        return None
+    tau = recording.joint_torque[:, cols]
+    missing = np.flatnonzero(~np.isfinite(tau).all(axis=0))
+    if missing.size:
+        which = ", ".join(names[j] for j in missing.tolist())
+        derived.append(
+            f"joint torques: none, because {which} have no torque in the log (name unactuated "
+            "joints in robot.passive_joints); the estimators that need torques are skipped"
+        )
+        return None
+    return np.asarray(tau, dtype=np.float64)
+
+
 def reconstruct(
     recording: Recording, robot: RobotModel, options: ReconstructOptions | None = None
 ) -> RobotState:
@@ -118,13 +173,12 @@ def reconstruct(
     cols: NDArray[np.intp] | slice = (
         slice(None) if np.array_equal(index, np.arange(len(recording.joint_names))) else index
     )
+    derived: list[str] = list(recording.derived)
     qj = recording.joint_position[:, cols]
-    if recording.joint_velocity is not None and np.isfinite(recording.joint_velocity).all():
-        vj = recording.joint_velocity[:, cols]
-        jv_info = "measured"
-    else:
-        vj = differentiate(t, qj, diff)
-        jv_info = f"differentiated from positions ({diff.describe(dt)})"
+    vj, jv_info = _joint_velocity(
+        recording, t=t, qj=qj, cols=cols, names=robot.joint_names, diff=diff, dt=dt,
+        derived=derived,
+    )  # fmt: skip
     q = np.zeros((steps, robot.nq))
     v = np.zeros((steps, robot.nv))
     a = np.zeros((steps, robot.nv))
@@ -135,13 +189,14 @@ def reconstruct(
         differentiate(t, vj, diff, out=a[:, idx[0] : idx[0] + idx.size])  # in place, no copy
     else:
         a[:, idx] = differentiate(t, vj, diff)
-    has_vel, has_imu = True, recording.imu is not None
+    has_vel, has_acc = True, True
+    imu_info = "none"
     warmup = 0 if not opts.causal else min(steps, int(np.ceil(4 * diff.delay_s(dt) / dt)))
     if robot.base_kind == "floating":
-        pose_info, vel_info = _floating_base(
-            recording, robot, opts, diff, qj=qj, vj=vj, q=q, v=v, a=a
-        )
-        has_vel = vel_info != "none"
+        base = _floating_base(recording, robot, opts, diff, qj=qj, vj=vj, q=q, v=v, a=a)
+        pose_info, vel_info = base.pose, base.velocity
+        has_vel, has_acc, imu_info = base.velocity != "none", base.has_acceleration, base.imu
+        derived.extend(base.derived)
     elif robot.base_kind == "rail":
         names = _rail_names(robot)
         if recording.base_joint_position is None:
@@ -158,12 +213,16 @@ def reconstruct(
             bv, vel_info = recording.base_joint_velocity, "rail joint, measured"
         else:
             bv, vel_info = differentiate(t, bq, diff), "rail joint, differentiated"
+            derived.append(
+                f"rail velocity of {', '.join(names)}: differentiated from its position "
+                f"({diff.describe(dt)}), the log has none"
+            )
         v[:, robot.base_v_idx] = bv
         a[:, robot.base_v_idx] = differentiate(t, bv, diff)
         pose_info = "rail joint"
     else:
         pose_info, vel_info = "fixed", "fixed"
-    tau = recording.joint_torque[:, cols] if recording.joint_torque is not None else None
+    tau = _joint_torque(recording, cols, robot.joint_names, derived)
     valid = recording.valid.copy() if recording.valid is not None else np.ones(steps, dtype=bool)
     valid[:warmup] = False
     info = ReconstructionInfo(
@@ -173,6 +232,8 @@ def reconstruct(
         joint_acceleration=diff.describe(dt),
         acceleration_delay_s=diff.delay_s(dt),
         causal=opts.causal,
+        imu=imu_info,
+        derived=tuple(dict.fromkeys(derived)),
     )
     return RobotState(
         t=t,
@@ -183,7 +244,8 @@ def reconstruct(
         valid=valid,
         info=info,
         has_base_velocity=has_vel,
-        has_imu=has_imu,
+        has_imu=recording.imu is not None,
+        has_base_acceleration=has_acc,
     )
 
 
@@ -194,6 +256,57 @@ def _rail_names(robot: RobotModel) -> tuple[str, ...]:
         if model.joints[jid].idx_v in set(robot.base_v_idx.tolist()):
             names.append(model.names[jid])
     return tuple(names)
+
+
+@dataclass(frozen=True)
+class _Base:
+    """How the floating base was reconstructed."""
+
+    pose: str
+    velocity: str
+    has_acceleration: bool
+    imu: str
+    derived: tuple[str, ...]
+
+
+def _orientation(
+    rec: Recording,
+    opts: ReconstructOptions,
+    *,
+    mount_q: FloatArray,
+    gyro_b: FloatArray | None,
+    accel_b: FloatArray | None,
+    derived: list[str],
+) -> tuple[FloatArray, str]:
+    """World-from-base orientation from odometry, the IMU's own, or a filter of its parts."""
+    t = rec.t
+    steps = t.shape[0]
+    imu = rec.imu
+    if rec.base is not None:
+        quat = unflip(normalize(rec.base.orientation), inplace=True)
+        return quat, f"odometry {rec.sources.get('base_pose', '')}".strip()
+    if imu is not None and imu.orientation is not None:
+        inv_mount = mount_q * np.array([-1.0, -1.0, -1.0, 1.0])
+        quat = unflip(normalize(quat_mul(imu.orientation, inv_mount[None, :])), inplace=True)
+        return quat, "imu orientation; position from leg kinematics and the velocity filter"
+    if accel_b is not None:
+        f_c = opts.orientation_filter_hz
+        gyro = gyro_b if gyro_b is not None else np.zeros_like(accel_b)
+        quat = mahony_orientation(t, gyro, accel_b, f_c, gravity=float(GRAVITY[2]))
+        what = "gyro + accelerometer" if gyro_b is not None else "accelerometer only"
+        derived.append(
+            f"base orientation: Mahony filter on the IMU's {what} (crossover {f_c:g} Hz; yaw "
+            "from the gyro, drifts), because the IMU gives no orientation"
+        )
+        return quat, f"Mahony filter ({what}, {f_c:g} Hz)"
+    if gyro_b is not None:
+        derived.append(
+            "base orientation: the gyro integrated from a level start (no orientation, no "
+            "accelerometer: the tilt drifts with the gyro bias)"
+        )
+        return integrate_gyro(t, gyro_b), "gyro integrated from a level start"
+    derived.append("base orientation: identity (no odometry, no IMU)")
+    return np.tile([0.0, 0.0, 0.0, 1.0], (steps, 1)), "none (no odometry, no IMU): identity"
 
 
 def _floating_base(
@@ -207,44 +320,44 @@ def _floating_base(
     q: FloatArray,
     v: FloatArray,
     a: FloatArray,
-) -> tuple[str, str]:
-    """Fill the free-flyer parts of q, v, a; returns (pose info, velocity info)."""
+) -> _Base:
+    """Fill the free-flyer parts of q, v, a."""
     t = rec.t
     steps = t.shape[0]
+    dt = float(np.median(np.diff(t)))
     mount_q, mount_r = _imu_mount(robot, opts.imu_frame)
     imu = rec.imu
-    gyro_b = accel_imu_b = None
+    derived: list[str] = []
     mounted = opts.imu_frame is not None
+    gyro_b = accel_imu_b = None
     if imu is not None:
         # Views when the IMU is the base frame: no (T, 3) copies of a long log.
-        gyro_b = (
-            rotate(mount_q[None, :], imu.angular_velocity) if mounted else (imu.angular_velocity)
-        )
-        accel_imu_b = (
-            rotate(mount_q[None, :], imu.linear_acceleration)
-            if mounted
-            else (imu.linear_acceleration)
-        )
+        if imu.angular_velocity is not None:
+            gyro_b = (
+                rotate(mount_q[None, :], imu.angular_velocity) if mounted else imu.angular_velocity
+            )
+        if imu.linear_acceleration is not None:
+            accel_imu_b = (
+                rotate(mount_q[None, :], imu.linear_acceleration)
+                if mounted
+                else imu.linear_acceleration
+            )
     odom = rec.base
-    if odom is not None:
-        quat = unflip(normalize(odom.orientation), inplace=True)
-        pos = odom.position
-        pose_info = f"odometry {rec.sources.get('base_pose', '')}".strip()
-    elif imu is not None:
-        inv_mount = mount_q * np.array([-1.0, -1.0, -1.0, 1.0])
-        quat = unflip(normalize(quat_mul(imu.orientation, inv_mount[None, :])), inplace=True)
-        pos = np.zeros((steps, 3))
-        pose_info = "imu orientation; position from leg kinematics and the velocity filter"
-    else:
-        quat = np.tile([0.0, 0.0, 0.0, 1.0], (steps, 1))
-        pos = np.zeros((steps, 3))
-        pose_info = "none (no odometry, no IMU): identity orientation"
+    quat, pose_info = _orientation(
+        rec, opts, mount_q=mount_q, gyro_b=gyro_b, accel_b=accel_imu_b, derived=derived
+    )
+    pos = odom.position if odom is not None else np.zeros((steps, 3))
     if odom is not None and odom.angular_velocity is not None:
         omega = odom.angular_velocity
     elif gyro_b is not None:
         omega = gyro_b
     else:
         omega = rotate_inverse(quat, _world_rate(t, quat, diff))
+        if odom is None:
+            derived.append(
+                f"base angular velocity: differentiated orientation ({diff.describe(dt)}), "
+                "no gyro"
+            )
     # Results go straight into views of q, v, a: no extra (T, 3) copies of a long log.
     alpha = a[:, 3:6]
     differentiate(t, omega, diff, out=alpha)
@@ -256,9 +369,12 @@ def _floating_base(
         acc_cl -= gravity_in_body(quat, float(GRAVITY[2]))
         if np.any(mount_r):
             acc_cl -= np.cross(alpha, mount_r) + np.cross(omega, np.cross(omega, mount_r))
+    has_acc = acc_cl is not None
+    kin = None
     if odom is not None and odom.linear_velocity is not None:
         lin = odom.linear_velocity
         vel_info = f"odometry {rec.sources.get('base_twist', '')}".strip()
+        has_acc = True
     elif acc_cl is not None:
         kin = leg_kinematics(robot, qj, vj)
         lin, _ = kinematic_inertial_velocity(
@@ -268,24 +384,33 @@ def _floating_base(
             f"kinematic-inertial filter (leg odometry + IMU, crossover "
             f"{opts.velocity_filter_hz:g} Hz)"
         )
-        if odom is None:
-            feet_w = rotate(quat[:, None, :], kin.position)
-            pos = pos.copy()
-            vel_w = rotate(quat, lin)
-            pos[:, :2] = np.concatenate(
-                [
-                    [[0.0, 0.0]],
-                    np.cumsum(0.5 * (vel_w[1:, :2] + vel_w[:-1, :2]) * np.diff(t)[:, None], axis=0),
-                ]
-            )
-            pos[:, 2] = robot.foot_radius - feet_w[..., 2].min(axis=1)
     elif odom is not None:
         # A measured pose without a twist (mocap PoseStamped, tf): differentiate the position.
         lin = rotate_inverse(quat, differentiate(t, pos, diff))
-        vel_info = f"differentiated base position ({diff.describe(float(np.median(np.diff(t))))})"
+        vel_info = f"differentiated base position ({diff.describe(dt)})"
+        has_acc = True
+    elif imu is not None:
+        kin = leg_kinematics(robot, qj, vj)
+        lin = lowpass(leg_odometry_velocity(quat, omega, kin), dt, opts.cutoff_hz, opts.causal)
+        vel_info = f"leg odometry, low-passed at {opts.cutoff_hz:g} Hz (no accelerometer)"
+        derived.append(
+            "base velocity: leg odometry of the lowest feet (no odometry, no accelerometer for "
+            "the kinematic-inertial filter); base acceleration unknown"
+        )
     else:
         lin = np.zeros((steps, 3))
         vel_info = "none"
+    if odom is None and kin is not None:
+        feet_w = rotate(quat[:, None, :], kin.position)
+        pos = pos.copy()
+        vel_w = rotate(quat, lin)
+        pos[:, :2] = np.concatenate(
+            [
+                [[0.0, 0.0]],
+                np.cumsum(0.5 * (vel_w[1:, :2] + vel_w[:-1, :2]) * np.diff(t)[:, None], axis=0),
+            ]
+        )
+        pos[:, 2] = robot.foot_radius - feet_w[..., 2].min(axis=1)
     q[:, 0:3] = pos
     q[:, 3:7] = quat
     v[:, 0:3] = lin
@@ -296,7 +421,8 @@ def _floating_base(
     else:
         # The time derivative of the body twist is the spatial acceleration.
         differentiate(t, lin, diff, out=a[:, 0:3])
-    return pose_info, vel_info
+    imu_info = imu.describe() if imu is not None else "none"
+    return _Base(pose_info, vel_info, has_acc, imu_info, tuple(derived))
 
 
 def _world_rate(t: FloatArray, quat: FloatArray, diff: Differentiator) -> FloatArray:

@@ -25,6 +25,16 @@ class ReconstructionInfo:
     """e.g. "causal 2nd-order differentiator, 35 Hz, delay 4.5 ms"."""
     acceleration_delay_s: float
     causal: bool
+    imu: str = "none"
+    """Which parts the IMU gave, e.g. "gyro + accelerometer (no orientation)"."""
+    derived: tuple[str, ...] = ()
+    """What was derived (not measured) and why, one item each, reading's items first."""
+
+    def derived_note(self) -> str | None:
+        """The one report note on what was derived and why, or None when nothing was."""
+        if not self.derived:
+            return None
+        return "derived: " + "; ".join(self.derived)
 
 
 @dataclass(frozen=True)
@@ -50,6 +60,9 @@ class RobotState:
     info: ReconstructionInfo
     has_base_velocity: bool = True
     has_imu: bool = True
+    has_base_acceleration: bool = True
+    """False when nothing measures the base's linear acceleration (no accelerometer, no
+    odometry): the dynamics term then widens its noise on the base coordinates."""
 
     @property
     def steps(self) -> int:

@@ -179,11 +179,13 @@ def test_no_torques_degrades_to_kinematic_terms(sim: ModuleType, rail: RobotMode
 
 def test_no_base_velocity_and_no_imu_are_noted(sim: ModuleType, anymal: RobotModel) -> None:
     log = sim.static_log(anymal, sim.standing_q(anymal), 20, [0, 1, 2, 3])
-    state = dataclasses.replace(log.state, has_base_velocity=False, has_imu=False)
+    state = dataclasses.replace(
+        log.state, has_base_velocity=False, has_imu=False, has_base_acceleration=False
+    )
     est = run_estimator("prob", anymal, log.terms, state)
     assert "differential" not in est.terms
     assert any("no base velocity" in n for n in est.notes)
-    assert any("no IMU" in n for n in est.notes)
+    assert any("no base acceleration" in n for n in est.notes)
     assert np.all(est.probability[5:] > 0.95)
 
 
@@ -536,7 +538,8 @@ def _random_log(spec: RobotSpec, imu: bool, base_velocity: bool, T: int = 300) -
     tau = rng.normal(scale=20.0, size=(T, len(robot.joint_names)))
     t = np.arange(T) * 0.0025
     state = RobotState(t=t, q=q, v=v, a=a, tau=tau, valid=np.ones(T, bool), info=INFO,
-                       has_base_velocity=base_velocity, has_imu=imu)
+                       has_base_velocity=base_velocity, has_imu=imu,
+                       has_base_acceleration=imu)
     return robot, state, a, t
 
 

@@ -227,4 +227,6 @@ def test_imu_without_orientation_is_reported(tmp_path: Path) -> None:
             q = m.msg.orientation
             q.x = q.y = q.z = q.w = 0.0
     rec = read_recording(_log(tmp_path, msgs))
-    assert any("gives no orientation" in w for w in rec.warnings)
+    assert rec.imu is not None and rec.imu.orientation is None
+    assert rec.imu.angular_velocity is not None
+    assert "no orientation" in rec.sources["imu"]

@@ -73,4 +73,6 @@ def test_align_signal_nan_rows_are_bridged_and_flagged() -> None:
     res = align_signal("/s", ns, {"x": x}, t_src, 0, max_bad_fraction=0.2)
     np.testing.assert_allclose(res.values["x"][:, 0], np.arange(10) * 2.0)
     assert res.invalid[4] and res.invalid.sum() <= 2
-    assert res.warnings == ("/s: 1 NaN/inf samples in 1 runs excluded",)
+    assert res.warnings == (
+        "/s: 1 NaN/inf samples in 1 runs excluded (worst: x, 1 samples, the first at t = 0.040 s)",
+    )
