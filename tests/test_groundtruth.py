@@ -10,15 +10,19 @@ import pytest
 from contactlog.errors import ConfigError, DataError
 from contactlog.groundtruth import (
     GroundTruthParams,
+    LabelScales,
     enforce_min_durations,
     events,
     ground_truth,
     hysteresis,
     labels_from_forces,
+    labels_from_hand,
+    labels_from_height,
+    labels_from_switch,
     labels_from_truth,
     phases,
 )
-from contactlog.io.recording import ContactTruth, FootForces, Recording
+from contactlog.io.recording import ContactTruth, FootForces, FootSignal, Recording
 
 RATE = 1000.0
 
@@ -217,3 +221,169 @@ def test_simulator_bounces_merge_into_one_stance_by_default() -> None:
     assert "1 air gaps shorter than 4 ms filled" in merged.description
     raw = labels_from_truth(_t(300), truth, GroundTruthParams(min_contact_s=0, min_air_s=0))
     assert np.array_equal(raw.contact, flags)
+
+
+# --- ground truth from every source (issue 12 item 3, issue 13 item 6) ---------------------
+
+SCALES = LabelScales(weight_per_foot=80.0, foot_radius=0.02)
+
+
+def _gait(n: int = 2000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Stance 60 % of a 0.5 s stride at 1 kHz, with a smooth 10 ms load rise: (contact, load)."""
+    t = _t(n)
+    phase = (t % 0.5) / 0.5
+    contact = phase < 0.6
+    load = np.clip(np.minimum(phase, 0.6 - phase) / 0.01, 0.0, 1.0) * (phase < 0.6)
+    return contact, load
+
+
+def _feet_forces(loads: list[np.ndarray], gains: list[float], biases: list[float]) -> FootForces:
+    rng = np.random.default_rng(0)
+    n = loads[0].size
+    f = np.zeros((n, len(loads), 3))
+    for i, (load, gain, bias) in enumerate(zip(loads, gains, biases, strict=True)):
+        f[:, i, 2] = gain * 150.0 * load + bias + rng.normal(scale=1.0, size=n)
+    return FootForces(tuple(f"F{i}" for i in range(len(loads))), f)
+
+
+def test_auto_thresholds_follow_each_foots_gain_and_bias() -> None:
+    contact, load = _gait()
+    forces = _feet_forces([load, load, load], gains=[1.0, 0.7, 1.3], biases=[0.0, 25.0, -40.0])
+    got = labels_from_forces(_t(load.size), forces, GroundTruthParams(), SCALES)
+    for i in range(3):
+        np.testing.assert_array_equal(got.contact[:, i], got.contact[:, 0])
+        assert "auto" in str(got.details[f"F{i}"]["thresholds"])
+    # The labels match the true stance to within the load rise (10 ms).
+    assert np.mean(got.contact[:, 0] != contact) < 0.02
+    on = [float(got.details[f"F{i}"]["f_on"]) for i in range(3)]
+    assert on[1] > on[0] > on[2]  # bias +25 N, none, -40 N: thresholds move with them
+    assert "F1 on >" in got.description
+
+
+def test_raw_ticks_label_like_newtons() -> None:
+    _, load = _gait()
+    newton = _feet_forces([load], [1.0], [0.0])
+    ticks = FootForces(newton.feet, np.round(newton.force * 3.7 + 120.0))
+    a = labels_from_forces(_t(load.size), newton, GroundTruthParams(), SCALES)
+    b = labels_from_forces(_t(load.size), ticks, GroundTruthParams(), SCALES)
+    assert np.mean(a.contact != b.contact) < 0.002
+
+
+def test_a_foot_without_two_levels_falls_back_to_the_weight_per_foot() -> None:
+    n = 1000
+    flat = FootForces(("F0",), np.zeros((n, 1, 3)) + np.array([0.0, 0.0, 3.0]))
+    got = labels_from_forces(_t(n), flat, GroundTruthParams(), SCALES)
+    assert got.details["F0"]["f_on"] == pytest.approx(0.4 * 80.0)
+    assert "weight per foot" in str(got.details["F0"]["thresholds"])
+    scaled = labels_from_forces(_t(n), flat, GroundTruthParams(thresholds="scaled"), SCALES)
+    assert scaled.details["F0"]["f_off"] == pytest.approx(0.25 * 80.0)
+    with pytest.raises(DataError, match="f_on and f_off"):
+        labels_from_forces(_t(n), flat, GroundTruthParams())
+
+
+def test_the_1kg_leg_case_has_stance_with_auto_and_a_warning_with_newtons() -> None:
+    _, load = _gait()
+    light = FootForces(("foot",), np.zeros((load.size, 1, 3)))
+    light.force[:, 0, 2] = 12.0 * load  # a 1 kg leg: stance peaks well below 30 N
+    rec = Recording(Path("leg.csv"), _t(load.size), ("j",), np.zeros((load.size, 1)),
+                    foot_forces=light)
+    auto = ground_truth(rec, GroundTruthParams(), SCALES)
+    assert auto.default is not None and auto.default.contact.any()
+    assert not auto.warnings
+    fixed = ground_truth(rec, GroundTruthParams(f_on=30, f_off=20), SCALES)
+    assert fixed.warnings and "foot has no stance" in fixed.warnings[0]
+    assert fixed.warnings[0] in fixed.notes
+
+
+def test_a_foot_always_on_the_ground_is_a_warning() -> None:
+    n = 500
+    truth = ContactTruth(("LF",), np.ones((n, 1), dtype=bool), np.full((n, 1), 50.0))
+    rec = Recording(Path("log.mcap"), _t(n), ("j",), np.zeros((n, 1)), truth=truth)
+    gt = ground_truth(rec)
+    assert any("LF has no air phase" in w for w in gt.warnings)
+
+
+def _signal(values: np.ndarray, valid: np.ndarray | None = None) -> FootSignal:
+    v = values.reshape(values.shape[0], -1) if values.ndim == 1 else values
+    ok = np.ones(v.shape[:2], dtype=bool) if valid is None else valid.reshape(v.shape[0], -1)
+    return FootSignal(("LF",), v, ok, "test")
+
+
+def test_switch_debounce_fills_chatter_keeps_a_36ms_bounce_and_counts_merges() -> None:
+    c = np.zeros(1000)
+    c[100:400] = 1.0
+    c[103:105] = 0.0  # 2 ms of chatter: filled (min air: 4 samples = 4 ms at 1 kHz)
+    c[600:900] = 1.0
+    c[610:646] = 0.0  # a real 36 ms bounce: kept
+    got = labels_from_switch(_t(1000), _signal(c))
+    starts, _ = phases(got.contact[:, 0])
+    assert starts.tolist() == [100, 600, 646]
+    assert "1 air gaps shorter than 4 ms filled" in got.description
+    assert got.source == "switch" and "contact switches" in got.description
+    long = labels_from_switch(_t(1000), _signal(c), GroundTruthParams(min_air_s=0.05))
+    assert phases(long.contact[:, 0])[0].tolist() == [100, 600]
+    assert "2 air gaps shorter than 50 ms filled" in long.description
+
+
+def test_height_labels_from_a_hopping_foot_with_a_mocap_gap() -> None:
+    n = 2000
+    contact, _ = _gait(n)
+    t = _t(n)
+    z = np.where(contact, 0.02, 0.02 + 0.05 * np.sin(np.pi * ((t % 0.5) / 0.5 - 0.6) / 0.4))
+    z = z + 0.3  # markers 30 cm above the floor: the stance level is found, not assumed
+    pos = np.zeros((n, 1, 3))
+    pos[:, 0, 2] = z + np.random.default_rng(0).normal(scale=2e-4, size=n)
+    valid = np.ones((n, 1), dtype=bool)
+    valid[1200:1300] = False
+    pos[1200:1300] = np.nan
+    got = labels_from_height(t, FootSignal(("LF",), pos, valid, "mocap"), GroundTruthParams(),
+                             SCALES)
+    # Known answer: the foot descends at 0.05 pi / 0.2 = 0.79 m/s, so it is within
+    # height_on = 0.2 r = 4 mm of the ground 5 ms before touch-down, and above
+    # height_off = 8 mm 10 ms after take-off.
+    true_td, true_to = phases(contact)
+    got_td, got_to = phases(got.contact[:, 0])
+    for a in true_td[1:]:
+        if not 1150 < a < 1350:
+            assert np.min(np.abs(got_td - (a - 5))) <= 1.5, (a, got_td)
+    for b in true_to:
+        if not 1150 < b < 1350:
+            assert np.min(np.abs(got_to - (b + 10))) <= 1.5, (b, got_to)
+    assert got.valid is not None and not got.valid[1250, 0]
+    assert got.details["LF"]["stance_height_m"] == pytest.approx(0.32, abs=2e-3)
+    assert got.source == "height" and "motion-capture foot height" in got.description
+    with pytest.raises(DataError, match="foot radius"):
+        labels_from_height(t, FootSignal(("LF",), pos, valid, "m"), None, LabelScales(80.0, 0.0))
+
+
+def test_hand_labels_are_used_as_given_and_partial() -> None:
+    c = np.zeros(300)
+    c[50:150] = 1.0
+    c[200:220] = np.nan
+    valid = np.isfinite(c)
+    got = labels_from_hand(_t(300), _signal(np.nan_to_num(c), valid))
+    assert got.contact[:, 0].sum() == 100
+    assert got.valid is not None and not got.valid[210, 0]
+    assert got.source == "labels" and "hand labels" in got.description
+
+
+def test_simulator_labels_from_exact_forces_when_no_flags() -> None:
+    n = 300
+    f = np.zeros((n, 1, 3))
+    f[100:200, 0, 2] = 5.0
+    got = labels_from_truth(_t(n), None, None, FootForces(("LF",), f))
+    assert phases(got.contact[:, 0])[0].tolist() == [100]
+    assert "exact normal force" in got.description
+
+
+def test_ground_truth_names_every_source_and_errors_name_the_missing_one() -> None:
+    n = 400
+    c = np.zeros(n)
+    c[100:300] = 1.0
+    rec = Recording(Path("log.csv"), _t(n), ("j",), np.zeros((n, 1)),
+                    switch=_signal(c), labels=_signal(c))
+    gt = ground_truth(rec, GroundTruthParams(), SCALES)
+    assert gt.primary == "switch" and set(gt.labels) == {"switch", "labels"}
+    assert ground_truth(rec, GroundTruthParams(source="labels"), SCALES).primary == "labels"
+    with pytest.raises(DataError, match=r"no mocap foot positions .*sources it has: switch"):
+        ground_truth(rec, GroundTruthParams(source="height"), SCALES)

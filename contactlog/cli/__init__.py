@@ -24,6 +24,8 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    # Plain click help: the rich panels show "<bool>" and "<int>" on flags, which take no value.
+    rich_markup_mode=None,
 )
 
 

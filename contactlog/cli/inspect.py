@@ -1,4 +1,5 @@
-"""`contactlog inspect LOG`: topics, types, counts, rates, time range, gaps; a starter config."""
+"""`contactlog inspect LOG`: topics or columns, counts, rates, time range, gaps; a starter
+configuration (`--write-config`, with a CSV column mapping), or what a configuration maps."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import typer
 
 from contactlog.cli._common import echo, guarded, print_table
 from contactlog.errors import UsageError
-from contactlog.io.summary import LogSummary, starter_config, summarize_log
+from contactlog.io.summary import LogSummary, csv_proposal, starter_config, summarize_log
 
 __all__ = ["inspect_log"]
 
@@ -24,19 +25,26 @@ def _stamp(ns: int) -> str:
 
 
 def _print(summary: LogSummary) -> None:
-    echo(
-        f"log: {summary.path} ({summary.format}, {len(summary.topics)} topics, "
-        f"{summary.message_count} messages)"
+    csv = summary.format == "csv"
+    what = f"{len(summary.columns)} columns" if csv else f"{len(summary.topics)} topics"
+    count = f"{summary.topics[0].count if summary.topics else 0} rows" if csv else (
+        f"{summary.message_count} messages"
     )
+    echo(f"log: {summary.path} ({summary.format}, {what}, {count})")
     echo(
         f"time range: {_stamp(summary.start_ns)} .. {_stamp(summary.end_ns)} "
         f"({summary.duration_s:.3f} s)"
     )
+    if csv:
+        echo(f"time column: {summary.time_column} ({summary.time_how})")
     if summary.embedded_config:
         echo(f"configuration: embedded ({summary.embedded_config})")
     else:
         echo("configuration: none in the log; write one with --write-config FILE")
-    rows = [("topic", "type", "count", "rate Hz", "start s", "duration s", "gaps", "max step s")]
+    first = "column group" if csv else "topic"
+    rows: list[tuple[str, ...]] = [
+        (first, "type", "count", "rate Hz", "start s", "duration s", "gaps", "max step s")
+    ]
     for s in summary.topics:
         rows.append(
             (
@@ -50,16 +58,76 @@ def _print(summary: LogSummary) -> None:
                 f"{s.max_gap_s:.4f}",
             )
         )
+    if csv:
+        rows = [r[:1] + r[2:] for r in rows]  # every group is "csv": no type column
     print_table(rows)
     for s in summary.topics:
-        if s.gaps:
+        if s.gaps and not csv:
             echo(
                 f"gap: {s.topic}: {s.gaps} steps longer than 3x its median step; longest "
                 f"{s.max_gap_s:.3f} s at t={s.max_gap_at_s:.3f} s"
             )
+    if csv and summary.topics and summary.topics[0].gaps:
+        s = summary.topics[0]
+        echo(
+            f"gap: the table's time column: {s.gaps} steps longer than 3x its median step; "
+            f"longest {s.max_gap_s:.3f} s at t={s.max_gap_at_s:.3f} s"
+        )
     if summary.joint_names:
         echo(f"joints: {', '.join(summary.joint_names)}")
     for w in summary.warnings:
+        echo(f"warning: {w}")
+
+
+def _print_guesses(summary: LogSummary, preset: str | None) -> None:
+    """What `--write-config` proposes for a CSV table, and why."""
+    name, how, prop = csv_proposal(summary, preset)
+    if name is None or prop is None:
+        echo("mapping: no robot preset matches the columns; give --preset NAME")
+        return
+    echo(f"mapping for {name} ({how}): {len(prop.guesses)} columns matched")
+    rows = [("canonical name", "column", "why")]
+    rows.extend((g.canonical, g.column, g.why) for g in prop.guesses if g.canonical != g.column)
+    if len(rows) > 1:
+        print_table(rows)
+    for todo in prop.todo:
+        echo(f"TODO: {todo}")
+    for note in prop.notes:
+        echo(f"note: {note}")
+    if prop.unmatched:
+        echo(f"not mapped: {', '.join(prop.unmatched)}")
+
+
+def _print_config(log: Path, config_path: Path) -> None:
+    """What a configuration maps, then what reading the log with it gives."""
+    from contactlog.config import load_config
+    from contactlog.io import read_recording
+    from contactlog.io.describe import describe_config
+
+    cfg = load_config(config_path)
+    echo(f"configuration {config_path} maps:")
+    rows = [("signal", "from", "state")]
+    rows.extend((r.signal, r.source, r.state) for r in describe_config(log, cfg))
+    print_table(rows)
+    rec = read_recording(log, cfg)
+    echo(f"read: {rec.steps} samples, {rec.duration:.3f} s at {rec.rate:.1f} Hz")
+    for key, value in rec.sources.items():
+        echo(f"  {key}: {value}")
+    truth = [
+        name
+        for name, got in (
+            ("forces", rec.foot_forces),
+            ("switch", rec.switch),
+            ("height", rec.mocap),
+            ("labels", rec.labels),
+            ("simulator", rec.truth or rec.truth_forces),
+        )
+        if got is not None
+    ]
+    echo(f"ground-truth sources: {', '.join(truth) or 'none'}")
+    for item in rec.derived:
+        echo(f"derived: {item}")
+    for w in rec.warnings:
         echo(f"warning: {w}")
 
 
@@ -70,18 +138,40 @@ def inspect_log(
         Path | None,
         typer.Option("--write-config", help="Write a starter configuration YAML for this log."),
     ] = None,
+    preset: Annotated[
+        str | None,
+        typer.Option(
+            "--preset",
+            help="Robot preset the log comes from (contactlog robots); --write-config then "
+            "maps the CSV columns onto its joints and feet.",
+        ),
+    ] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option(
+            "--config", "-c", help="Show what this configuration maps, and read the log with it."
+        ),
+    ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="Overwrite an existing --write-config file.")
     ] = False,
 ) -> None:
-    """Print a log's topics, types, message counts, rates, durations, time range and gaps."""
+    """Print a log's topics (or CSV columns), counts, rates, time range and gaps; propose or
+    check a configuration."""
+    if config is not None and write_config is not None:
+        raise UsageError("--config and --write-config: give one of them")
     summary = summarize_log(log)
     _print(summary)
+    if config is not None:
+        _print_config(log, config)
+        return
+    if summary.format == "csv" and (preset is not None or write_config is not None):
+        _print_guesses(summary, preset)
     if write_config is None:
         return
     if write_config.exists() and not force:
         raise UsageError(f"{write_config}: exists; pass --force to overwrite it")
-    text = starter_config(summary)
+    text = starter_config(summary, preset)
     tmp = write_config.with_name(f".{write_config.name}.{os.getpid()}.tmp")
     try:
         tmp.write_text(text, encoding="utf-8")

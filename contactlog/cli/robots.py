@@ -37,6 +37,9 @@ def robots(
         if base not in ("floating", "fixed", "rail"):
             msg = f"--base {base!r}: choose floating, fixed or rail"
             raise UsageError(msg)
+        if urdf is not None and base == "rail" and not base_joint:
+            msg = "--base rail needs --base-joint NAME (repeatable): the joints that move the base"
+            raise UsageError(msg)
         spec = RobotSpec(
             preset=preset,
             urdf=urdf,

@@ -24,7 +24,14 @@ from contactlog.config import CsvConfig
 from contactlog.errors import DataError
 from contactlog.io.adapters import Series
 
-__all__ = ["TimeColumn", "find_time_column", "read_csv_series", "read_table", "time_stamps"]
+__all__ = [
+    "TimeColumn",
+    "find_time_column",
+    "numeric_column",
+    "read_csv_series",
+    "read_table",
+    "time_stamps",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -127,7 +134,7 @@ def read_table(path: Path, cfg: CsvConfig) -> pd.DataFrame:
 def time_stamps(path: Path, df: pd.DataFrame, cfg: CsvConfig) -> tuple[NDArray[np.int64], str]:
     """Stamps in ns of every row, and one line on how the time column was found."""
     cols = list(df.columns)
-    found = find_time_column(cols, cfg, {c: _numeric_or_nan(df[c]) for c in cols[:8]})
+    found = find_time_column(cols, cfg, {c: numeric_column(df[c]) for c in cols[:8]})
     if found is None:
         raise DataError(
             f"{path}: no time column (none named time, t, timestamp, stamp, ... ); map one "
@@ -157,7 +164,8 @@ def time_stamps(path: Path, df: pd.DataFrame, cfg: CsvConfig) -> tuple[NDArray[n
     )
 
 
-def _numeric_or_nan(col: pd.Series) -> FloatArray:
+def numeric_column(col: pd.Series) -> FloatArray:
+    """A column as floats, NaN where a value is not a number."""
     return np.asarray(pd.to_numeric(col, errors="coerce").to_numpy(dtype=np.float64))
 
 

@@ -366,7 +366,13 @@ def _describe(series: list[Series]) -> str:
     topics = sorted({s.topic if s.msgtype == "csv" else f"{s.topic} ({short_type(s.msgtype)})"
                      for s in series})
     if all(s.msgtype == "csv" for s in series):
-        cols = [c for s in series for names in s.columns.values() for c in names]
+        cols = [
+            c
+            for s in series
+            for names in s.columns.values()
+            for c in names
+            if not c.endswith("(not in the table)")
+        ]
         shown = ", ".join(c.removeprefix("column ") for c in cols[:6])
         more = f", ... ({len(cols)} columns)" if len(cols) > 6 else ""
         return f"{', '.join(topics)} columns {shown}{more}"
@@ -497,7 +503,6 @@ def _joint_parts(
     jv: dict[str, FloatArray], names: tuple[str, ...], config: Config, derived: list[str]
 ) -> tuple[FloatArray | None, FloatArray | None]:
     """Velocities and torques with NaN columns where a joint has none; passive joints get 0."""
-    base = set(config.robot.base_joint_names())
     passive = set(config.robot.passive_joints)
     unknown = sorted(passive - set(names))
     if unknown:
@@ -516,22 +521,6 @@ def _joint_parts(
             if n in passive and np.isnan(eff[:, j]).all():
                 eff[:, j] = 0.0
         derived.append(f"torque of {', '.join(sorted(passive))}: 0 (robot.passive_joints)")
-    if vel is not None:
-        missing = [n for j, n in enumerate(names) if np.isnan(vel[:, j]).all()]
-        if missing:
-            derived.append(
-                f"joint velocity of {', '.join(missing)}: not in the log (the others are "
-                "measured)"
-            )
-    if eff is not None:
-        missing = [
-            n for j, n in enumerate(names) if np.isnan(eff[:, j]).all() and n not in base
-        ]
-        if missing:
-            derived.append(
-                f"joint torque of {', '.join(missing)}: not in the log; mark unactuated "
-                "joints in robot.passive_joints"
-            )
     return vel, eff
 
 

@@ -54,7 +54,7 @@ def mahony_orientation(
     Per step: the predicted up direction `v = R^T e_z`, the measured one `a / |a|`, the error
     `e = a/|a| x v`, its integral `b += k_i e dt` (gyro bias), and `q <- q (x) exp((w + k_p e +
     b) dt / 2)`. The correction is weighted by `max(0, 1 - ||a| - g| / (0.5 g))`, so that hard
-    impacts do not tilt the estimate. Starts from the tilt of the mean of the first
+    impacts do not tilt the estimate. Starts from the tilt of the median of the first
     `init_samples` accelerometer readings, yaw 0; the yaw then integrates the gyro (it is not
     observable without a magnetometer and drifts with the gyro bias). Causal."""
     n = t.shape[0]
@@ -65,7 +65,7 @@ def mahony_orientation(
     g = np.asarray(gyro, dtype=np.float64)
     a = np.asarray(accel, dtype=np.float64)
     first = a[: max(1, min(init_samples, n))]
-    qx, qy, qz, qw = (float(v) for v in tilt_from_gravity(np.nanmean(first, axis=0)))
+    qx, qy, qz, qw = (float(v) for v in tilt_from_gravity(np.nanmedian(first, axis=0)))
     bx = by = bz = 0.0
     dts = np.diff(t, prepend=t[0])
     gl = g.tolist()

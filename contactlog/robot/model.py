@@ -141,7 +141,10 @@ def load_robot(spec: RobotSpec) -> RobotModel:
     elif base == "rail":
         base_joints = spec.base_joints or (preset.base_joints if preset else ())
         if not base_joints:
-            msg = f"{urdf}: a rail base needs robot.base_joints (the joints that move the base)"
+            msg = (
+                f"{urdf}: a rail base needs its base joints (the joints that move the base): "
+                "robot.base_joints in the configuration, --base-joint on `contactlog robots`"
+            )
             raise RobotModelError(msg)
     else:
         base_joints = ()

@@ -158,3 +158,41 @@ def test_rerun_into_a_missing_folder_fails_before_any_output(
     assert result.exit_code == 2
     assert "does not exist" in result.output
     assert not out.exists()
+
+
+RAIL_SAMPLE = Path(__file__).resolve().parents[2] / "sample_logs" / "rail_leg_hop.csv"
+
+
+def test_reports_print_the_labelling_values_used(tmp_path: Path) -> None:
+    """Item 8: the report says which minimum phase durations (and thresholds) were used."""
+    out = tmp_path / "r"
+    result = runner.invoke(app, ["analyze", str(RAIL_SAMPLE), "-o", str(out), "--no-figures",
+                                 "-e", "gm"])
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "report.json").read_text())
+    forces = report["ground_truth"]["sources"]["forces"]
+    assert "min contact 10 ms (4 samples), min air 10 ms (4 samples)" in forces
+    assert "foot on > " in forces and "(auto: air" in forces
+    assert "min contact 10 ms (4 samples)" in (out / "report.md").read_text()
+    given = tmp_path / "g"
+    result = runner.invoke(app, ["analyze", str(RAIL_SAMPLE), "-o", str(given), "--no-figures",
+                                 "-e", "gm", "--set", "ground_truth.min_air_s=0.05"])
+    assert result.exit_code == 0, result.output
+    forces = json.loads((given / "report.json").read_text())["ground_truth"]["sources"]["forces"]
+    assert "min air 50 ms)" in forces  # given: no "(4 samples)"
+
+
+def test_a_foot_without_stance_is_a_warning_in_the_terminal_and_the_report(
+    tmp_path: Path,
+) -> None:
+    """Issue 12: labels without stance are never a silent F1 of 0."""
+    out = tmp_path / "w"
+    result = runner.invoke(app, [
+        "analyze", str(RAIL_SAMPLE), "-o", str(out), "--no-figures", "-e", "gm",
+        "--set", "ground_truth.f_on=2000", "--set", "ground_truth.f_off=1500",
+    ])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "foot has no stance in its labels" in result.output
+    report = json.loads((out / "report.json").read_text())
+    assert any("foot has no stance" in n for n in report["ground_truth"]["notes"])
+    assert any("foot has no stance" in n for n in report["notes"])

@@ -69,3 +69,26 @@ def test_version_names_a_loop_that_did_not_build(monkeypatch: pytest.MonkeyPatch
     result = runner.invoke(app, ["--version"])
     assert result.exit_code == 0
     assert "in Python, slower: foot terms" in result.output
+
+
+@pytest.mark.parametrize(
+    "command", [[], ["inspect"], ["analyze"], ["simulate"], ["compare"], ["robots"], ["view"]]
+)
+def test_help_shows_no_type_on_flags(command: list[str]) -> None:
+    """Flags take no value: `--help` must not show `<bool>` or `<int>` after them."""
+    result = runner.invoke(app, [*command, "--help"])
+    assert result.exit_code == 0, result.output
+    assert "<bool>" not in result.output
+    verbose = [line for line in result.output.splitlines() if "--verbose" in line]
+    assert all("<int>" not in line for line in verbose)
+
+
+def test_a_rail_urdf_without_base_joint_names_the_flag(tmp_path: Path) -> None:
+    from contactlog.robot.presets import get_preset
+
+    urdf = get_preset("rail_leg").urdf_path()
+    result = runner.invoke(
+        app, ["robots", "--urdf", str(urdf), "--foot", "foot", "--base", "rail"]
+    )
+    assert result.exit_code == 2
+    assert "--base-joint" in result.output and "robot.base_joints" not in result.output

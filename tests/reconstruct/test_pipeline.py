@@ -18,10 +18,10 @@ from contactlog.io.fixtures import (
     synthetic_signals,
     write_log,
 )
-from contactlog.io.recording import Recording
+from contactlog.io.recording import ImuSamples, Recording
 from contactlog.reconstruct import ReconstructOptions, reconstruct
 from contactlog.reconstruct.base import LegKinematics, kinematic_inertial_velocity
-from contactlog.reconstruct.quat import rotate_inverse
+from contactlog.reconstruct.quat import gravity_in_body, rotate_inverse
 from contactlog.robot import RobotSpec, load_robot
 
 SIG = synthetic_signals(1.0, 400.0)
@@ -159,3 +159,85 @@ def test_pose_without_twist_or_imu_differentiates_the_position(recording: Record
     err = st.v[inner, :3] - SIG.base_linear_velocity[inner]
     scale = np.abs(SIG.base_linear_velocity).max()
     assert np.abs(err).max() < 0.05 * scale
+
+
+def _imu(recording: Recording, orientation: bool, gyro: bool, accel: bool) -> Recording:
+    assert recording.imu is not None
+    imu = recording.imu
+    parts = ImuSamples(
+        imu.orientation if orientation else None,
+        imu.angular_velocity if gyro else None,
+        imu.linear_acceleration if accel else None,
+    )
+    return dataclasses.replace(recording, base=None, imu=parts)
+
+
+def _tilt_deg(q_est: np.ndarray, q_true: np.ndarray) -> np.ndarray:
+    cos = np.einsum("ij,ij->i", gravity_in_body(q_est, 1.0), gravity_in_body(q_true, 1.0))
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def test_imu_without_orientation_uses_a_mahony_filter(recording: Recording) -> None:
+    st = reconstruct(_imu(recording, False, True, True), ROBOT)
+    assert "Mahony" in st.info.base_pose and "kinematic-inertial" in st.info.base_velocity
+    assert st.has_base_acceleration and st.info.imu.startswith("gyro + accelerometer")
+    note = st.info.derived_note()
+    assert note is not None and "Mahony filter on the IMU's gyro + accelerometer" in note
+    # The base sways with 0.49 m/s^2 at 0.5 Hz: an accelerometer tilt disturbance of 2.9 deg,
+    # which the 0.1 Hz loop passes at about half (2 w s + w^2) / (s + w)^2 at 0.5 Hz: 0.4.
+    assert np.max(_tilt_deg(st.q[:, 3:7], SIG.base_orientation)) < 1.6
+
+
+def test_gyro_only_imu(recording: Recording) -> None:
+    st = reconstruct(_imu(recording, False, True, False), ROBOT)
+    assert "gyro integrated" in st.info.base_pose
+    assert "leg odometry" in st.info.base_velocity and not st.has_base_acceleration
+    np.testing.assert_allclose(st.v[:, 3:6], SIG.base_angular_velocity, atol=1e-12)
+    note = st.info.derived_note() or ""
+    assert "gyro integrated from a level start" in note and "base acceleration unknown" in note
+
+
+def test_orientation_only_imu(recording: Recording) -> None:
+    st = reconstruct(_imu(recording, True, False, False), ROBOT, ReconstructOptions(causal=False))
+    np.testing.assert_allclose(st.q[:, 3:7], SIG.base_orientation, atol=1e-12)
+    inner = slice(40, -40)
+    np.testing.assert_allclose(st.v[inner, 5], SIG.base_angular_velocity[inner, 2], atol=0.02)
+    assert "differentiated orientation" in (st.info.derived_note() or "")
+    assert not st.has_base_acceleration
+
+
+def test_odometry_without_imu_gives_the_base_acceleration(recording: Recording) -> None:
+    from contactlog.estimators.registry import run_estimator
+    from contactlog.robot import compute_terms
+
+    st = reconstruct(dataclasses.replace(recording, imu=None), ROBOT)
+    assert st.has_base_acceleration and not st.has_imu
+    terms = compute_terms(ROBOT, st.q, st.v, st.a, t=st.t)
+    est = run_estimator("prob", ROBOT, terms, st)
+    assert not any("base acceleration" in n for n in est.notes)
+
+
+def test_measured_velocities_are_kept_per_joint(recording: Recording) -> None:
+    assert recording.joint_velocity is not None
+    vel = recording.joint_velocity.copy()
+    vel[:, 0] = np.nan  # one joint without a velocity column
+    st = reconstruct(dataclasses.replace(recording, joint_velocity=vel), ROBOT)
+    name = recording.joint_names[0]
+    col = ROBOT.joint_names.index(name)
+    others = [i for i in range(len(ROBOT.joint_names)) if i != col]
+    np.testing.assert_allclose(
+        st.v[:, ROBOT.joint_v_idx[others]], SIG.dq[:, _cols()][:, others], atol=1e-12
+    )
+    assert st.info.joint_velocity.startswith(f"measured, except {name}")
+    assert f"joint velocity of {name}" in (st.info.derived_note() or "")
+
+
+def test_a_joint_without_torque_switches_the_torques_off_and_says_why(
+    recording: Recording,
+) -> None:
+    assert recording.joint_torque is not None
+    tau = recording.joint_torque.copy()
+    tau[:, 1] = np.nan
+    st = reconstruct(dataclasses.replace(recording, joint_torque=tau), ROBOT)
+    assert st.tau is None
+    assert "robot.passive_joints" in (st.info.derived_note() or "")
