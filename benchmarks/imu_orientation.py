@@ -5,7 +5,9 @@
 
 Each scenario is simulated (`contactlog.sim`, the default noise profile) and its measured
 gyro and accelerometer are filtered by `contactlog.reconstruct.orientation` (a Mahony filter,
-or the gyro alone integrated from a level start). The error is taken against the simulator's
+or the gyro alone integrated from a level start), as logged and with a constant gyro bias of
+(0.01, -0.01, 0.005) rad/s added (the simulated gyro has no bias yet; a MEMS gyro has one).
+All angles in degrees. The error is taken against the simulator's
 exact base orientation: tilt (the angle between the estimated and the true up direction, which
 is what the contact estimators use) and yaw (not observable without a magnetometer: it
 integrates the gyro and drifts). RMSE in degrees over the samples after the first second.
@@ -25,6 +27,10 @@ from contactlog.reconstruct.quat import gravity_in_body, quat_conj, quat_mul
 from contactlog.sim.simulate import SimConfig, simulate
 
 FloatArray = NDArray[np.float64]
+
+GYRO_BIAS = np.array([0.01, -0.01, 0.005])
+"""rad/s: a constant gyro bias of a MEMS IMU (the simulated gyro has none yet), for the
+"with bias" columns."""
 
 
 def _tilt_deg(q_est: FloatArray, q_true: FloatArray) -> FloatArray:
@@ -55,18 +61,23 @@ def run(scenario: str, robot: str | None, seed: int, duration: float,
     keep = sim.t > 1.0
     if sim.fell_at is not None:
         keep &= sim.t < sim.fell_at - 0.1
+    biased = sim.imu_angular_velocity + GYRO_BIAS
     gyro = integrate_gyro(sim.t, sim.imu_angular_velocity)
+    gyro_b = integrate_gyro(sim.t, biased)
     level = np.tile([0.0, 0.0, 0.0, 1.0], (sim.steps, 1))
     out: dict[float, dict[str, float]] = {}
     for f_c in crossovers:
         mahony = mahony_orientation(
             sim.t, sim.imu_angular_velocity, sim.imu_linear_acceleration, f_c
         )
+        mahony_b = mahony_orientation(sim.t, biased, sim.imu_linear_acceleration, f_c)
         yaw = _yaw_deg(mahony, q_true)
         out[f_c] = {
             "mahony_tilt": _rmse(_tilt_deg(mahony, q_true)[keep]),
             "mahony_yaw": _rmse((yaw - yaw[0])[keep]),
             "gyro_tilt": _rmse(_tilt_deg(gyro, q_true)[keep]),
+            "mahony_tilt_bias": _rmse(_tilt_deg(mahony_b, q_true)[keep]),
+            "gyro_tilt_bias": _rmse(_tilt_deg(gyro_b, q_true)[keep]),
             "true_tilt": _rmse(_tilt_deg(level, q_true)[keep]),
         }
     return out
@@ -84,10 +95,11 @@ def main() -> None:
     cases = [("trot", "anymal_b"), ("walk", "anymal_b"), ("trot", "go1")]
     crossovers = [float(x) for x in args.sweep.split(",")] if args.sweep else [args.crossover]
     print(
-        "| scenario | robot | crossover Hz | tilt RMSE, Mahony (deg) | yaw drift RMSE, Mahony "
-        "(deg) | tilt RMSE, gyro only (deg) | rms true tilt (deg) |"
+        "| scenario | robot | crossover Hz | tilt RMSE, Mahony | yaw drift RMSE, Mahony | "
+        "tilt RMSE, gyro only | tilt RMSE, Mahony, gyro bias | tilt RMSE, gyro only, gyro "
+        "bias | rms true tilt |"
     )
-    print("|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for scenario, robot in cases:
         per_seed = [run(scenario, robot, s, args.duration, crossovers) for s in seeds]
         for f_c in crossovers:
@@ -99,7 +111,8 @@ def main() -> None:
 
             print(
                 f"| {scenario} | {robot} | {f_c:g} | {cell('mahony_tilt')} | "
-                f"{cell('mahony_yaw')} | {cell('gyro_tilt')} | {cell('true_tilt')} |",
+                f"{cell('mahony_yaw')} | {cell('gyro_tilt')} | {cell('mahony_tilt_bias')} | "
+                f"{cell('gyro_tilt_bias')} | {cell('true_tilt')} |",
                 flush=True,
             )
 

@@ -15,7 +15,12 @@ import numpy as np
 
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import evaluate
-from contactlog.groundtruth import GroundTruthParams, labels_from_forces, labels_from_truth
+from contactlog.groundtruth import (
+    GroundTruthParams,
+    LabelScales,
+    labels_from_forces,
+    labels_from_truth,
+)
 from contactlog.io.recording import ContactTruth, FootForces
 from contactlog.sim.simulate import SimConfig, simulate
 
@@ -29,9 +34,10 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--verbose", action="store_true", help="Print the thresholds used")
     args = parser.parse_args()
     params = GroundTruthParams()
-    print(f"labels: {params.describe()}")
+    print("labels: default GroundTruthParams (thresholds auto per foot, min durations auto)")
     print("scenario noise  duration  touch-down ms (n)        take-off ms (n)")
     for scenario in ("trot", "walk"):
         for noise in ("paper", "low"):
@@ -40,7 +46,12 @@ def main() -> None:
             )
             n = r.steps if r.fell_at is None else int(np.searchsorted(r.t, r.fell_at - 0.5))
             t = r.t[:n]
-            forces = labels_from_forces(t, FootForces(r.feet, r.foot_force[:n]), params)
+            scales = LabelScales.from_robot(r.robot)
+            forces = labels_from_forces(
+                t, FootForces(r.feet, r.foot_force[:n]), params, scales
+            )
+            if args.verbose:
+                print(f"  {forces.description}")
             flags = labels_from_truth(
                 t, ContactTruth(r.feet, r.contact[:n], r.normal_force[:n]), params
             )

@@ -26,10 +26,12 @@ from contactlog.io.adapters import Series
 
 __all__ = [
     "TimeColumn",
+    "csv_time_note",
     "find_time_column",
     "numeric_column",
     "read_csv_series",
     "read_table",
+    "read_table_head",
     "time_stamps",
 ]
 
@@ -248,6 +250,25 @@ class _Table:
                 labels.append(f"{name} (not in the table)")
         got = "".join(a for a, ok in zip(axes, present, strict=True) if ok)
         return arr, tuple(labels), got
+
+
+def csv_time_note(path: Path, cfg: CsvConfig) -> str:
+    """How the time column of a CSV table was found (its name and unit), from its header."""
+    head = read_table_head(path, cfg)
+    cols = [str(c) for c in head.columns]
+    found = find_time_column(cols, cfg, {c: numeric_column(head[c]) for c in cols})
+    return "no time column" if found is None else f"column {found.column} ({found.how})"
+
+
+def read_table_head(path: Path, cfg: CsvConfig, rows: int = 50) -> pd.DataFrame:
+    """The first rows of a CSV table (for its header and units)."""
+    try:
+        df = pd.read_csv(path, sep=cfg.delimiter, nrows=rows)
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise DataError(f"{path}: cannot parse the CSV table ({first}); check the file") from None
+    df.columns = [str(c).strip() for c in df.columns]
+    return df
 
 
 def _unmeasured_zero(arr: FloatArray, axes: str) -> FloatArray:

@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from contactlog.config import Config, config_from_log
 from contactlog.errors import ConfigError, DataError, UsageError
 from contactlog.io.adapters import Adapter, Series, adapter_for, short_type
-from contactlog.io.csvlog import read_csv_series
+from contactlog.io.csvlog import csv_time_note, read_csv_series
 from contactlog.io.discover import detect_format
 from contactlog.io.recording import (
     BaseOdometry,
@@ -563,7 +563,11 @@ def read_recording(
             f"{path}: base joint(s) {', '.join(sorted(missing_base))} of the rail "
             f"base are not in {joints.topic}; the log must carry them"
         )
-    src = f"{joints.topic} ({short_type(joints.msgtype)}, {joints.clock} stamps)"
+    if joints.msgtype == "csv":
+        src = f"{joints.topic} columns"
+        sources["time"] = csv_time_note(path, config.csv)
+    else:
+        src = f"{joints.topic} ({short_type(joints.msgtype)}, {joints.clock} stamps)"
     for key in ("joint_position", "joint_velocity", "joint_torque"):
         sources[key] = src
     vel, eff = _joint_parts(jv, joints.names, config, derived)

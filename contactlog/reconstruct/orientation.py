@@ -58,9 +58,8 @@ def mahony_orientation(
     `init_samples` accelerometer readings, yaw 0; the yaw then integrates the gyro (it is not
     observable without a magnetometer and drifts with the gyro bias). Causal."""
     n = t.shape[0]
-    out = np.empty((n, 4))
     if n == 0:
-        return out
+        return np.empty((0, 4))
     kp, ki = mahony_gains(crossover_hz)
     g = np.asarray(gyro, dtype=np.float64)
     a = np.asarray(accel, dtype=np.float64)
@@ -68,18 +67,16 @@ def mahony_orientation(
     qx, qy, qz, qw = (float(v) for v in tilt_from_gravity(np.nanmedian(first, axis=0)))
     bx = by = bz = 0.0
     dts = np.diff(t, prepend=t[0])
-    gl = g.tolist()
-    al = a.tolist()
-    dl = dts.tolist()
-    for k in range(n):
-        dt = dl[k]
-        wx, wy, wz = gl[k]
-        ax, ay, az = al[k]
+    out: list[tuple[float, float, float, float]] = []
+    append = out.append
+    half_g = 0.5 * gravity
+    for (gx, gy, gz), (fx, fy, fz), dt in zip(g.tolist(), a.tolist(), dts.tolist(), strict=True):
+        wx, wy, wz = gx, gy, gz
         if dt > 0.0:
-            norm = math.sqrt(ax * ax + ay * ay + az * az)
+            norm = math.sqrt(fx * fx + fy * fy + fz * fz)
             if norm > 0.0 and math.isfinite(norm):
-                weight = max(0.0, 1.0 - abs(norm - gravity) / (0.5 * gravity))
-                ax, ay, az = ax / norm, ay / norm, az / norm
+                weight = max(0.0, 1.0 - abs(norm - gravity) / half_g)
+                ax, ay, az = fx / norm, fy / norm, fz / norm
                 # v = R^T e_z: the third row of R(q).
                 vx = 2.0 * (qx * qz - qw * qy)
                 vy = 2.0 * (qy * qz + qw * qx)
@@ -93,9 +90,24 @@ def mahony_orientation(
                 wx += kp * ex + bx
                 wy += kp * ey + by
                 wz += kp * ez + bz
-            qx, qy, qz, qw = _step((qx, qy, qz, qw), (wx, wy, wz), dt)
-        out[k] = (qx, qy, qz, qw)
-    return out
+            # q <- q (x) exp(w dt / 2), inlined (this loop is the filter's whole cost).
+            hx, hy, hz = 0.5 * wx * dt, 0.5 * wy * dt, 0.5 * wz * dt
+            angle = math.sqrt(hx * hx + hy * hy + hz * hz)
+            if angle < 1e-12:
+                dw = 1.0
+            else:
+                k = math.sin(angle) / angle
+                hx, hy, hz, dw = hx * k, hy * k, hz * k, math.cos(angle)
+            qx, qy, qz, qw = (
+                qw * hx + qx * dw + qy * hz - qz * hy,
+                qw * hy - qx * hz + qy * dw + qz * hx,
+                qw * hz + qx * hy - qy * hx + qz * dw,
+                qw * dw - qx * hx - qy * hy - qz * hz,
+            )
+            norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+            qx, qy, qz, qw = qx / norm, qy / norm, qz / norm, qw / norm
+        append((qx, qy, qz, qw))
+    return np.array(out, dtype=np.float64)
 
 
 Quat = tuple[float, float, float, float]
@@ -123,13 +135,14 @@ def _step(q: Quat, w: tuple[float, float, float], dt: float) -> Quat:
 def integrate_gyro(t: FloatArray, gyro: FloatArray) -> FloatArray:
     """World-from-body quaternions from the body-frame gyro alone, from a level start (the
     identity): the tilt drifts with the gyro bias, so prefer an accelerometer."""
-    n = t.shape[0]
-    out = np.empty((n, 4))
+    if t.shape[0] == 0:
+        return np.empty((0, 4))
+    out: list[Quat] = []
     q: Quat = (0.0, 0.0, 0.0, 1.0)
     dts = np.diff(t, prepend=t[0]).tolist()
-    for k, (w, dt) in enumerate(zip(np.asarray(gyro, dtype=np.float64).tolist(), dts,
-                                    strict=True)):
-        if dt > 0.0 and all(math.isfinite(v) for v in w):
-            q = _step(q, (w[0], w[1], w[2]), dt)
-        out[k] = q
-    return out
+    isfinite = math.isfinite
+    for (wx, wy, wz), dt in zip(np.asarray(gyro, dtype=np.float64).tolist(), dts, strict=True):
+        if dt > 0.0 and isfinite(wx + wy + wz):
+            q = _step(q, (wx, wy, wz), dt)
+        out.append(q)
+    return np.array(out, dtype=np.float64)
