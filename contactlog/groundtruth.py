@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,6 +26,9 @@ from contactlog.evalparams import (
     GroundTruthParams,
 )
 from contactlog.io.recording import ContactTruth, FootForces, FootSignal, Recording
+
+if TYPE_CHECKING:
+    from contactlog.robot.model import RobotModel
 
 __all__ = [
     "SOURCE_FORCES",
@@ -69,13 +73,10 @@ class LabelScales:
     """m: the foot sphere's radius."""
 
     @classmethod
-    def from_robot(cls, robot: object) -> LabelScales:
-        """From a `RobotModel`."""
-        from contactlog.robot.model import RobotModel
+    def from_robot(cls, robot: RobotModel) -> LabelScales:
+        """From a robot model (its weight per foot by `contactlog.robot.scales`)."""
         from contactlog.robot.scales import robot_scales
 
-        if not isinstance(robot, RobotModel):
-            raise TypeError("LabelScales.from_robot needs a RobotModel")
         return cls(robot_scales(robot).weight_per_foot, robot.foot_radius)
 
 

@@ -27,9 +27,7 @@ def _stamp(ns: int) -> str:
 def _print(summary: LogSummary) -> None:
     csv = summary.format == "csv"
     what = f"{len(summary.columns)} columns" if csv else f"{len(summary.topics)} topics"
-    count = f"{summary.topics[0].count if summary.topics else 0} rows" if csv else (
-        f"{summary.message_count} messages"
-    )
+    count = f"{summary.rows} rows" if csv else f"{summary.message_count} messages"
     echo(f"log: {summary.path} ({summary.format}, {what}, {count})")
     echo(
         f"time range: {_stamp(summary.start_ns)} .. {_stamp(summary.end_ns)} "
@@ -62,17 +60,12 @@ def _print(summary: LogSummary) -> None:
         rows = [r[:1] + r[2:] for r in rows]  # every group is "csv": no type column
     print_table(rows)
     for s in summary.topics:
-        if s.gaps and not csv:
+        if s.gaps:
+            what = "stretches without a value" if csv else "steps"
             echo(
-                f"gap: {s.topic}: {s.gaps} steps longer than 3x its median step; longest "
+                f"gap: {s.topic}: {s.gaps} {what} longer than 3x its median step; longest "
                 f"{s.max_gap_s:.3f} s at t={s.max_gap_at_s:.3f} s"
             )
-    if csv and summary.topics and summary.topics[0].gaps:
-        s = summary.topics[0]
-        echo(
-            f"gap: the table's time column: {s.gaps} steps longer than 3x its median step; "
-            f"longest {s.max_gap_s:.3f} s at t={s.max_gap_at_s:.3f} s"
-        )
     if summary.joint_names:
         echo(f"joints: {', '.join(summary.joint_names)}")
     for w in summary.warnings:

@@ -81,6 +81,8 @@ class LogSummary:
     time_how: str = ""
     values: dict[str, NDArray[np.float64]] = field(default_factory=dict, repr=False)
     """A CSV table's first rows per column (for unit guesses)."""
+    rows: int = 0
+    """A CSV table's rows."""
 
     @property
     def duration_s(self) -> float:
@@ -180,22 +182,26 @@ def _summarize_csv(path: Path, embedded: str | None) -> LogSummary:
             f"map it with csv.columns.time; columns: {', '.join(cols[:12])}"
         )
     ns, _ = time_stamps(path, df, cfg)
-    groups: dict[str, int] = {}
+    groups: dict[str, list[str]] = {}
     for col in cols:
         if col == found.column:
             continue
         group = col.split("/")[0] if "/" in col else col
-        groups[group] = groups.get(group, 0) + 1
-    stats = tuple(
-        _stats(f"{g}/* ({n} columns)" if n > 1 or "/" in g else g, "csv", ns, int(ns[0]))
-        for g, n in groups.items()
-    )
+        groups.setdefault(group, []).append(col)
+    stats = []
+    for group, members in groups.items():
+        filled = np.ones(len(df), dtype=bool)
+        for col in members:
+            filled &= np.isfinite(numeric_column(df[col]))
+        name = f"{group}/* ({len(members)} columns)" if len(members) > 1 or "/" in group else group
+        stats.append(_stats(name, "csv", ns[filled], int(ns[0])))
     names = tuple(
         dict.fromkeys(c.split("/")[1] for c in cols if c.startswith("joint/") and c.count("/") == 2)
     )
     return LogSummary(
-        path, "csv", int(ns[0]), int(ns[-1]), stats, names, embedded,
+        path, "csv", int(ns[0]), int(ns[-1]), tuple(stats), names, embedded,
         columns=tuple(cols), time_column=found.column, time_how=found.how, values=values,
+        rows=len(df),
     )  # fmt: skip
 
 

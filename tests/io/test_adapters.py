@@ -328,3 +328,21 @@ def test_unitree_lowstate(tmp_path: Path, ros1: bool, fmt: str, name: str) -> No
     np.testing.assert_allclose(rec.foot_forces.force[0, :, 2], [5, 10, 15, 20])
     np.testing.assert_allclose(rec.t, np.arange(50) * 0.002, atol=1e-9)
     assert any("no header" in w for w in rec.warnings)
+
+
+def test_unitree_raw_ticks_with_per_foot_scale_and_bias(tmp_path: Path) -> None:
+    """LowState foot_force as raw ticks: newton = scale x (raw - bias), per foot."""
+    ts, msgs, _, _ = _unitree_messages(False)
+    cfg = {
+        "robot": {"preset": "go1"},
+        "topics": {"joint_states": None, "lowstate": "/lowstate"},
+        "units": {
+            "foot_force_scale": {"FR_foot": 0.5, "FL_foot": 2.0},
+            "foot_force_bias": {"FR_foot": 4.0, "RL_foot": 40.0},
+        },
+    }
+    rec = read_recording(write_log(tmp_path / "ticks.mcap", "mcap", msgs, ts, config=cfg))
+    assert rec.foot_forces is not None and rec.foot_forces.axes == ("z",) * 4
+    # raw readings 10, 20, 30, 40 for FR, FL, RR, RL
+    np.testing.assert_allclose(rec.foot_forces.force[0, :, 2], [3.0, 40.0, 30.0, 0.0])
+    assert "scale and bias" in rec.sources["foot_forces"]
