@@ -336,31 +336,65 @@ def match_foot(name: str, feet: Sequence[str]) -> str | None:
     return got[0].name if got is not None else None
 
 
-def _index_joints(
+_INDEX_WORDS = {"motor", "motors", "state", "joint", "joints", "j", "m", "data", "est", "raw"}
+
+
+def _numbered(col: str, words: set[str]) -> int | None:
+    """The index of a numbered column (`q_3`, `motor_state_3_q`, `foot_force_2`) whose other
+    tokens are one of `words` and generic ones, else None."""
+    tok = tokens(col)
+    digits = [t for t in tok if t.isdigit()]
+    named = [t for t in tok if not t.isdigit()]
+    if len(digits) != 1 or not named or not any(t in words for t in named):
+        return None
+    if not all(t in words or t in _INDEX_WORDS for t in named):
+        return None
+    return int(digits[0])
+
+
+def _consecutive(numbered: dict[int, str], n: int) -> list[str] | None:
+    if len(numbered) != n or n == 0:
+        return None
+    base = min(numbered)
+    if sorted(numbered) != list(range(base, base + n)):
+        return None
+    return [numbered[base + k] for k in range(n)]
+
+
+def _order(names: Sequence[str], unitree: Sequence[str], what: str) -> tuple[list[str], str]:
+    """Unitree's motor (foot) order when the robot's names are Unitree's, else the URDF's."""
+    if sorted(names) == sorted(unitree):
+        return list(unitree), f"numbered column, Unitree {what} order (FR, FL, RR, RL)"
+    return list(names), f"numbered column, URDF {what} order assumed (check the order)"
+
+
+def _index_columns(
     columns: Sequence[str], robot: RobotNames, taken: set[str]
 ) -> list[Guess]:
-    """`q_0 .. q_11` style columns: numbered in the URDF joint order (a guess to check)."""
+    """`q_0 .. q_11`, `motor_state_3_q`, `foot_force_0 .. 3` style columns, by index."""
+    from contactlog.io.adapters import UNITREE_FEET, UNITREE_JOINTS
+
     out: list[Guess] = []
+    free = [c for c in columns if c not in taken]
     actuated = [j for j in robot.joints if j not in robot.base_joints]
+    joint_order, joint_why = _order(actuated, UNITREE_JOINTS, "motor")
     for quantity, words in _QUANTITY.items():
-        numbered: dict[int, str] = {}
-        for col in columns:
-            if col in taken:
-                continue
-            tok = tokens(col)
-            if len(tok) == 2 and tok[1].isdigit() and tok[0] in words:
-                numbered[int(tok[1])] = col
-        if len(numbered) == len(actuated) and actuated:
-            base = min(numbered)
-            if sorted(numbered) == list(range(base, base + len(actuated))):
-                for k, name in enumerate(actuated):
-                    out.append(
-                        Guess(
-                            f"joint/{name}/{quantity}",
-                            numbered[base + k],
-                            "numbered column, URDF joint order assumed (check the order)",
-                        )
-                    )
+        numbered = {i: c for c in free if (i := _numbered(c, words)) is not None}
+        cols = _consecutive(numbered, len(actuated))
+        if cols is not None:
+            out.extend(
+                Guess(f"joint/{name}/{quantity}", col, joint_why)
+                for name, col in zip(joint_order, cols, strict=True)
+            )
+    foot_order, foot_why = _order(robot.feet, UNITREE_FEET, "foot")
+    numbered = {i: c for c in free if (i := _numbered(c, _FORCE_WORDS | {"foot"})) is not None}
+    numbered = {i: c for i, c in numbered.items() if set(tokens(c)) & _FORCE_WORDS}
+    cols = _consecutive(numbered, len(robot.feet))
+    if cols is not None:
+        out.extend(
+            Guess(f"force/{foot}/z", col, f"{foot_why}; one-axis")
+            for foot, col in zip(foot_order, cols, strict=True)
+        )
     return out
 
 
@@ -419,8 +453,9 @@ def propose_mapping(
         guesses.append(guess)
         taken_canonical[canonical] = guess
         used.add(col)
-    guesses.extend(g for g in _index_joints(columns, robot, used) if g.canonical not in
-                   taken_canonical)
+    guesses.extend(
+        g for g in _index_columns(columns, robot, used) if g.canonical not in taken_canonical
+    )
     used.update(g.column for g in guesses)
     todo: list[str] = []
     have = {g.canonical for g in guesses}
