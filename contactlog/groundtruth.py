@@ -286,17 +286,21 @@ def force_levels(
     """The air and stance levels of a foot's force signal, or None when it has no two.
 
     Otsu's threshold splits the readings, and again the lower part, down to parts smaller
-    than `min_fraction` of the samples. Going back up, the first split whose upper part's
-    median lies at least `separation` noise deviations above its lower part is the edge of
-    the air cluster (the lowest tight cluster): its lower part gives the air level and noise,
-    every reading above it the stance level. Both must hold `min_fraction` of the samples.
+    than `min_fraction` of the samples. Going back up from the deepest, the first split whose
+    lower part is a tight cluster at the bottom of the readings is the edge of the air: with
+    that part's median `a` and noise `s` (1.4826 MAD), the split lies at least 3 s above `a`
+    (it does not cut the air noise in two), the median of every reading above it lies at least
+    `separation` s above `a`, and no more than 0.5 % of the readings lie below `a - 6 s` (the
+    cluster holds the lowest readings: a loaded foot's lower load level is not air). Its lower
+    part gives the air level and noise, every reading above it the stance level; both must
+    hold `min_fraction` of the samples.
     """
     x = np.asarray(signal, dtype=np.float64)
     x = x[np.isfinite(x)]
     n = x.size
     if n < 20:
         return None
-    chain: list[tuple[float, FloatArray, FloatArray]] = []
+    chain: list[tuple[float, FloatArray]] = []
     cur = x
     while True:
         split = _otsu(cur)
@@ -305,13 +309,18 @@ def force_levels(
         low, high = cur[cur < split], cur[cur >= split]
         if low.size < min_fraction * n or high.size < min_fraction * n:
             break
-        chain.append((split, low, high))
+        chain.append((split, low))
         cur = low
-    for split, low, high in reversed(chain):
+    bottom = float(np.quantile(x, 0.005))
+    for split, low in reversed(chain):
         noise = _noise(low)
         air = float(np.median(low))
-        if (float(np.median(high)) - air) / noise >= separation:
-            stance = x[x >= split]
+        stance = x[x >= split]
+        if (
+            (split - air) / noise >= 3.0
+            and (float(np.median(stance)) - air) / noise >= separation
+            and bottom >= air - 6.0 * noise
+        ):
             return ForceLevels(air, noise, float(np.median(stance)), split, stance.size / n)
     return None
 

@@ -387,3 +387,21 @@ def test_ground_truth_names_every_source_and_errors_name_the_missing_one() -> No
     assert ground_truth(rec, GroundTruthParams(source="labels"), SCALES).primary == "labels"
     with pytest.raises(DataError, match=r"no mocap foot positions .*sources it has: switch"):
         ground_truth(rec, GroundTruthParams(source="height"), SCALES)
+
+
+def test_force_levels_with_a_short_air_phase_and_two_load_levels() -> None:
+    """A walk: 12 % air, stance loads of 80 and 150 N, loading ramps between."""
+    from contactlog.groundtruth import force_levels
+
+    rng = np.random.default_rng(2)
+    air = 5.0 + rng.normal(scale=3.0, size=1200)
+    ramps = rng.uniform(0.0, 80.0, size=300)
+    two_feet = 80.0 + rng.normal(scale=10.0, size=5700)
+    three_feet = 150.0 + rng.normal(scale=10.0, size=2800)
+    lv = force_levels(np.concatenate([air, ramps, two_feet, three_feet]))
+    assert lv is not None
+    assert lv.air == pytest.approx(5.0, abs=0.5) and lv.noise == pytest.approx(3.0, rel=0.2)
+    assert lv.stance_fraction == pytest.approx(0.88, abs=0.02)
+    # The same readings without the air phase: the 80 N level is not air (readings below it).
+    assert force_levels(np.concatenate([ramps, two_feet, three_feet])) is None
+    assert force_levels(air) is None  # one level: never in stance
