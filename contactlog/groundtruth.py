@@ -281,7 +281,11 @@ def _noise(x: FloatArray) -> float:
 
 
 def force_levels(
-    signal: FloatArray, separation: float = 10.0, min_fraction: float = 0.02
+    signal: FloatArray,
+    separation: float = 10.0,
+    min_fraction: float = 0.02,
+    *,
+    at_bottom: bool = True,
 ) -> ForceLevels | None:
     """The air and stance levels of a foot's force signal, or None when it has no two.
 
@@ -293,7 +297,8 @@ def force_levels(
     `separation` s above `a`, and no more than 0.5 % of the readings lie below `a - 6 s` (the
     cluster holds the lowest readings: a loaded foot's lower load level is not air). Its lower
     part gives the air level and noise, every reading above it the stance level; both must
-    hold `min_fraction` of the samples.
+    hold `min_fraction` of the samples. `at_bottom=False` drops the last condition (heights:
+    a foot pressing into soft ground reads a little below its stance level).
     """
     x = np.asarray(signal, dtype=np.float64)
     x = x[np.isfinite(x)]
@@ -319,7 +324,7 @@ def force_levels(
         if (
             (split - air) / noise >= 3.0
             and (float(np.median(stance)) - air) / noise >= separation
-            and bottom >= air - 6.0 * noise
+            and (not at_bottom or bottom >= air - 6.0 * noise)
         ):
             return ForceLevels(air, noise, float(np.median(stance)), split, stance.size / n)
     return None
@@ -529,7 +534,7 @@ def labels_from_height(
             levels[foot] = p.ground_height
             continue
         # The stance level is the lowest tight cluster of heights: force_levels' "air".
-        lv = force_levels(z[:, i], p.auto_separation, p.auto_min_fraction)
+        lv = force_levels(z[:, i], p.auto_separation, p.auto_min_fraction, at_bottom=False)
         if lv is not None:
             levels[foot] = lv.air
     fallback = min(levels.values()) if levels else None

@@ -405,3 +405,20 @@ def test_force_levels_with_a_short_air_phase_and_two_load_levels() -> None:
     # The same readings without the air phase: the 80 N level is not air (readings below it).
     assert force_levels(np.concatenate([ramps, two_feet, three_feet])) is None
     assert force_levels(air) is None  # one level: never in stance
+
+
+def test_height_stance_level_survives_a_foot_pressing_into_soft_ground() -> None:
+    n = 2000
+    contact, _ = _gait(n)
+    t = _t(n)
+    z = np.where(contact, 0.02, 0.07)
+    rises = np.flatnonzero(np.diff(contact.astype(int)) > 0) + 1
+    for r in rises:
+        z[r : r + 15] -= 0.003  # 3 mm of penetration for 15 ms after each touch-down
+    pos = np.zeros((n, 1, 3))
+    pos[:, 0, 2] = z + np.random.default_rng(3).normal(scale=1e-4, size=n)
+    sig = FootSignal(("LF",), pos, np.ones((n, 1), dtype=bool), "mocap")
+    got = labels_from_height(t, sig, GroundTruthParams(), SCALES)
+    assert got.details["LF"]["level"] == "its lower height level"
+    assert got.details["LF"]["stance_height_m"] == pytest.approx(0.02, abs=1e-3)
+    assert np.mean(got.contact[:, 0] != contact) < 0.01
