@@ -36,16 +36,16 @@ def describe_config(path: Path | str, config: Config) -> tuple[MappingRow, ...]:
 
 
 def _csv_rows(path: Path, config: Config) -> tuple[MappingRow, ...]:
-    import pandas as pd
-
-    from contactlog.io.csvlog import find_time_column
+    from contactlog.errors import DataError
+    from contactlog.io.csvlog import find_time_column, numeric_column, read_table_head
 
     try:
-        header = [str(c).strip() for c in pd.read_csv(path, sep=config.csv.delimiter, nrows=5)]
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError):
-        return (MappingRow("(table)", str(path), "cannot parse the CSV table"),)
+        head = read_table_head(path, config.csv)
+    except DataError as err:
+        return (MappingRow("(table)", str(path), str(err)),)
+    header = [str(c) for c in head.columns]
     rows: list[MappingRow] = []
-    found = find_time_column(header, config.csv)
+    found = find_time_column(header, config.csv, {c: numeric_column(head[c]) for c in header})
     if found is None:
         rows.append(MappingRow("time", "-", "no time column: map csv.columns.time"))
     else:
@@ -58,8 +58,8 @@ def _csv_rows(path: Path, config: Config) -> tuple[MappingRow, ...]:
         rows.append(MappingRow(canonical, column, state))
         used.add(column)
     for column in header:
-        head = column.split("/")[0]
-        if "/" in column and head in _CANONICAL_HEADS and column not in mapped:
+        group = column.split("/")[0]
+        if "/" in column and group in _CANONICAL_HEADS and column not in mapped:
             rows.append(MappingRow(column, column, "ok (canonical name)"))
             used.add(column)
     ignored = [c for c in header if c not in used]
