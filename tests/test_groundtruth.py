@@ -422,3 +422,34 @@ def test_height_stance_level_survives_a_foot_pressing_into_soft_ground() -> None
     assert got.details["LF"]["level"] == "its lower height level"
     assert got.details["LF"]["stance_height_m"] == pytest.approx(0.02, abs=1e-3)
     assert np.mean(got.contact[:, 0] != contact) < 0.01
+
+
+@pytest.mark.parametrize(
+    ("mapping", "needle"),
+    [
+        ({"thresholds": "fixed"}, r"ground_truth\.thresholds"),
+        ({"f_on": 30}, "give both f_on and f_off"),
+        ({"auto_on": 0.1, "auto_off": 0.2}, "auto_off"),
+        ({"f_on_weight": 0.1, "f_off_weight": 0.2}, "f_off_weight"),
+        ({"height_on": 0.5, "height_off": 0.4}, "height_on"),
+        ({"min_air_s": -0.01}, "min_air_s must be >= 0 s or auto"),
+        ({"min_contact_s": "soon"}, r"ground_truth\.min_contact_s"),
+        ({"source": "mocap"}, r"ground_truth\.source"),
+        ({"auto_min_fraction": 0.6}, r"ground_truth\.auto_min_fraction"),
+    ],
+)
+def test_bad_ground_truth_keys_are_one_line_config_errors(
+    mapping: dict[str, object], needle: str
+) -> None:
+    with pytest.raises(ConfigError, match=needle) as err:
+        GroundTruthParams.from_config(mapping)
+    assert "\n" not in str(err.value)
+
+
+def test_min_durations_auto_are_four_sample_periods() -> None:
+    p = GroundTruthParams()
+    assert p.min_durations(0.0025) == pytest.approx((0.01, 0.01))
+    assert p.min_durations(0.001) == pytest.approx((0.004, 0.004))
+    given = GroundTruthParams(min_contact_s=0.02, min_air_s=0.0)
+    assert given.min_durations(0.0025) == (0.02, 0.0)
+    assert given.describe_durations(0.0025) == "min contact 20 ms, min air 0 ms"
