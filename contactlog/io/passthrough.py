@@ -27,7 +27,6 @@ __all__ = ["LogCopy", "RawChannel", "RawMessage", "csv_topic", "float64_cdr", "l
 
 CDR_HEADER = b"\x00\x01\x00\x00"
 """CDR encapsulation: little-endian plain CDR."""
-_TIME_SCALE = {"s": 1e9, "ms": 1e6, "us": 1e3, "ns": 1.0}
 _TOPIC_CHARS = re.compile(r"[^A-Za-z0-9_/]")
 
 
@@ -213,11 +212,12 @@ def _csv(path: Path, config: Config) -> LogCopy:
         df = pd.read_csv(path, sep=cfg.delimiter)
     except Exception as err:
         raise DataError(f"{path}: cannot parse the CSV table to copy it ({err})") from None
-    time_col = cfg.columns.get("time", "time")
-    if time_col not in df.columns:
-        raise DataError(f"{path}: no `{time_col}` column; map one with csv.columns.time")
-    stamps = np.round(df[time_col].to_numpy(dtype=np.float64) * _TIME_SCALE[cfg.time_unit])
-    stamps_ns = stamps.astype(np.int64)
+    from contactlog.io.csvlog import find_time_column, time_stamps
+
+    df.columns = [str(c).strip() for c in df.columns]
+    found = find_time_column(list(df.columns), cfg)
+    time_col = found.column if found is not None else "time"
+    stamps_ns, _ = time_stamps(path, df, cfg)  # the reader's own time column and unit
     columns = [
         str(c) for c in df.columns if str(c) != time_col and pd.api.types.is_numeric_dtype(df[c])
     ]
