@@ -56,6 +56,9 @@ class EvaluationParams(BaseModel):
     """How late it may come; None: until the labelled phase ends."""
     log_loss_eps: float = Field(default=1e-9, gt=0.0, lt=0.5)
     """Probabilities are clipped to [eps, 1 - eps] for the log-loss."""
+    gap_margin_s: float = Field(default=0.1, ge=0.0)
+    """Samples this close to a gap (either side) are left out of the scores: two matching
+    windows, enough for the differentiators (4 x 6.9 ms) and the filters to restart."""
 
     @classmethod
     def from_config(cls, mapping: Mapping[str, Any] | None) -> EvaluationParams:

@@ -7,7 +7,7 @@ from typing import Annotated
 import typer
 
 from contactlog import __version__
-from contactlog.cli._common import configure_logging
+from contactlog.cli._common import configure_logging, install_signal_handlers
 from contactlog.cli.analyze import analyze
 from contactlog.cli.compare import compare
 from contactlog.cli.inspect import inspect_log
@@ -24,7 +24,8 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
-    # Plain click help: the rich panels show "<bool>" and "<int>" on flags, which take no value.
+    # Plain click output: usage errors as one `Error:` line, and flags without the "<bool>" /
+    # "<int>" the rich help panels show although flags take no value.
     rich_markup_mode=None,
 )
 
@@ -74,4 +75,5 @@ app.command("robots")(robots)
 
 def main() -> None:
     """Console-script entry point."""
+    install_signal_handlers()
     app()

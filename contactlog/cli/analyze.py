@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from contactlog.cli._common import echo, guarded, log
+from contactlog.cli._common import check_input, echo, guarded, log
 from contactlog.config import load_config
 from contactlog.errors import UsageError
 from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
@@ -125,17 +125,15 @@ def analyze(
         return
     log_path = logs[0]
     from contactlog.report.markdown import summary_table
-    from contactlog.report.outputs import default_out_dir, write_analysis
+    from contactlog.report.outputs import (
+        check_analysis_outputs,
+        default_out_dir,
+        write_analysis,
+    )
 
-    if rerun is not None and rerun.suffix != ".rrd":
-        msg = f"--rerun {rerun}: the recording file must end in .rrd"
-        raise UsageError(msg)
-    if rerun is not None and not rerun.resolve().parent.is_dir():
-        msg = f"--rerun {rerun}: the folder {rerun.parent} does not exist; create it first"
-        raise UsageError(msg)
-    if not log_path.exists():
-        msg = f"{log_path}: no such log file or folder"
-        raise UsageError(msg)
+    check_input(log_path)
+    out_dir = out if out is not None else default_out_dir(log_path)
+    check_analysis_outputs(out_dir, rerun)  # before any work: a late failure wastes the run
     if write_mcap is not None:
         from contactlog.report.mcap import check_mcap_target
 
@@ -144,7 +142,6 @@ def analyze(
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
     analysis = analyze_log(log_path, cfg, names, set_ or (), start=start, end=end, progress=show)
-    out_dir = out if out is not None else default_out_dir(log_path)
     show(f"writing {out_dir}")
     outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures, label=label)
     rec = analysis.prepared.recording

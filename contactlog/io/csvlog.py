@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from contactlog.config import CsvConfig
 from contactlog.errors import DataError
 from contactlog.io.adapters import Series
+from contactlog.io.checks import check_text_file
 
 __all__ = [
     "TimeColumn",
@@ -124,6 +125,7 @@ def find_time_column(
 
 def read_table(path: Path, cfg: CsvConfig) -> pd.DataFrame:
     """The CSV file as a DataFrame; DataError (one line) when it cannot be parsed."""
+    check_text_file(path)
     try:
         df = pd.read_csv(path, sep=cfg.delimiter)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:
@@ -180,9 +182,11 @@ def _column(path: Path, df: pd.DataFrame, column: str, canonical: str) -> FloatA
     if bool(bad.any()):
         row = int(np.flatnonzero(bad.to_numpy())[0])
         what = "" if canonical == column else f" ({canonical})"
+        text = str(raw.iloc[row])
+        shown = text if len(text) <= 20 else text[:20] + "..."
         raise DataError(
-            f"{path}: column {column}{what} is not numeric: {raw.iloc[row]!r} at row "
-            f"{row + 2} of the file; fix the value or unmap the column"
+            f"{path}: column {column}{what}, row {row + 1} (line {row + 2}): {shown!r} is not "
+            "a number; fix the cell, drop the row or unmap the column"
         )
     return np.asarray(values.to_numpy(dtype=np.float64))
 
@@ -262,6 +266,7 @@ def csv_time_note(path: Path, cfg: CsvConfig) -> str:
 
 def read_table_head(path: Path, cfg: CsvConfig, rows: int = 50) -> pd.DataFrame:
     """The first rows of a CSV table (for its header and units)."""
+    check_text_file(path)
     try:
         df = pd.read_csv(path, sep=cfg.delimiter, nrows=rows)
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as err:

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from contactlog.errors import DataError
 from contactlog.io.adapters import adapter_for, short_type
+from contactlog.io.checks import check_log_structure, numeric_table
 from contactlog.io.discover import LogFormat, detect_format, embedded_config_text
 from contactlog.io.mapping import (
     MappingProposal,
@@ -138,6 +139,7 @@ def summarize_log(path: Path | str) -> LogSummary:
     if fmt == "csv":
         return _summarize_csv(path, where)
     source = open_log(path)
+    check_log_structure(path, fmt)  # the index alone says nothing of damaged data
     times = source.log_times()
     infos = source.topics()
     if not times or all(v.size == 0 for v in times.values()):
@@ -169,7 +171,7 @@ def _summarize_csv(path: Path, embedded: str | None) -> LogSummary:
     from contactlog.io.csvlog import find_time_column, numeric_column, read_table, time_stamps
 
     cfg = CsvConfig(time_unit="auto")
-    df = read_table(path, cfg)
+    df = numeric_table(read_table(path, cfg), path)  # a text cell in a signal column: an error
     if len(df) == 0:
         raise DataError(f"{path}: the CSV table has no rows")
     cols = [str(c) for c in df.columns]

@@ -7,8 +7,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from contactlog.config import Config
+from contactlog.errors import UsageError
 from contactlog.pipeline import Analysis
-from contactlog.report.atomic import atomic_output_dir
+from contactlog.report.atomic import check_output_dir, check_output_file, staged_outputs
 from contactlog.report.events import write_events_csv
 from contactlog.report.json import build_report, write_report
 from contactlog.report.markdown import write_markdown
@@ -16,8 +17,10 @@ from contactlog.report.model import Report
 
 __all__ = [
     "OUTPUT_NAMES",
+    "OUTPUT_PATTERNS",
     "AnalysisOutputs",
     "build_analysis_report",
+    "check_analysis_outputs",
     "default_out_dir",
     "write_analysis",
 ]
@@ -25,7 +28,21 @@ __all__ = [
 OUTPUT_NAMES = frozenset(
     {"report.json", "report.md", "events.csv", "estimates.parquet", "figures", "run.json"}
 )
-"""What `write_analysis` puts in its directory: an existing one holding only these is replaced."""
+"""The top-level names `write_analysis` puts in its directory (run.json: a batch's)."""
+
+OUTPUT_PATTERNS = frozenset(
+    {
+        "report.json",
+        "report.md",
+        "events.csv",
+        "estimates.parquet",
+        "run.json",
+        "figures/",
+        "figures/contact_*.png",
+    }
+)
+"""Every path `write_analysis` writes (folders end in `/`): an existing output folder is
+replaced only when its whole tree matches these; anything else refuses the run."""
 
 
 @dataclass(frozen=True)
@@ -65,6 +82,17 @@ def build_analysis_report(analysis: Analysis, label: str | None = None) -> Repor
     )
 
 
+def check_analysis_outputs(out_dir: Path, rerun: Path | None = None) -> None:
+    """UsageError, before any work, when `out_dir` or the `rerun` file cannot be written."""
+    check_output_dir(out_dir, OUTPUT_PATTERNS)
+    if rerun is not None:
+        if rerun.suffix != ".rrd":
+            raise UsageError(f"--rerun {rerun}: the recording file must end in .rrd")
+        if rerun.resolve() == out_dir.resolve() or out_dir.resolve() in rerun.resolve().parents:
+            raise UsageError(f"--rerun {rerun}: put the recording outside --out {out_dir}")
+        check_output_file(rerun, "--rerun")
+
+
 def write_analysis(
     analysis: Analysis,
     out_dir: Path,
@@ -76,15 +104,19 @@ def write_analysis(
 ) -> AnalysisOutputs:
     """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd).
 
-    `extra` files (name -> bytes, e.g. a batch's run.json) go into the folder with the rest,
-    so that they appear together with it or not at all.
+    Everything is built under temporary names and renamed into place together at the end
+    (the .rrd with the folder): a failure or an interrupt leaves the earlier outputs as they
+    were and no temporary file behind. `extra` files (name -> bytes, e.g. a batch's run.json)
+    go into the folder with the rest, so that they appear together with it or not at all.
     """
     from contactlog.report.estimates import write_estimates_parquet
     from contactlog.report.plots import write_figures
 
     report = build_analysis_report(analysis, label)
     labels = analysis.truth.default if analysis.truth is not None else None
-    with atomic_output_dir(out_dir, owned=OUTPUT_NAMES) as tmp:
+    check_analysis_outputs(out_dir, rerun)
+    with staged_outputs() as staged:
+        tmp = staged.folder(out_dir, OUTPUT_PATTERNS)
         write_report(tmp / "report.json", report)
         write_markdown(tmp / "report.md", report)
         write_events_csv(tmp / "events.csv", analysis.estimates, analysis.evaluations)
@@ -98,21 +130,19 @@ def write_analysis(
             write_figures(tmp / "figures", analysis.estimates, labels)
         for name, data in (extra or {}).items():
             (tmp / name).write_bytes(data)
-    rrd: Path | None = None
-    if rerun is not None:
-        from contactlog.report.rerun import write_rrd
+        if rerun is not None:
+            from contactlog.report.rerun import write_rrd
 
-        prepared = analysis.prepared
-        write_rrd(
-            rerun,
-            robot=prepared.robot,
-            state=prepared.state,
-            estimates=analysis.estimates,
-            labels=labels,
-            foot_forces=prepared.recording.foot_forces,
-            foot_world=prepared.terms.oMf_translation,
-            recording_name=prepared.path.name,
-        )
-        rrd = rerun
+            prepared = analysis.prepared
+            write_rrd(
+                staged.file(rerun, suffix=".rrd"),
+                robot=prepared.robot,
+                state=prepared.state,
+                estimates=analysis.estimates,
+                labels=labels,
+                foot_forces=prepared.recording.foot_forces,
+                foot_world=prepared.terms.oMf_translation,
+                recording_name=prepared.path.name,
+            )
     files = tuple(sorted(p.relative_to(out_dir) for p in out_dir.rglob("*") if p.is_file()))
-    return AnalysisOutputs(report=report, out_dir=out_dir, files=files, rerun=rrd)
+    return AnalysisOutputs(report=report, out_dir=out_dir, files=files, rerun=rerun)

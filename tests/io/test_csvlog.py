@@ -191,7 +191,8 @@ def test_bad_csv_input(tmp_path: Path) -> None:
         read_recording(path, RAIL)
     text = _table(tmp_path / "g.csv", _rail()).read_text().replace("-2.5\n", "abc\n", 1)
     (tmp_path / "g.csv").write_text(text)
-    with pytest.raises(DataError, match=r"column joint/knee/effort is not numeric: 'abc' at row 2"):
+    msg = r"column joint/knee/effort, row 1 \(line 2\): 'abc' is not"
+    with pytest.raises(DataError, match=msg):
         read_recording(tmp_path / "g.csv", RAIL)
     cols = _rail()
     cols["time"] = cols["time"].copy()

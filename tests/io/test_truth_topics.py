@@ -13,7 +13,8 @@ from contactlog.config import parse_config
 from contactlog.errors import ConfigError, DataError
 from contactlog.groundtruth import GroundTruthParams, LabelScales, ground_truth
 from contactlog.io import read_recording
-from contactlog.io.fixtures import (
+from contactlog.reconstruct.quat import quat_mul, rotate
+from contactlog.testing import (
     Message,
     make_typestore,
     synthetic_config,
@@ -21,7 +22,6 @@ from contactlog.io.fixtures import (
     synthetic_signals,
     write_log,
 )
-from contactlog.reconstruct.quat import quat_mul, rotate
 
 SIG = synthetic_signals(0.5, 400.0)
 CONTACT = SIG.force[:, :, 2] > 0
