@@ -27,8 +27,7 @@ SCENARIOS = (("trot", "anymal_b"), ("walk", "anymal_b"), ("trot", "go1"), ("walk
 
 def make_logs(folder: Path, n: int, duration: float) -> list[Path]:
     """n simulated logs (scenarios and robots in turn, one seed each), made once."""
-    from contactlog.sim import write_log
-    from contactlog.sim import SimConfig, simulate
+    from contactlog.sim import SimConfig, simulate, write_log
 
     folder.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -24,7 +24,9 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
-    rich_markup_mode=None,  # usage errors as one plain `Error:` line, not a framed box
+    # Plain click output: usage errors as one `Error:` line, and flags without the "<bool>" /
+    # "<int>" the rich help panels show although flags take no value.
+    rich_markup_mode=None,
 )
 
 

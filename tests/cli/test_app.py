@@ -153,3 +153,26 @@ def test_output_into_a_closed_pipe_is_not_an_internal_error(tmp_path: Path) -> N
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 0, err
     assert "internal error" not in err and "Traceback" not in err and "BrokenPipe" not in err
+
+
+@pytest.mark.parametrize(
+    "command", [[], ["inspect"], ["analyze"], ["simulate"], ["compare"], ["robots"], ["view"]]
+)
+def test_help_shows_no_type_on_flags(command: list[str]) -> None:
+    """Flags take no value: `--help` must not show `<bool>` or `<int>` after them."""
+    result = runner.invoke(app, [*command, "--help"])
+    assert result.exit_code == 0, result.output
+    assert "<bool>" not in result.output
+    verbose = [line for line in result.output.splitlines() if "--verbose" in line]
+    assert all("<int>" not in line for line in verbose)
+
+
+def test_a_rail_urdf_without_base_joint_names_the_flag(tmp_path: Path) -> None:
+    from contactlog.robot.presets import get_preset
+
+    urdf = get_preset("rail_leg").urdf_path()
+    result = runner.invoke(
+        app, ["robots", "--urdf", str(urdf), "--foot", "foot", "--base", "rail"]
+    )
+    assert result.exit_code == 2
+    assert "--base-joint" in result.output and "robot.base_joints" not in result.output

@@ -347,7 +347,8 @@ def test_every_topic_reads_back_through_inspect(real: SimResult, tmp_path: Path,
     result = CliRunner().invoke(app, ["inspect", str(path)])
     assert result.exit_code == 0, result.output
     if fmt == "csv":  # one table: inspect lists its column groups
-        groups = {line.split()[0] for line in result.output.splitlines() if "/* (" in line}
+        groups = {line.split()[0] for line in result.output.splitlines()
+                  if "/* (" in line and not line.startswith("gap:")}
         assert groups == {"joint/*", "command/*", "imu/*", "odom/*", "force/*", "mocap/*",
                           "switch/*", "truth/*"}
         return
