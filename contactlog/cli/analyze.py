@@ -10,9 +10,7 @@ from typing import Annotated
 import typer
 
 from contactlog.cli._common import echo, guarded, log
-from contactlog.config import load_config
 from contactlog.errors import UsageError
-from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
 
 __all__ = ["analyze", "progress_printer"]
 
@@ -66,6 +64,8 @@ def analyze(
     no_figures: Annotated[bool, typer.Option("--no-figures", help="Skip the PNG figures.")] = False,
 ) -> None:
     """Run the contact estimators on LOG, evaluate them against its ground truth, write reports."""
+    from contactlog.config import load_config
+    from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
     from contactlog.report.markdown import summary_table
     from contactlog.report.outputs import default_out_dir, write_analysis
 

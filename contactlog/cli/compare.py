@@ -3,20 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import typer
 
 from contactlog.cli._common import echo, guarded
 from contactlog.cli.analyze import progress_printer
-from contactlog.config import load_config
 from contactlog.errors import UsageError
-from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_prepared, prepare_log
-from contactlog.report.atomic import atomic_write_text
-from contactlog.report.json import load_report
-from contactlog.report.model import Report
-from contactlog.report.outputs import build_analysis_report
-from contactlog.report.tables import TableSource, comparison_table, to_csv, to_latex, to_markdown
+
+if TYPE_CHECKING:
+    from contactlog.report.model import Report
+    from contactlog.report.tables import TableSource
 
 __all__ = ["compare", "parse_variant"]
 
@@ -80,6 +77,13 @@ def compare(
     ] = None,
 ) -> None:
     """Compare estimators or configurations on one log or many, as the paper's Table III."""
+    from contactlog.config import load_config
+    from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_prepared, prepare_log
+    from contactlog.report.atomic import atomic_write_text
+    from contactlog.report.json import load_report
+    from contactlog.report.outputs import build_analysis_report
+    from contactlog.report.tables import comparison_table, to_csv, to_latex, to_markdown
+
     if metric not in ("touchdown", "takeoff"):
         msg = f"--metric {metric!r}: choose touchdown or takeoff"
         raise UsageError(msg)

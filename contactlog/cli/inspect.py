@@ -5,13 +5,15 @@ from __future__ import annotations
 import os
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from contactlog.cli._common import echo, guarded, print_table
 from contactlog.errors import UsageError
-from contactlog.io.summary import LogSummary, starter_config, summarize_log
+
+if TYPE_CHECKING:
+    from contactlog.io.summary import LogSummary
 
 __all__ = ["inspect_log"]
 
@@ -75,6 +77,8 @@ def inspect_log(
     ] = False,
 ) -> None:
     """Print a log's topics, types, message counts, rates, durations, time range and gaps."""
+    from contactlog.io.summary import starter_config, summarize_log
+
     summary = summarize_log(log)
     _print(summary)
     if write_config is None:

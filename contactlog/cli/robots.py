@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from contactlog.cli._common import echo, guarded, print_table
 from contactlog.errors import UsageError
-from contactlog.robot import PRESETS, RobotModel, RobotSpec, load_robot
+
+if TYPE_CHECKING:
+    from contactlog.robot import RobotModel
 
 __all__ = ["robots"]
 
@@ -33,6 +35,8 @@ def robots(
     ] = None,
 ) -> None:
     """List the robot presets with nq, nv, total mass, contact frames and legs."""
+    from contactlog.robot import PRESETS, RobotSpec, load_robot
+
     if urdf is not None or preset is not None:
         if base not in ("floating", "fixed", "rail"):
             msg = f"--base {base!r}: choose floating, fixed or rail"

@@ -9,10 +9,6 @@ import typer
 
 from contactlog.cli._common import echo, guarded, print_table
 from contactlog.cli.analyze import progress_printer
-from contactlog.config import load_config
-from contactlog.pipeline import prepare_log
-from contactlog.report.atomic import atomic_write_text
-from contactlog.tune import OBJECTIVE, config_fragment, parse_grid, tune
 
 __all__ = ["tune_command"]
 
@@ -39,8 +35,12 @@ def tune_command(
     top: Annotated[int, typer.Option(min=1, help="How many trials to print.")] = 10,
 ) -> None:
     """Search parameters on labelled logs; print the best trials and write a config fragment."""
+    from contactlog.config import load_config
     from contactlog.errors import UsageError
     from contactlog.estimators.registry import ESTIMATORS
+    from contactlog.pipeline import prepare_log
+    from contactlog.report.atomic import atomic_write_text
+    from contactlog.tune import OBJECTIVE, config_fragment, parse_grid, tune
 
     if estimator not in ESTIMATORS:
         msg = f"--estimator {estimator!r}: unknown; valid names: {', '.join(ESTIMATORS)}"

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated
 
-import numpy as np
 import typer
 
 from contactlog.cli._common import echo, guarded, log
@@ -164,6 +163,8 @@ def screenshot(path: Path, out: Path, *, viewer: Path, at_s: float | None) -> No
 
 def _seek(client: ViewerClient, at_s: float) -> None:
     """Pause the viewer `at_s` seconds after the start of the recording's log clock."""
+    import numpy as np
+
     from contactlog.report.rerun import TIMELINE
 
     state = client.get_state()

@@ -52,7 +52,7 @@ def kernel() -> ModuleType | None:
     if _rigid_body is None:
         return None
     built = str(getattr(_rigid_body, "pinocchio_version", "?"))
-    if built.split(".")[:2] != str(pin.__version__).split(".")[:2]:
+    if not native.pinocchio_matches(built, str(pin.__version__)):
         log.warning(
             "the compiled rigid-body pass was built against pinocchio %s, but %s is "
             "installed; using the Python loop (reinstall contactlog to rebuild it)",

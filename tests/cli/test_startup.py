@@ -1,0 +1,85 @@
+"""Start-up: `--version` and `--help` load none of the heavy libraries, commands only theirs.
+
+Each case runs the command line in a fresh interpreter (the test process has imported
+everything already) and lists the top-level packages it imported.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLE = ROOT / "sample_logs" / "trot_anymal_b.mcap"
+
+HEAVY = frozenset(
+    {
+        "matplotlib", "mcap", "numpy", "pandas", "pinocchio", "pyarrow", "pybullet",
+        "pydantic", "rerun", "rosbags", "scipy", "yaml",
+    }
+)
+"""Libraries that take tenths of a second or more to import."""
+
+_PROBE = """
+import atexit, json, sys
+_OUT = sys.argv[1]
+def _dump():
+    with open(_OUT, "w") as fh:
+        json.dump(sorted({name.split(".")[0] for name in sys.modules}), fh)
+atexit.register(_dump)
+sys.argv = ["contactlog", *sys.argv[2:]]
+from contactlog.cli import main
+main()
+"""
+
+
+def imported(tmp_path: Path, *args: str) -> tuple[set[str], str]:
+    """Top-level packages imported by `contactlog ARGS` in a fresh interpreter, and stdout."""
+    out = tmp_path / "modules.json"
+    proc = subprocess.run(
+        [sys.executable, "-c", _PROBE, str(out), *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return set(json.loads(out.read_text())), proc.stdout
+
+
+@pytest.mark.parametrize("args", [("--version",), ("--help",)])
+def test_version_and_help_load_no_heavy_library(tmp_path: Path, args: tuple[str, ...]) -> None:
+    modules, stdout = imported(tmp_path, *args)
+    assert modules & HEAVY == set()
+    assert stdout.startswith("contactlog ") or "Usage" in stdout
+
+
+def test_version_still_reports_the_compiled_loops(tmp_path: Path) -> None:
+    _, stdout = imported(tmp_path, "--version")
+    assert "(compiled: " in stdout
+
+
+@pytest.mark.parametrize(
+    "command", ["analyze", "compare", "inspect", "robots", "simulate", "tune", "view"]
+)
+def test_command_help_loads_no_heavy_library(tmp_path: Path, command: str) -> None:
+    modules, stdout = imported(tmp_path, command, "--help")
+    # typer itself validates parameter values with pydantic (TypeAdapters) once a command's
+    # parameters are built; everything else waits until the command runs
+    assert modules & HEAVY <= {"pydantic"}
+    assert "Usage" in stdout
+
+
+def test_analyze_without_figures_or_recording_loads_neither_matplotlib_nor_rerun(
+    tmp_path: Path,
+) -> None:
+    modules, stdout = imported(
+        tmp_path, "--quiet", "analyze", str(SAMPLE), "--no-figures", "--out", str(tmp_path / "o")
+    )
+    assert "analysed in" in stdout
+    assert {"pinocchio", "numpy"} <= modules  # it did run the analysis
+    assert modules & {"matplotlib", "rerun", "pybullet"} == set()
