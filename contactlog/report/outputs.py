@@ -72,7 +72,6 @@ def write_analysis(
 ) -> AnalysisOutputs:
     """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd)."""
     from contactlog.report.estimates import write_estimates_parquet
-    from contactlog.report.plots import write_figures
 
     report = build_analysis_report(analysis, label)
     labels = analysis.truth.default if analysis.truth is not None else None
@@ -87,7 +86,11 @@ def write_analysis(
             analysis.prepared.state.valid,
         )
         if figures and analysis.estimates:
-            write_figures(tmp / "figures", analysis.estimates, labels)
+            from contactlog.report.plots import write_figures  # matplotlib only when drawing
+
+            write_figures(
+                tmp / "figures", analysis.estimates, labels, evaluations=analysis.evaluations
+            )
     rrd: Path | None = None
     if rerun is not None:
         from contactlog.report.rerun import write_rrd
