@@ -1,8 +1,11 @@
 """Rerun recording (.rrd) of an analysis: per-foot series, events, the robot in 3D, a blueprint.
 
-Every series is sent column-wise (`send_columns`), one call per entity, on the timeline
-`TIMELINE`, which is the log's own clock (`RobotState.t`). The entity layout is documented
-in docs/rerun.md; the helpers `series_path` and `event_path` build the same paths.
+Every series is sent column-wise (`send_columns`) on the timeline `TIMELINE`, the log's own
+clock (`RobotState.t`). The per-foot series keep every sample and are packed into one entity
+(`signals_path`): one row per sample holding one Arrow struct {foot: {source: {signal:
+float32}}}, which the default blueprint plots through component mappings
+(`signal_selector`). The robot and the foot trails are decimated to `DISPLAY_HZ`. The layout
+is documented in docs/rerun.md.
 """
 
 from __future__ import annotations
@@ -10,9 +13,11 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
@@ -20,6 +25,7 @@ import pyarrow as pa
 import rerun as rr
 import rerun.blueprint as rrb
 from numpy.typing import NDArray
+from rerun.blueprint.encodings import ComponentSourceKind, VisualizerComponentMapping
 
 from contactlog.errors import ContactlogError, DataError, UsageError
 from contactlog.estimators.result import ContactEstimate
@@ -30,29 +36,44 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.presets import example_robot_data_dir
 
+if TYPE_CHECKING:
+    from rerun.encodings import EntityPathLike
+
 __all__ = [
+    "DISPLAY_HZ",
     "EPOCH_THRESHOLD_S",
+    "SIGNALS_COMPONENT",
     "TIMELINE",
     "RrdSummary",
     "clock_ns",
+    "display_steps",
     "event_path",
     "foot_positions",
     "joint_transform",
     "probability_colors",
-    "series_path",
+    "signal_field",
+    "signal_selector",
+    "signals_path",
     "time_column",
     "write_rrd",
 ]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
 
 TIMELINE = "time"
 """Name of the timeline that carries the log's clock."""
 EPOCH_THRESHOLD_S = 1.0e8
 """Clocks starting later than this many seconds are Unix time (a timestamp timeline);
 earlier ones are durations from the log's zero (e.g. simulation time)."""
+DISPLAY_HZ = 50.0
+"""Rate of the 3D scene (the robot's joints, its base pose, the foot trails): the first
+step of each 20 ms of the log. The per-foot series keep every sample."""
+SIGNALS_COMPONENT = "contactlog:signals"
+"""The struct component of the signals entity: {foot: {source: {signal: float32}}}."""
 
+_ARCHETYPE, _COMPONENT = SIGNALS_COMPONENT.split(":")
 _ROBOT = "robot"
 _MOVING = ("revolute", "continuous", "prismatic")
 _TRAIL_S = 2.0
@@ -67,8 +88,13 @@ _TERM_COLORS = {
     "kinematics": (80, 140, 255),
 }
 _ESTIMATE_COLORS = ((255, 160, 0), (200, 90, 255), (0, 200, 200), (255, 90, 160))
+_TRUTH = "truth"
+_MEASURED = "measured"
 
 log = logging.getLogger("contactlog")
+
+Color = tuple[int, int, int]
+Panel = Literal["probability", "force"]
 
 
 @dataclass(frozen=True)
@@ -85,9 +111,21 @@ class RrdSummary:
     """False if the URDF could not be shown (the series are still written)."""
 
 
-def series_path(foot: str, source: str, signal: str) -> str:
-    """Entity path of a per-foot series, e.g. ("LF_FOOT", "prob", "probability")."""
-    return f"/feet/{foot}/{source}/{signal}"
+def signal_field(name: str) -> str:
+    """The struct field of a foot or a source (an estimator's name, "truth", "measured"): the
+    name with every character that is not a letter, digit or underscore replaced by "_"."""
+    return re.sub(r"\W", "_", name, flags=re.ASCII)
+
+
+def signals_path(source: str | None = None) -> str:
+    """Entity of the per-foot series: `/feet/signals`; a `source` whose samples are not on the
+    state's clock gets `/feet/signals/<source>`."""
+    return "/feet/signals" if source is None else f"/feet/signals/{signal_field(source)}"
+
+
+def signal_selector(foot: str, source: str, signal: str) -> str:
+    """Selector of one series in `SIGNALS_COMPONENT`, e.g. ".LF_FOOT.prob.probability"."""
+    return f".{signal_field(foot)}.{signal_field(source)}.{signal}"
 
 
 def event_path(foot: str, source: str, kind: str) -> str:
@@ -130,6 +168,21 @@ def probability_colors(p: FloatArray) -> NDArray[np.uint8]:
     return rgb
 
 
+
+def display_steps(t: FloatArray, ok: BoolArray, hz: float = DISPLAY_HZ) -> IntArray:
+    """Indices of the steps the 3D scene shows: among the steps where `ok`, the first of each
+    1/`hz` seconds of the clock, and the last one."""
+    idx = np.flatnonzero(ok).astype(np.int64)
+    if idx.size == 0:
+        return idx
+    # a slot edge that falls on a sample keeps that sample, whatever the float rounding
+    slot = np.floor((np.asarray(t, dtype=np.float64)[idx] - float(t[idx[0]])) * hz + 1e-6)
+    keep = np.ones(idx.size, dtype=np.bool_)
+    keep[1:] = slot[1:] != slot[:-1]
+    keep[-1] = True
+    return idx[keep]
+
+
 def write_rrd(
     path: str | Path,
     *,
@@ -168,23 +221,28 @@ def write_rrd(
     writer = _Writer(rec, state)
     try:
         feet = _all_feet(robot, estimates, labels, foot_forces)
+        layout = _signal_layout(state, feet, estimates, labels, foot_forces)
         tree = _load_tree(robot)
         blueprint = _blueprint(
-            feet, estimates, labels, foot_forces, None if tree is None else tree.name
+            feet, layout, estimates, labels, None if tree is None else tree.name
         )
         rec.save(tmp, default_blueprint=blueprint)
         rec.send_recording_name(recording_name or target.stem)
         rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         chain = _write_robot(writer, robot, tree)
-        if foot_world is None:
-            foot_world = _chain_feet(chain, robot, state.steps)
-        _write_trails(writer, robot, estimates, labels, foot_world)
+        shown = foot_world[writer.shown] if foot_world is not None else _chain_feet(chain, robot)
+        _write_trails(writer, robot, estimates, labels, shown)
+        _write_signals(writer, layout, estimates, labels, foot_forces)
         for i, est in enumerate(estimates):
-            _write_estimate(writer, est, _ESTIMATE_COLORS[i % len(_ESTIMATE_COLORS)])
+            _write_events(
+                writer, source=est.name, contact=est.contact, t=np.asarray(est.t), feet=est.feet,
+                color=_estimate_color(i),
+            )
         if labels is not None:
-            _write_labels(writer, labels)
-        if foot_forces is not None:
-            _write_forces(writer, foot_forces)
+            _write_events(
+                writer, source=_TRUTH, contact=labels.contact, t=np.asarray(labels.t),
+                feet=labels.feet, color=(235, 235, 235),
+            )
         rec.flush()
         rec.disconnect()
         os.replace(tmp, target)
@@ -222,6 +280,9 @@ class _Writer:
         # one timeline type for every entity, chosen from the state's first stamp
         self.unix = bool(self.t[0] > EPOCH_THRESHOLD_S)
         self.clock = time_column(self.t, unix=self.unix)
+        q_ok = np.asarray(np.isfinite(state.q).all(axis=1), dtype=np.bool_)
+        self.shown = display_steps(self.t, q_ok)
+        """Steps of the 3D scene: `DISPLAY_HZ`, where q is finite."""
         self.entities: set[str] = set()
 
     def send(
@@ -233,34 +294,8 @@ class _Writer:
         self.entities.add(entity)
 
     def scalars(self, entity: str, values: FloatArray, t: FloatArray | None = None) -> None:
-        """(N,) or (N, k) values as one scalar series per column."""
-        v = np.asarray(values, dtype=np.float64)
-        if v.ndim == 1:
-            self.send(entity, rr.Scalars.columns(scalars=v), t)
-        else:
-            lengths = np.full(v.shape[0], v.shape[1], dtype=np.int64)
-            self.send(entity, rr.Scalars.columns(scalars=v.reshape(-1)).partition(lengths), t)
-
-    def style(
-        self,
-        entity: str,
-        names: Sequence[str],
-        colors: Sequence[tuple[int, int, int]],
-        width: float = 1.5,
-        *,
-        visible: bool = True,
-    ) -> None:
-        """Static line style: legend names, colours, drawn or only listed in the legend."""
-        self.rec.log(
-            entity,
-            rr.SeriesLines(
-                names=list(names),
-                colors=list(colors),
-                widths=[width] * len(names),
-                visible_series=[visible] * len(names),
-            ),
-            static=True,
-        )
+        """(N,) values as one scalar series."""
+        self.send(entity, rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)), t)
 
 
 def _check_rows(what: str, n: int, expected: int, fix: str) -> None:
@@ -422,10 +457,10 @@ def _joint_values(robot: RobotModel, name: str, q: FloatArray) -> FloatArray | N
 
 @dataclass(frozen=True)
 class _Chain:
-    """Every link's parent-from-child transform over the steps with a finite q."""
+    """Every link's parent-from-child transform at the display steps."""
 
-    ok: BoolArray
-    """(T,) the steps the arrays below hold."""
+    steps: IntArray
+    """(n,) the state steps the arrays below hold (`_Writer.shown`)."""
     root: str
     links: dict[str, tuple[str, FloatArray, FloatArray]]
     """Child link -> (parent link or "tf#/", translation (n, 3), quaternion (n, 4))."""
@@ -440,7 +475,7 @@ class _Chain:
             parent, tr, qu = self.links[frame]
             chain.append((tr, qu))
             frame = parent
-        n = int(np.count_nonzero(self.ok))
+        n = int(self.steps.size)
         pos = np.zeros((n, 3))
         rot = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
         for tr, qu in reversed(chain):
@@ -456,12 +491,6 @@ def _rotate(q: FloatArray, v: FloatArray) -> FloatArray:
     return np.asarray(v + 2.0 * w * c + 2.0 * _cross(u, c), dtype=np.float64)
 
 
-def _repeat(text: str, n: int) -> pa.Array:
-    """`text` n times as an Arrow string array (built in C++, not from a Python list)."""
-    codes = pa.array(np.zeros(n, dtype=np.int32))
-    return pa.DictionaryArray.from_arrays(codes, pa.array([text])).cast(pa.utf8())
-
-
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
     """Row-wise cross product of (n, 3) arrays (np.cross is slower on long arrays)."""
     ax, ay, az = a[:, 0], a[:, 1], a[:, 2]
@@ -470,62 +499,75 @@ def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
 
 
 def _write_robot(w: _Writer, robot: RobotModel, tree: rr.urdf.UrdfTree | None) -> _Chain | None:
-    """URDF geometry (static), joint transforms and the world-from-base pose over time."""
+    """URDF geometry (static), joint transforms and the world-from-base pose at `DISPLAY_HZ`.
+
+    The fixed part of a joint (a revolute joint's translation, a prismatic joint's rotation)
+    is static; the moving part and the frame names are sent per display step (Rerun lets a
+    frame have one static source only, and its URDF importer is that for every joint's zero
+    position, in /tf_static).
+    """
     if tree is None:
         return None
     with _package_paths(robot):
         tree.log_urdf_to_recording(w.rec)
-    q = np.asarray(w.state.q, dtype=np.float64)
-    ok = np.asarray(np.isfinite(q).all(axis=1), dtype=np.bool_)
-    t = w.t[ok]
-    n = int(t.shape[0])
+    steps = w.shown
+    q = np.asarray(w.state.q[steps], dtype=np.float64)
+    t = w.t[steps]
+    n = int(steps.size)
     root = tree.root_link().name
     links: dict[str, tuple[str, FloatArray, FloatArray]] = {}
+    base = f"/{_ROBOT}/base_pose"
     if robot.base_kind == "floating":
         # pinocchio's free flyer: x y z, then the base orientation as x y z w (Rerun's order)
-        links[root] = ("tf#/", q[ok, :3], q[ok, 3:7])
-        w.send(
-            f"/{_ROBOT}/base_pose",
-            rr.Transform3D.columns(
-                translation=q[ok, :3].astype(np.float32),
-                quaternion=q[ok, 3:7].astype(np.float32),
-                parent_frame=_repeat("tf#/", n),
-                child_frame=_repeat(root, n),
-            ),
-            t,
-        )
+        links[root] = ("tf#/", q[:, :3], q[:, 3:7])
+        if n:
+            w.send(
+                base,
+                rr.Transform3D.columns(
+                    translation=q[:, :3].astype(np.float32),
+                    quaternion=q[:, 3:7].astype(np.float32),
+                    parent_frame=_repeat("tf#/", n),
+                    child_frame=_repeat(root, n),
+                ),
+                t,
+            )
     else:
         links[root] = ("tf#/", np.zeros((n, 3)), np.tile([0.0, 0.0, 0.0, 1.0], (n, 1)))
-        w.rec.log(
-            f"/{_ROBOT}/base_pose",
-            rr.Transform3D(parent_frame="tf#/", child_frame=root),
-            static=True,
-        )
-    q_ok = q[ok]
+        w.rec.log(base, rr.Transform3D(parent_frame="tf#/", child_frame=root), static=True)
     for joint in tree.joints():
-        values = _joint_values(robot, joint.name, q_ok)
+        values = _joint_values(robot, joint.name, q)
         moving = joint.joint_type in _MOVING and values is not None
+        kind = joint.joint_type if moving else "fixed"
         translation, quaternion = joint_transform(
-            joint.origin_xyz,
-            joint.origin_rpy,
-            joint.axis,
-            joint.joint_type if moving else "fixed",
+            joint.origin_xyz, joint.origin_rpy, joint.axis, kind,
             values if values is not None else np.zeros(n),
         )
         links[joint.child_link] = (joint.parent_link, translation, quaternion)
-        if not moving:
+        if not moving or n == 0:
             continue  # Rerun's importer logged it in /tf_static
-        w.send(
-            f"/{_ROBOT}/joints/{joint.name}",
-            rr.Transform3D.columns(
-                translation=translation.astype(np.float32),
-                quaternion=quaternion.astype(np.float32),
-                parent_frame=_repeat(joint.parent_link, n),
-                child_frame=_repeat(joint.child_link, n),
-            ),
-            t,
+        path = f"/{_ROBOT}/joints/{joint.name}"
+        frames = {
+            "parent_frame": _repeat(joint.parent_link, n),
+            "child_frame": _repeat(joint.child_link, n),
+        }
+        fixed_tr, fixed_qu = joint_transform(
+            joint.origin_xyz, joint.origin_rpy, joint.axis, kind, np.zeros(1)
         )
-    return _Chain(ok=ok, root=root, links=links)
+        if kind == "prismatic":
+            fixed = rr.Transform3D.from_fields(quaternion=fixed_qu[0].astype(np.float32))
+            motion = rr.Transform3D.columns(translation=translation.astype(np.float32), **frames)
+        else:
+            fixed = rr.Transform3D.from_fields(translation=fixed_tr[0].astype(np.float32))
+            motion = rr.Transform3D.columns(quaternion=quaternion.astype(np.float32), **frames)
+        w.rec.log(path, fixed, static=True)
+        w.send(path, motion, t)
+    return _Chain(steps=steps, root=root, links=links)
+
+
+def _repeat(text: str, n: int) -> pa.Array:
+    """`text` n times as an Arrow string array (built in C++, not from a Python list)."""
+    codes = pa.array(np.zeros(n, dtype=np.int32))
+    return pa.DictionaryArray.from_arrays(codes, pa.array([text])).cast(pa.utf8())
 
 
 def foot_positions(robot: RobotModel, q: FloatArray) -> FloatArray:
@@ -566,17 +608,17 @@ def _on_clock(src_t: FloatArray, values: FloatArray, t: FloatArray) -> FloatArra
     return out
 
 
-def _chain_feet(chain: _Chain | None, robot: RobotModel, steps: int) -> FloatArray | None:
-    """(T, F, 3) foot positions composed from the recorded joint transforms (NaN where q is
-    not finite); None if a foot is not a URDF link (then pinocchio computes them)."""
+def _chain_feet(chain: _Chain | None, robot: RobotModel) -> FloatArray | None:
+    """(n, F, 3) foot positions at the display steps, composed from the recorded joint
+    transforms; None if a foot is not a URDF link (then pinocchio computes them)."""
     if chain is None:
         return None
-    out = np.full((steps, len(robot.feet), 3), np.nan)
+    out = np.full((chain.steps.size, len(robot.feet), 3), np.nan)
     for i, foot in enumerate(robot.feet):
         pos = chain.world(foot)
         if pos is None:
             return None
-        out[chain.ok, i] = pos
+        out[:, i] = pos
     return out
 
 
@@ -585,15 +627,17 @@ def _write_trails(
     robot: RobotModel,
     estimates: Sequence[ContactEstimate],
     labels: ContactLabels | None,
-    foot_world: FloatArray | None,
+    shown: FloatArray | None,
 ) -> None:
-    """Foot trajectories in the world, one point per step, coloured by P(contact)."""
-    pos = foot_positions(robot, w.state.q) if foot_world is None else foot_world
+    """Foot trajectories in the world at the display steps, coloured by P(contact)."""
+    steps = w.shown
+    pos = foot_positions(robot, w.state.q[steps]) if shown is None else shown
+    t = w.t[steps]
     for i, foot in enumerate(robot.feet):
         ok = np.isfinite(pos[:, i]).all(axis=1)
         if not ok.any():
             continue
-        p = _trail_probability(foot, estimates, labels, w.t)
+        p = _trail_probability(foot, estimates, labels, w.t)[steps]
         entity = f"/world/feet/{foot}"
         w.rec.log(entity, rr.Points3D.from_fields(radii=[0.006]), static=True)
         w.send(
@@ -601,66 +645,195 @@ def _write_trails(
             rr.Points3D.columns(
                 positions=pos[ok, i].astype(np.float32), colors=probability_colors(p[ok])
             ),
-            w.t[ok],
+            t[ok],
         )
 
 
 # ---------------------------------------------------------------- per-foot series
 
 
-def _write_estimate(w: _Writer, est: ContactEstimate, color: tuple[int, int, int]) -> None:
-    t = np.asarray(est.t, dtype=np.float64)
-    for i, foot in enumerate(est.feet):
-        path = series_path(foot, est.name, "probability")
-        w.style(path, [f"P(contact) {est.name}"], [color], width=2.0)
-        w.scalars(path, est.probability[:, i], t)
-        path = series_path(foot, est.name, "contact")
-        w.style(path, [f"contact {est.name}"], [color], width=1.0, visible=False)
-        w.scalars(path, est.contact[:, i].astype(np.float64), t)
-        for term, arr in sorted(est.terms.items()):
-            path = series_path(foot, est.name, f"terms/{term}")
-            w.style(path, [f"{term} ({est.name})"], [_TERM_COLORS.get(term, (180, 180, 180))])
-            w.scalars(path, arr[:, i], t)
-        for key, trans, label in (
-            ("from_contact", est.transition_from_contact, "T(F|N)"),
-            ("from_air", est.transition_from_air, "T(N|F)"),
-        ):
-            if trans is not None:
-                path = series_path(foot, est.name, f"transition/{key}")
-                w.style(path, [f"{label} {est.name}"], [(150, 150, 150)], width=1.0, visible=False)
-                w.scalars(path, trans[:, i], t)
-        if est.force is not None:
-            path = series_path(foot, est.name, "force")
-            w.style(path, [f"{est.name} F{a}" for a in _XYZ], _axis_colors(bright=False))
-            w.scalars(path, est.force[:, i, :], t)
-    _write_events(w, source=est.name, contact=est.contact, t=t, feet=est.feet, color=color)
+@dataclass(frozen=True)
+class _Series:
+    """One per-foot series: where it is, how it is drawn, which panel shows it."""
+
+    foot: str
+    source: str
+    signal: str
+    label: str
+    color: Color
+    width: float
+    visible: bool
+    panel: Panel
+    step: bool = False
+    """A 0/1 flag, drawn as steps."""
 
 
-def _write_labels(w: _Writer, labels: ContactLabels) -> None:
-    t = np.asarray(labels.t, dtype=np.float64)
-    for i, foot in enumerate(labels.feet):
-        path = series_path(foot, "truth", "contact")
-        w.style(path, [f"truth ({labels.source})"], [(235, 235, 235)], width=2.5)
-        values = labels.contact[:, i].astype(np.float64)
-        if labels.valid is not None:
-            values[~labels.valid[:, i]] = np.nan  # unknown label: a gap in the plot
-        w.scalars(path, values, t)
-    _write_events(
-        w, source="truth", contact=labels.contact, t=t, feet=labels.feet, color=(235, 235, 235)
-    )
+@dataclass(frozen=True)
+class _Group:
+    """The series of one signals entity: they share its clock."""
+
+    entity: str
+    t: FloatArray | None
+    """None: the state's clock."""
+    series: tuple[_Series, ...]
 
 
-def _write_forces(w: _Writer, forces: FootForces) -> None:
-    for i, foot in enumerate(forces.feet):
-        path = series_path(foot, "measured", "force")
-        w.style(path, [f"measured F{a}" for a in _XYZ], _axis_colors(bright=True), width=2.0)
-        w.scalars(path, forces.force[:, i, :], w.t)
+def _estimate_color(index: int) -> Color:
+    return _ESTIMATE_COLORS[index % len(_ESTIMATE_COLORS)]
 
 
-def _axis_colors(*, bright: bool) -> list[tuple[int, int, int]]:
+def _axis_colors(*, bright: bool) -> list[Color]:
     if bright:
         return [(255, 90, 90), (90, 230, 90), (110, 160, 255)]
     return [(170, 60, 60), (60, 150, 60), (70, 100, 170)]
+
+
+def _estimate_series(est: ContactEstimate, foot: str, color: Color) -> list[_Series]:
+    name = est.name
+    out = [
+        _Series(foot, name, "probability", f"P(contact) {name}", color, 2.0, True, "probability"),
+        _Series(foot, name, "contact", f"contact {name}", color, 1.0, False, "probability",
+                step=True),
+    ]
+    out += [
+        _Series(foot, name, term, f"{term} ({name})", _TERM_COLORS.get(term, (180, 180, 180)),
+                1.5, True, "probability")
+        for term in sorted(est.terms)
+    ]
+    for signal, field, label in (
+        ("from_contact", est.transition_from_contact, "T(F|N)"),
+        ("from_air", est.transition_from_air, "T(N|F)"),
+    ):
+        if field is not None:
+            out.append(_Series(foot, name, signal, f"{label} {name}", (150, 150, 150), 1.0,
+                               False, "probability"))
+    if est.force is not None:
+        out += [
+            _Series(foot, name, f"force_{a}", f"{name} F{a}", c, 1.5, True, "force")
+            for a, c in zip(_XYZ, _axis_colors(bright=False), strict=True)
+        ]
+    return out
+
+
+def _signal_layout(
+    state: RobotState,
+    feet: Sequence[str],
+    estimates: Sequence[ContactEstimate],
+    labels: ContactLabels | None,
+    foot_forces: FootForces | None,
+) -> list[_Group]:
+    """Which series the signals entity holds (every source on the state's clock), and the
+    entities of sources on clocks of their own. DataError if two feet or two sources would
+    get the same struct field."""
+    t = np.asarray(state.t, dtype=np.float64)
+    sources: list[tuple[str, FloatArray, list[_Series]]] = []
+    for i, est in enumerate(estimates):
+        color = _estimate_color(i)
+        series = [s for foot in est.feet for s in _estimate_series(est, foot, color)]
+        sources.append((est.name, np.asarray(est.t, dtype=np.float64), series))
+    if labels is not None:
+        truth = [
+            _Series(foot, _TRUTH, "contact", f"truth ({labels.source})", (235, 235, 235), 2.5,
+                    True, "probability", step=True)
+            for foot in labels.feet
+        ]
+        sources.append((_TRUTH, np.asarray(labels.t, dtype=np.float64), truth))
+    if foot_forces is not None:
+        measured = [
+            _Series(foot, _MEASURED, f"force_{a}", f"measured F{a}", c, 2.0, True, "force")
+            for foot in foot_forces.feet
+            for a, c in zip(_XYZ, _axis_colors(bright=True), strict=True)
+        ]
+        sources.append((_MEASURED, t, measured))
+    for what, names in (("feet", list(feet)), ("sources", [name for name, *_ in sources])):
+        fields: dict[str, str] = {}
+        for name in names:
+            field = signal_field(name)
+            if field in fields:
+                raise DataError(
+                    f"{what} {fields[field]!r} and {name!r} are both called {field!r} in the "
+                    "recording; rename one (the sources truth and measured are reserved)"
+                )
+            fields[field] = name
+    shared = [s for _, src_t, series in sources if _same_clock(src_t, t) for s in series]
+    groups = [_Group(signals_path(), None, tuple(shared))] if shared else []
+    groups += [
+        _Group(signals_path(name), src_t, tuple(series))
+        for name, src_t, series in sources
+        if not _same_clock(src_t, t)
+    ]
+    return groups
+
+
+def _same_clock(a: FloatArray, b: FloatArray) -> bool:
+    return a.shape == b.shape and bool(np.array_equal(a, b))
+
+
+def _values(
+    s: _Series,
+    foot: str,
+    estimates: Sequence[ContactEstimate],
+    labels: ContactLabels | None,
+    foot_forces: FootForces | None,
+) -> FloatArray:
+    """The samples of one series."""
+    if s.source == _TRUTH and labels is not None:
+        i = labels.feet.index(foot)
+        values = labels.contact[:, i].astype(np.float64)
+        if labels.valid is not None:
+            values[~labels.valid[:, i]] = np.nan  # unknown label: a gap in the plot
+        return values
+    if s.source == _MEASURED and foot_forces is not None:
+        axis = _XYZ.index(s.signal[-1])
+        return np.asarray(foot_forces.force[:, foot_forces.feet.index(foot), axis])
+    est = next(e for e in estimates if e.name == s.source)
+    i = est.feet.index(foot)
+    arrays = {
+        "probability": est.probability,
+        "contact": est.contact,
+        "from_contact": est.transition_from_contact,
+        "from_air": est.transition_from_air,
+        **est.terms,
+    }
+    if s.signal.startswith("force_") and est.force is not None:
+        return np.asarray(est.force[:, i, _XYZ.index(s.signal[-1])])
+    arr = arrays[s.signal]
+    assert arr is not None
+    return np.asarray(arr[:, i])
+
+
+def _write_signals(
+    w: _Writer,
+    layout: Sequence[_Group],
+    estimates: Sequence[ContactEstimate],
+    labels: ContactLabels | None,
+    foot_forces: FootForces | None,
+) -> None:
+    """Each signals entity: one row per sample, one struct {foot: {source: {signal: f32}}}."""
+    for group in layout:
+        tree: dict[str, dict[str, dict[str, pa.Array]]] = {}
+        for s in group.series:
+            values = _values(s, s.foot, estimates, labels, foot_forces)
+            by_source = tree.setdefault(signal_field(s.foot), {})
+            by_source.setdefault(signal_field(s.source), {})[s.signal] = pa.array(
+                np.asarray(values, dtype=np.float32)
+            )
+        struct = pa.StructArray.from_arrays(
+            [
+                pa.StructArray.from_arrays(
+                    [pa.StructArray.from_arrays(list(sig.values()), names=list(sig))
+                     for sig in by_source.values()],
+                    names=list(by_source),
+                )
+                for by_source in tree.values()
+            ],
+            names=list(tree),
+        )
+        w.send(
+            group.entity,
+            rr.DynamicArchetype.columns(archetype=_ARCHETYPE, components={_COMPONENT: struct}),
+            group.t,
+        )
 
 
 def _write_events(
@@ -707,14 +880,39 @@ def _write_events(
 # ---------------------------------------------------------------- blueprint
 
 
+def _visualizer(s: _Series) -> rrb.Visualizer:
+    """A line series drawn from one field of `SIGNALS_COMPONENT`."""
+    lines = rr.SeriesLines(
+        names=[s.label],
+        colors=[s.color],
+        widths=[s.width],
+        visible_series=[s.visible],
+        interpolation_mode=(
+            rr.components.InterpolationMode.StepAfter
+            if s.step
+            else rr.components.InterpolationMode.Linear
+        ),
+    )
+    return lines.visualizer(
+        mappings=[
+            VisualizerComponentMapping(
+                target="Scalars:scalars",
+                source_kind=ComponentSourceKind.SourceComponent,
+                source_component=SIGNALS_COMPONENT,
+                selector=signal_selector(s.foot, s.source, s.signal),
+            )
+        ]
+    )
+
+
 def _blueprint(
     feet: tuple[str, ...],
+    layout: Sequence[_Group],
     estimates: Sequence[ContactEstimate],
     labels: ContactLabels | None,
-    foot_forces: FootForces | None,
     robot_name: str | None,
 ) -> rrb.Blueprint:
-    """The 3D view with the event log beside it, and one time-series panel per foot."""
+    """The 3D view with the event log beside it, and time-series panels per foot."""
     trail = rrb.VisibleTimeRanges(
         timeline=TIMELINE,
         start=rrb.TimeRangeBoundary.cursor_relative(seconds=-_TRAIL_S),
@@ -738,27 +936,29 @@ def _blueprint(
     )
     panels: list[rrb.Container | rrb.View] = []
     for foot in feet:
-        forces = [
-            series_path(foot, e.name, "force")
-            for e in estimates
-            if e.force is not None and foot in e.feet
-        ]
-        if foot_forces is not None and foot in foot_forces.feet:
-            forces.insert(0, series_path(foot, "measured", "force"))
+        lines: dict[str, dict[EntityPathLike, list[rrb.Visualizer]]] = {}
+        for panel in ("probability", "force"):
+            lines[panel] = {}
+            for g in layout:
+                chosen = [_visualizer(s) for s in g.series if s.foot == foot and s.panel == panel]
+                if chosen:
+                    lines[panel][g.entity] = chosen
         probability = rrb.TimeSeriesView(
             name=f"{foot}: P(contact), terms, truth, events",
             origin=f"/feet/{foot}",
-            contents=["+ $origin/**", *(f"- {p}" for p in forces)],
+            contents=["+ $origin/events/**", *(f"+ {e}" for e in lines["probability"])],
+            overrides=lines["probability"],
             time_ranges=window,
         )
-        if forces:
+        if lines["force"]:
             panels.append(
                 rrb.Vertical(
                     probability,
                     rrb.TimeSeriesView(
                         name=f"{foot}: force [N]",
                         origin=f"/feet/{foot}",
-                        contents=[f"+ {p}" for p in forces],
+                        contents=[f"+ {e}" for e in lines["force"]],
+                        overrides=lines["force"],
                         time_ranges=window,
                     ),
                     row_shares=[3.0, 2.0],

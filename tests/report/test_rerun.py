@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,13 +24,18 @@ from contactlog.groundtruth import ContactLabels, events
 from contactlog.io.recording import FootForces
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState
 from contactlog.report.rerun import (
+    DISPLAY_HZ,
+    SIGNALS_COMPONENT,
     TIMELINE,
     clock_ns,
+    display_steps,
     event_path,
     foot_positions,
     joint_transform,
     probability_colors,
-    series_path,
+    signal_field,
+    signal_selector,
+    signals_path,
     time_column,
     write_rrd,
 )
@@ -127,6 +133,17 @@ class Entity:
         values = np.array(self.columns["Scalars:scalars"], dtype=np.float64)
         return values[:, 0] if values.shape[1] == 1 else values
 
+    def signal(self, foot: str, source: str, signal: str) -> NDArray[np.float32]:
+        """(rows,) one series of the signals struct, as stored (float32)."""
+        rows = self.columns[SIGNALS_COMPONENT]
+        values = [row[0][signal_field(foot)][signal_field(source)][signal] for row in rows]
+        return np.array([np.nan if v is None else v for v in values], dtype=np.float32)
+
+    def fields(self) -> dict[str, dict[str, set[str]]]:
+        """foot -> source -> signals of the signals struct."""
+        row = self.columns[SIGNALS_COMPONENT][0][0]
+        return {foot: {src: set(sig) for src, sig in by.items()} for foot, by in row.items()}
+
 
 def read_rrd(path: Path) -> dict[str, Entity]:
     """Every entity of the recording, merged over chunks."""
@@ -185,102 +202,170 @@ def written(case: Case, tmp_path_factory: pytest.TempPathFactory) -> dict[str, E
 # ------------------------------------------------------------------ layout and counts
 
 
-def test_entity_paths_and_sample_counts(case: Case, written: dict[str, Entity]) -> None:
+def _f32(values: Any) -> NDArray[np.float32]:
+    return np.asarray(values, dtype=np.float32)
+
+
+def test_per_foot_series_keep_every_sample_in_one_entity(
+    case: Case, written: dict[str, Entity]
+) -> None:
+    signals = written[signals_path()]
+    assert signals.rows == STEPS
+    prob_fields = {
+        "probability", "contact", "dynamics", "differential", "kinematics",
+        "from_contact", "from_air", "force_x", "force_y", "force_z",
+    }
     for foot in case.robot.feet:
-        full_rate = [
-            series_path(foot, "prob", s)
-            for s in (
-                "probability",
-                "contact",
-                "terms/dynamics",
-                "terms/differential",
-                "terms/kinematics",
-                "transition/from_contact",
-                "transition/from_air",
-                "force",
-            )
-        ] + [
-            series_path(foot, "gm", "probability"),
-            series_path(foot, "gm", "contact"),
-            series_path(foot, "gm", "force"),
-            series_path(foot, "truth", "contact"),
-            series_path(foot, "measured", "force"),
-            f"/world/feet/{foot}",
-        ]
-        for entity in full_rate:
-            assert written[entity].rows == STEPS, entity
-        # the GM estimate has no terms and no transitions
-        assert series_path(foot, "gm", "terms/dynamics") not in written
+        assert signals.fields()[foot] == {
+            "prob": prob_fields,
+            "gm": {"probability", "contact", "force_x", "force_y", "force_z"},  # no terms
+            "truth": {"contact"},
+            "measured": {"force_x", "force_y", "force_z"},
+        }
+    # nothing else is sent per sample: one row per step in all
+    per_step = [name for name, e in written.items() if e.rows == STEPS]
+    assert per_step == [signals_path()]
+
+
+def test_the_3d_scene_is_decimated_to_the_display_rate(
+    case: Case, written: dict[str, Entity]
+) -> None:
+    shown = display_steps(case.state.t, np.ones(STEPS, dtype=np.bool_))
+    # 1 s at 400 Hz: every 8th step (50 slots of 20 ms), and the last step
+    np.testing.assert_array_equal(shown, [*range(0, STEPS, round(RATE / DISPLAY_HZ)), STEPS - 1])
+    expected = clock_ns(case.state.t[shown])
     joints = [f"/robot/joints/{name}" for name in case.robot.joint_names]
-    for entity in [*joints, "/robot/base_pose"]:
-        assert written[entity].rows == STEPS, entity
+    trails = [f"/world/feet/{foot}" for foot in case.robot.feet]
+    for entity in [*joints, "/robot/base_pose", *trails]:
+        np.testing.assert_array_equal(written[entity].times, expected, err_msg=entity)
+    assert np.diff(expected[:-1]).min() >= 1e9 / DISPLAY_HZ - 1
+
+
+def test_display_steps_known_answer() -> None:
+    t = np.arange(20) * 0.005  # 200 Hz: two steps per 10 ms slot
+    ok = np.ones(20, dtype=np.bool_)
+    np.testing.assert_array_equal(display_steps(t, ok, hz=100.0), [0, 2, 4, 6, 8, 10, 12, 14,
+                                                                    16, 18, 19])
+    ok[:3] = False  # the slots start at the first shown step
+    assert display_steps(t, ok, hz=100.0)[:2].tolist() == [3, 5]
+    assert display_steps(t, np.zeros(20, dtype=np.bool_)).size == 0
 
 
 def test_time_is_the_log_clock(case: Case, written: dict[str, Entity]) -> None:
     expected = clock_ns(case.state.t)
     np.testing.assert_array_equal(expected[:3], [0, 2_500_000, 5_000_000])
-    np.testing.assert_array_equal(
-        written[series_path("LF_FOOT", "prob", "probability")].times, expected
-    )
-    np.testing.assert_array_equal(written["/robot/base_pose"].times, expected)
+    np.testing.assert_array_equal(written[signals_path()].times, expected)
+    shown = display_steps(case.state.t, np.ones(STEPS, dtype=np.bool_))
+    np.testing.assert_array_equal(written["/robot/base_pose"].times, expected[shown])
 
 
 def test_series_values_match_the_estimates(case: Case, written: dict[str, Entity]) -> None:
     prob, gm = case.estimates
+    signals = written[signals_path()]
     for i, foot in enumerate(case.robot.feet):
-        got = written[series_path(foot, "prob", "probability")].scalars()
-        np.testing.assert_array_equal(got, prob.probability[:, i])
+        got = signals.signal(foot, "prob", "probability")
+        np.testing.assert_array_equal(got, _f32(prob.probability[:, i]))
         for term, arr in prob.terms.items():
-            np.testing.assert_array_equal(
-                written[series_path(foot, "prob", f"terms/{term}")].scalars(), arr[:, i]
-            )
+            np.testing.assert_array_equal(signals.signal(foot, "prob", term), _f32(arr[:, i]))
         assert prob.transition_from_contact is not None
         assert prob.transition_from_air is not None
         np.testing.assert_array_equal(
-            written[series_path(foot, "prob", "transition/from_contact")].scalars(),
-            prob.transition_from_contact[:, i],
+            signals.signal(foot, "prob", "from_contact"), _f32(prob.transition_from_contact[:, i])
         )
         np.testing.assert_array_equal(
-            written[series_path(foot, "prob", "transition/from_air")].scalars(),
-            prob.transition_from_air[:, i],
+            signals.signal(foot, "prob", "from_air"), _f32(prob.transition_from_air[:, i])
         )
         assert prob.force is not None and gm.force is not None
+        for j, axis in enumerate("xyz"):
+            np.testing.assert_array_equal(
+                signals.signal(foot, "prob", f"force_{axis}"), _f32(prob.force[:, i, j])
+            )
+            np.testing.assert_array_equal(
+                signals.signal(foot, "gm", f"force_{axis}"), _f32(gm.force[:, i, j])
+            )
+            np.testing.assert_array_equal(
+                signals.signal(foot, "measured", f"force_{axis}"), _f32(case.forces.force[:, i, j])
+            )
+        np.testing.assert_array_equal(signals.signal(foot, "gm", "contact"), _f32(gm.contact[:, i]))
         np.testing.assert_array_equal(
-            written[series_path(foot, "prob", "force")].scalars(), prob.force[:, i, :]
-        )
-        np.testing.assert_array_equal(
-            written[series_path(foot, "gm", "force")].scalars(), gm.force[:, i, :]
-        )
-        np.testing.assert_array_equal(
-            written[series_path(foot, "gm", "contact")].scalars(),
-            gm.contact[:, i].astype(np.float64),
-        )
-        np.testing.assert_array_equal(
-            written[series_path(foot, "truth", "contact")].scalars(),
-            case.labels.contact[:, i].astype(np.float64),
-        )
-        np.testing.assert_array_equal(
-            written[series_path(foot, "measured", "force")].scalars(), case.forces.force[:, i, :]
+            signals.signal(foot, "truth", "contact"), _f32(case.labels.contact[:, i])
         )
 
 
-def test_series_have_legend_names(written: dict[str, Entity]) -> None:
-    style = written[series_path("LF_FOOT", "measured", "force")].static
-    assert style["SeriesLines:names"] == [["measured Fx", "measured Fy", "measured Fz"]]
-    assert written[series_path("RH_FOOT", "prob", "probability")].static["SeriesLines:names"] == [
-        ["P(contact) prob"]
-    ]
+def _blueprint_lines(path: Path) -> dict[str, dict[str, Any]]:
+    """Selector -> the SeriesLines style and source of each visualizer in the blueprint."""
+    reader = RrdReader(path)
+    styles: dict[str, dict[str, Any]] = {}
+    maps: dict[str, dict[str, Any]] = {}
+    for chunk in reader.stream(store=reader.blueprints()[0]):
+        if "/visualizers/" not in chunk.entity_path:
+            continue
+        row = {k: v[0] for k, v in chunk.to_record_batch().to_pydict().items()}
+        key = chunk.entity_path
+        if "VisualizerInstruction:component_map" in row:
+            maps[key] = row["VisualizerInstruction:component_map"][0]
+        if "SeriesLines:names" in row:
+            styles[key] = row
+    out: dict[str, dict[str, Any]] = {}
+    for key, mapping in maps.items():
+        assert mapping["source_component"] == SIGNALS_COMPONENT
+        out.setdefault(mapping["selector"], {}).update(styles[key])
+    return out
+
+
+def test_the_blueprint_plots_every_series_with_its_legend_name(case: Case, tmp_path: Path) -> None:
+    lines = _blueprint_lines(_write(tmp_path, case))
+    signals = read_rrd(tmp_path / "out.rrd")[signals_path()]
+    stored = {
+        signal_selector(foot, source, signal)
+        for foot, by in signals.fields().items()
+        for source, names in by.items()
+        for signal in names
+    }
+    assert set(lines) == stored  # each stored series is drawn, and only those
+    names = {sel: style["SeriesLines:names"][0] for sel, style in lines.items()}
+    assert names[signal_selector("RH_FOOT", "prob", "probability")] == "P(contact) prob"
+    assert names[signal_selector("LF_FOOT", "measured", "force_z")] == "measured Fz"
+    assert names[signal_selector("LF_FOOT", "truth", "contact")] == "truth (forces)"
     # the binary flag and the transitions start hidden (listed in the legend, one click away)
     visible = {
-        signal: written[series_path("RH_FOOT", "prob", signal)].static["SeriesLines:visible_series"]
-        for signal in ("probability", "contact", "transition/from_air", "terms/dynamics")
+        signal: lines[signal_selector("RH_FOOT", "prob", signal)]["SeriesLines:visible_series"]
+        for signal in ("probability", "contact", "from_air", "dynamics")
     }
     assert visible == {
-        "probability": [[True]],
-        "contact": [[False]],
-        "transition/from_air": [[False]],
-        "terms/dynamics": [[True]],
+        "probability": [True], "contact": [False], "from_air": [False], "dynamics": [True]
     }
+
+
+def test_an_estimate_on_its_own_clock_gets_its_own_entity(case: Case, tmp_path: Path) -> None:
+    prob, gm = case.estimates
+    half = ContactEstimate(
+        name="gm-half", feet=gm.feet, t=gm.t[::2], probability=gm.probability[::2],
+        contact=gm.contact[::2],
+    )
+    path = tmp_path / "clocks.rrd"
+    write_rrd(path, robot=case.robot, state=case.state, estimates=[prob, half])
+    written = read_rrd(path)
+    own = written[signals_path("gm-half")]
+    assert own.rows == STEPS // 2
+    np.testing.assert_array_equal(own.times, clock_ns(gm.t[::2]))
+    assert signals_path("gm-half") == "/feet/signals/gm_half"
+    np.testing.assert_array_equal(
+        own.signal("LF_FOOT", "gm-half", "contact"), _f32(gm.contact[::2, 0])
+    )
+    assert set(written[signals_path()].fields()["LF_FOOT"]) == {"prob"}
+    assert signal_selector("LF_FOOT", "gm-half", "contact") in _blueprint_lines(path)
+
+
+def test_two_sources_with_the_same_field_are_refused(case: Case, tmp_path: Path) -> None:
+    gm = case.estimates[1]
+    clash = ContactEstimate(
+        name="truth", feet=gm.feet, t=gm.t, probability=gm.probability, contact=gm.contact
+    )
+    with pytest.raises(DataError, match="both called 'truth'"):
+        write_rrd(tmp_path / "x.rrd", robot=case.robot, state=case.state, estimates=[clash],
+                  labels=case.labels)
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_events_are_the_edges_of_truth_and_estimates(
@@ -327,53 +412,73 @@ def _pose(frame: str, k: int, tf: dict[str, Any], joints: dict[str, Any]) -> pin
 
 
 def _transforms(written: Mapping[str, Entity]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """Static frames (child -> parent, translation, quaternion) and, per temporal frame, its
+    rows: the moving part per row, the fixed part from the entity's static components."""
     static: dict[str, Any] = {}
     temporal: dict[str, Any] = {}
     for entity in written.values():
-        for cols, target in ((entity.static, static), (entity.columns, temporal)):
-            if "Transform3D:child_frame" not in cols:
-                continue
-            for i, child in enumerate(cols["Transform3D:child_frame"]):
-                tr = cols.get("Transform3D:translation", [None] * (i + 1))[i] or [[0.0] * 3]
-                qu = cols.get("Transform3D:quaternion", [None] * (i + 1))[i] or [[0, 0, 0, 1.0]]
-                row = (cols["Transform3D:parent_frame"][i][0], tr[0], qu[0])
-                if target is static:
-                    static[child[0]] = row
-                else:
-                    temporal.setdefault(child[0], []).append(row)
+        fixed = entity.static
+        if "Transform3D:child_frame" in fixed:
+            for i, child in enumerate(fixed["Transform3D:child_frame"]):
+                tr = fixed.get("Transform3D:translation", [None] * (i + 1))[i] or [[0.0] * 3]
+                qu = fixed.get("Transform3D:quaternion", [None] * (i + 1))[i] or [[0, 0, 0, 1.0]]
+                static[child[0]] = (fixed["Transform3D:parent_frame"][i][0], tr[0], qu[0])
+        cols = entity.columns
+        if "Transform3D:child_frame" not in cols:
+            continue
+        for i, child in enumerate(cols["Transform3D:child_frame"]):
+            tr = cols.get("Transform3D:translation", [None] * (i + 1))[i] or fixed.get(
+                "Transform3D:translation", [[[0.0] * 3]]
+            )[0]
+            qu = cols.get("Transform3D:quaternion", [None] * (i + 1))[i] or fixed.get(
+                "Transform3D:quaternion", [[[0, 0, 0, 1.0]]]
+            )[0]
+            row = (cols["Transform3D:parent_frame"][i][0], tr[0], qu[0])
+            temporal.setdefault(child[0], []).append(row)
     return static, temporal
 
 
 def _check_feet_match_pinocchio(
-    robot: RobotModel, state: RobotState, written: Mapping[str, Entity], steps: list[int]
+    robot: RobotModel, state: RobotState, written: Mapping[str, Entity], rows: list[int]
 ) -> None:
+    """The feet composed from the recorded transforms at display rows `rows` are pinocchio's
+    forward kinematics at those rows' steps."""
     static, temporal = _transforms(written)
+    shown = display_steps(state.t, np.isfinite(state.q).all(axis=1))
     data = robot.model.createData()
-    for k in steps:
-        pin.forwardKinematics(robot.model, data, state.q[k])
+    for r in rows:
+        pin.forwardKinematics(robot.model, data, state.q[shown[r]])
         for leg in robot.legs:
             expected = pin.updateFramePlacement(robot.model, data, leg.frame_id).translation
-            got = _pose(leg.foot, k, static, temporal).translation
+            got = _pose(leg.foot, r, static, temporal).translation
             np.testing.assert_allclose(got, expected, atol=2e-6)  # float32 transforms
 
 
 def test_recorded_transforms_put_the_feet_where_pinocchio_does(
     case: Case, written: dict[str, Entity]
 ) -> None:
-    _check_feet_match_pinocchio(case.robot, case.state, written, [0, 137, STEPS - 1])
+    _check_feet_match_pinocchio(case.robot, case.state, written, [0, 17, 49])
+
+
+def test_moving_joints_send_only_their_motion_per_step(written: dict[str, Entity]) -> None:
+    knee = written["/robot/joints/LF_KFE"]  # revolute: the translation is static
+    assert "Transform3D:quaternion" in knee.columns
+    assert "Transform3D:translation" not in knee.columns
+    assert "Transform3D:translation" in knee.static
 
 
 def test_foot_trails_are_forward_kinematics_coloured_by_probability(
     case: Case, written: dict[str, Entity]
 ) -> None:
-    pos = foot_positions(case.robot, case.state.q)
+    shown = display_steps(case.state.t, np.ones(STEPS, dtype=np.bool_))
+    pos = foot_positions(case.robot, case.state.q)[shown]
     prob = case.estimates[0]
     for i, foot in enumerate(case.robot.feet):
         trail = written[f"/world/feet/{foot}"]
         got = np.array([row[0] for row in trail.columns["Points3D:positions"]])
         np.testing.assert_allclose(got, pos[:, i], atol=1e-6)
         colors = np.array([row[0] for row in trail.columns["Points3D:colors"]], dtype=np.uint32)
-        rgb = probability_colors(prob.probability[:, i]).astype(np.uint32)
+        rgb = probability_colors(prob.probability[shown, i]).astype(np.uint32)
         packed = (rgb[:, 0] << 24) | (rgb[:, 1] << 16) | (rgb[:, 2] << 8) | 0xFF
         np.testing.assert_array_equal(colors, packed)
 
@@ -402,13 +507,15 @@ def test_rail_leg_rail_joint_is_animated_and_base_is_static(tmp_path: Path) -> N
     path = tmp_path / "rail.rrd"
     summary = write_rrd(path, robot=robot, state=state)
     written = read_rrd(path)
+    shown = display_steps(t, np.ones(steps, dtype=np.bool_))
     assert summary.robot_3d
-    assert written["/robot/joints/rail"].rows == steps
+    assert written["/robot/joints/rail"].rows == shown.size
+    assert "Transform3D:translation" in written["/robot/joints/rail"].columns  # prismatic
     assert written["/robot/base_pose"].rows == 0  # static identity: world is the URDF root
-    _check_feet_match_pinocchio(robot, state, written, [0, 25, steps - 1])
+    _check_feet_match_pinocchio(robot, state, written, [0, 3, shown.size - 1])
     trail = written["/world/feet/foot"].columns["Points3D:positions"]
     np.testing.assert_allclose(
-        np.array([row[0] for row in trail]), foot_positions(robot, q)[:, 0], atol=1e-6
+        np.array([row[0] for row in trail]), foot_positions(robot, q)[shown, 0], atol=1e-6
     )
     # no estimate and no labels: the trail is grey
     colors = written["/world/feet/foot"].columns["Points3D:colors"]
@@ -451,9 +558,13 @@ def test_nan_rows_of_q_are_left_out_of_the_3d_scene(case: Case, tmp_path: Path) 
     path = tmp_path / "nan.rrd"
     write_rrd(path, robot=case.robot, state=state, estimates=case.estimates[:1])
     written = read_rrd(path)
-    assert written["/robot/base_pose"].rows == STEPS - 10
-    assert written["/world/feet/LF_FOOT"].rows == STEPS - 10
-    assert written[series_path("LF_FOOT", "prob", "probability")].rows == STEPS
+    ok = np.ones(STEPS, dtype=np.bool_)
+    ok[10:20] = False
+    shown = display_steps(state.t, ok)
+    assert not np.isin(shown, np.arange(10, 20)).any()
+    np.testing.assert_array_equal(written["/robot/base_pose"].times, clock_ns(state.t[shown]))
+    assert written["/world/feet/LF_FOOT"].rows == shown.size
+    assert written[signals_path()].rows == STEPS
 
 
 # ------------------------------------------------------------------ helpers with known answers
@@ -488,7 +599,7 @@ def test_time_column_duration_or_timestamp() -> None:
 def test_unix_clock_gives_a_timestamp_timeline(tmp_path: Path) -> None:
     case = _anymal_case(steps=20, t0=1.7e9)
     written = read_rrd(_write(tmp_path, case))
-    got = written[series_path("LF_FOOT", "prob", "probability")].times
+    got = written[signals_path()].times
     np.testing.assert_array_equal(got, clock_ns(case.state.t))
     steps = np.diff(got)
     assert steps.min() >= 2_500_000 - 240 and steps.max() <= 2_500_000 + 240
@@ -536,7 +647,7 @@ def test_failure_midway_leaves_no_file(
     def boom(*_: object, **__: object) -> None:
         raise DataError("boom")
 
-    monkeypatch.setattr(rrd, "_write_forces", boom)
+    monkeypatch.setattr(rrd, "_write_signals", boom)
     with pytest.raises(DataError, match="boom"):
         _write(tmp_path, case, name="keep.rrd")
     assert old.read_bytes() == before  # the previous recording is untouched
@@ -549,7 +660,8 @@ def test_given_foot_positions_are_used_instead_of_kinematics(case: Case, tmp_pat
     write_rrd(path, robot=case.robot, state=case.state, foot_world=given)
     trail = read_rrd(path)["/world/feet/RH_FOOT"]
     got = np.array([row[0] for row in trail.columns["Points3D:positions"]])
-    np.testing.assert_allclose(got, given[:, 3], atol=1e-6)
+    shown = display_steps(case.state.t, np.ones(STEPS, dtype=np.bool_))
+    np.testing.assert_allclose(got, given[shown, 3], atol=1e-6)
     with pytest.raises(DataError, match=r"foot_world has shape \(400, 3, 3\)"):
         write_rrd(tmp_path / "bad.rrd", robot=case.robot, state=case.state, foot_world=given[:, :3])
 
@@ -566,10 +678,11 @@ def test_unknown_labels_are_gaps_in_the_truth_series(case: Case, tmp_path: Path)
     )
     path = tmp_path / "gaps.rrd"
     write_rrd(path, robot=case.robot, state=case.state, labels=labels)
-    got = read_rrd(path)[series_path("RF_FOOT", "truth", "contact")].scalars()
+    signals = read_rrd(path)[signals_path()]
+    got = signals.signal("RF_FOOT", "truth", "contact")
     assert np.isnan(got[50:60]).all()
-    np.testing.assert_array_equal(got[:50], case.labels.contact[:50, 1].astype(np.float64))
-    assert np.isfinite(read_rrd(path)[series_path("LF_FOOT", "truth", "contact")].scalars()).all()
+    np.testing.assert_array_equal(got[:50], _f32(case.labels.contact[:50, 1]))
+    assert np.isfinite(signals.signal("LF_FOOT", "truth", "contact")).all()
 
 
 def test_a_contact_frame_that_is_not_a_link_falls_back_to_pinocchio(tmp_path: Path) -> None:
@@ -579,12 +692,13 @@ def test_a_contact_frame_that_is_not_a_link_falls_back_to_pinocchio(tmp_path: Pa
     path = tmp_path / "joint_frame.rrd"
     write_rrd(path, robot=robot, state=state)
     written = read_rrd(path)
-    expected = foot_positions(robot, state.q)
+    shown = display_steps(state.t, np.ones(state.steps, dtype=np.bool_))
+    expected = foot_positions(robot, state.q)[shown]
     for i, foot in enumerate(robot.feet):
         rows = written[f"/world/feet/{foot}"].columns["Points3D:positions"]
         np.testing.assert_allclose(np.array([r[0] for r in rows]), expected[:, i], atol=1e-6)
     # the knee joint frame is not the shank link's foot: the two trails differ
-    assert np.abs(expected[:, 0] - foot_positions(base.robot, state.q)[:, 0]).max() > 0.1
+    assert np.abs(expected[:, 0] - foot_positions(base.robot, state.q)[shown, 0]).max() > 0.1
 
 
 def test_package_meshes_are_resolved(written: dict[str, Entity]) -> None:
@@ -635,8 +749,84 @@ def test_a_urdf_rerun_cannot_read_still_gives_the_series(
     written = read_rrd(path)
     assert not any(entity.startswith("/robot/") for entity in written)
     # the trails fall back to pinocchio's forward kinematics
+    shown = display_steps(case.state.t, np.ones(STEPS, dtype=np.bool_))
     rows = written["/world/feet/LF_FOOT"].columns["Points3D:positions"]
     np.testing.assert_allclose(
-        np.array([r[0] for r in rows]), foot_positions(case.robot, case.state.q)[:, 0], atol=1e-6
+        np.array([r[0] for r in rows]), foot_positions(case.robot, case.state.q)[shown, 0],
+        atol=1e-6,
     )
-    assert written[series_path("LF_FOOT", "prob", "probability")].rows == STEPS
+    assert written[signals_path()].rows == STEPS
+
+
+# ------------------------------------------------------------------ docs/rerun.md stays true
+
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "rerun.md"
+
+
+def _doc_rows(prefix: str) -> list[tuple[str, str, str]]:
+    """(first, second, last) cells of the docs' table rows whose first cell starts `prefix`."""
+    text = DOCS.read_text(encoding="utf-8")
+    section = text[text.index("## What the recording holds") : text.index("### The robot in 3D")]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells and cells[0].startswith(f"`{prefix}"):
+            rows.append((cells[0].strip("`"), cells[1], cells[-1]))
+    return rows
+
+
+def _pattern(documented: str) -> re.Pattern[str]:
+    """A documented path with <placeholders> (and a trailing /...) as a regular expression."""
+    parts = re.split(r"(<[^>]+>|/\.\.\.)", documented)
+    regex = "".join(
+        "[^/.]+" if p.startswith("<") else "(/.*)?" if p == "/..." else re.escape(p)
+        for p in parts
+    )
+    return re.compile(f"^{regex}$")
+
+
+def test_every_documented_entity_and_field_is_in_the_recording(
+    case: Case, written: dict[str, Entity]
+) -> None:
+    entities = _doc_rows("/")
+    fields = _doc_rows(".")
+    assert len(entities) >= 8 and len(fields) >= 8  # the tables were found
+    shown = display_steps(case.state.t, np.ones(STEPS, dtype=np.bool_)).size
+    for documented, _, rows in entities:
+        matches = [e for e in written if _pattern(documented).match(e)]
+        assert matches, f"docs/rerun.md promises {documented}, the recording has none"
+        for entity in matches:
+            if rows.startswith("T"):
+                assert written[entity].rows == STEPS, entity
+            elif rows.startswith("50 Hz") and written[entity].rows:
+                assert written[entity].rows == shown, entity
+    stored = [
+        f".{foot}.{source}.{signal}"
+        for foot, by in written[signals_path()].fields().items()
+        for source, names in by.items()
+        for signal in names
+    ]
+    for documented, what, _ in fields:
+        # "(and `force_y`, `force_z`)": the siblings the row names too
+        siblings = re.findall(r"`(\w+)`", what.split("(and")[-1]) if "(and" in what else []
+        for name in [documented, *(documented.rsplit(".", 1)[0] + f".{s}" for s in siblings)]:
+            assert any(_pattern(name).match(f) for f in stored), f"no field {name}"
+
+
+def test_the_recording_holds_nothing_the_docs_do_not_describe(written: dict[str, Entity]) -> None:
+    entities = [_pattern(d) for d, _, _ in _doc_rows("/")]
+    rerun_own = {"/", "/__properties", "/tf_static"}
+    for entity in set(written) - rerun_own:
+        assert any(p.match(entity) for p in entities), f"{entity} is not in docs/rerun.md"
+    fields = [d for d, what, _ in _doc_rows(".")]
+    fields += [
+        d.rsplit(".", 1)[0] + f".{s}"
+        for d, what, _ in _doc_rows(".")
+        if "(and" in what
+        for s in re.findall(r"`(\w+)`", what.split("(and")[-1])
+    ]
+    for foot, by in written[signals_path()].fields().items():
+        for source, names in by.items():
+            for signal in names:
+                field = f".{foot}.{source}.{signal}"
+                assert any(_pattern(d).match(field) for d in fields), f"{field} undocumented"
