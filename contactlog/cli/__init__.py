@@ -7,6 +7,7 @@ from typing import Annotated
 import typer
 
 from contactlog import __version__
+from contactlog.cli._clock import process_elapsed_s  # noqa: F401  (starts its fallback clock)
 from contactlog.cli._common import configure_logging
 from contactlog.cli.analyze import analyze
 from contactlog.cli.compare import compare

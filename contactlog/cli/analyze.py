@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from contactlog.cli._clock import process_elapsed_s
 from contactlog.cli._common import echo, guarded, log
 from contactlog.errors import UsageError
 
@@ -88,7 +89,8 @@ def analyze(
     rec = analysis.prepared.recording
     echo(
         f"{log_path}: {rec.duration:.2f} s at {rec.rate:.0f} Hz, "
-        f"robot {analysis.prepared.robot.name}, analysed in {analysis.wall_s:.2f} s"
+        f"robot {analysis.prepared.robot.name}, analysed in {process_elapsed_s():.2f} s "
+        f"(reading to evaluation {analysis.wall_s:.2f} s)"  # the first: all the user waited
     )
     echo(summary_table(outputs.report))
     for note in outputs.report.notes:

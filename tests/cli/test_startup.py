@@ -7,6 +7,7 @@ everything already) and lists the top-level packages it imported.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -80,6 +81,18 @@ def test_analyze_without_figures_or_recording_loads_neither_matplotlib_nor_rerun
     modules, stdout = imported(
         tmp_path, "--quiet", "analyze", str(SAMPLE), "--no-figures", "--out", str(tmp_path / "o")
     )
-    assert "analysed in" in stdout
     assert {"pinocchio", "numpy"} <= modules  # it did run the analysis
     assert modules & {"matplotlib", "rerun", "pybullet"} == set()
+    # the time printed is the whole run's, imports and writing included
+    found = re.search(r"analysed in ([0-9.]+) s \(reading to evaluation ([0-9.]+) s\)", stdout)
+    assert found is not None, stdout
+    assert float(found.group(1)) > float(found.group(2)) > 0.0
+
+
+def test_the_process_clock_counts_from_the_interpreter_start() -> None:
+    code = (
+        "import time; time.sleep(0.3); from contactlog.cli._clock import process_elapsed_s; "
+        "print(process_elapsed_s())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert 0.3 <= float(out.stdout) < 30.0  # the sleep came before the import
