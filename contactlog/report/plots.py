@@ -13,6 +13,7 @@ Each foot's figure has two parts (matplotlib, Agg, no pyplot state):
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -24,7 +25,7 @@ from numpy.typing import NDArray
 
 from contactlog.errors import DataError
 from contactlog.estimators.result import ContactEstimate
-from contactlog.evaluate import Evaluation
+from contactlog.evaluate import Evaluation, FailureEvent, MatchedEvent, MissedPhase
 from contactlog.groundtruth import ContactLabels, phases
 from contactlog.report.atomic import atomic_path
 
@@ -144,6 +145,33 @@ class ZoomWindow:
 def _primary(evaluations: Mapping[str, Sequence[Evaluation]]) -> list[Evaluation]:
     """Each estimator's evaluation against the default ground truth (the first one)."""
     return [evs[0] for evs in evaluations.values() if evs]
+
+
+def _by_foot(
+    evaluations: Mapping[str, Sequence[Evaluation]],
+) -> dict[str, dict[str, tuple[Evaluation]]]:
+    """Per foot, each estimator's default evaluation holding that foot's events only (one
+    pass over events that can number tens of thousands, instead of one per foot)."""
+    out: dict[str, dict[str, tuple[Evaluation]]] = {}
+    for name, evs in evaluations.items():
+        if not evs:
+            continue
+        e = evs[0]
+        events: dict[str, list[MatchedEvent]] = {foot: [] for foot in e.feet}
+        failures: dict[str, list[FailureEvent]] = {foot: [] for foot in e.feet}
+        missed: dict[str, list[MissedPhase]] = {foot: [] for foot in e.feet}
+        for ev in e.events:
+            events.setdefault(ev.foot, []).append(ev)
+        for f in e.failure_events:
+            failures.setdefault(f.foot, []).append(f)
+        for m in e.missed_phases:
+            missed.setdefault(m.foot, []).append(m)
+        for foot, foot_events in events.items():
+            out.setdefault(foot, {})[name] = (dataclasses.replace(
+                e, events=tuple(foot_events), failure_events=tuple(failures.get(foot, [])),
+                missed_phases=tuple(missed.get(foot, [])),
+            ),)
+    return out
 
 
 def zoom_windows(
@@ -369,7 +397,8 @@ class _Foot:
 
     title: str
     series: Mapping[str, list[_Series]]
-    spans: list[tuple[float, float]]
+    truth_columns: FloatArray | None
+    """Per overview column, the fraction of its samples labelled in contact."""
     labels: ContactLabels | None
     foot: str
     windows: list[ZoomWindow]
@@ -425,7 +454,7 @@ def _prepare(
     data = _Foot(
         title=f"{foot}{src}",
         series=_panels(foot, ests),
-        spans=_truth_spans(labels, foot, *t_lim),
+        truth_columns=_truth_columns(labels, foot, t_lim),
         labels=labels,
         foot=foot,
         windows=windows,
@@ -433,6 +462,25 @@ def _prepare(
         note=note,
     )
     return data, t_lim
+
+
+def _truth_columns(
+    labels: ContactLabels | None, foot: str, t_lim: tuple[float, float]
+) -> FloatArray | None:
+    """The fraction of labelled-contact samples in each of `OVERVIEW_COLUMNS` equal spans of
+    `t_lim` (NaN where a column holds no sample): the overview's shading, one image."""
+    if labels is None or foot not in labels.feet:
+        return None
+    t = np.asarray(labels.t, dtype=np.float64)
+    c = np.asarray(labels.contact[:, labels.feet.index(foot)], dtype=np.float64)
+    col = np.floor((t - t_lim[0]) / (t_lim[1] - t_lim[0]) * OVERVIEW_COLUMNS).astype(np.int64)
+    keep = (col >= 0) & (col <= OVERVIEW_COLUMNS)
+    col = np.minimum(col[keep], OVERVIEW_COLUMNS - 1)
+    counts = np.bincount(col, minlength=OVERVIEW_COLUMNS).astype(np.float64)
+    total = np.bincount(col, weights=c[keep], minlength=OVERVIEW_COLUMNS)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        frac: FloatArray = np.where(counts > 0, total / counts, np.nan)
+    return frac
 
 
 def _force_lim(feet: Sequence[_Foot]) -> tuple[float, float]:
@@ -465,6 +513,27 @@ def _layout(data: _Foot, t_lim: tuple[float, float], force_lim: tuple[float, flo
 
 
 # ---------------------------------------------------------------- drawing
+
+
+def _fill(ax: Axes, x: FloatArray, lo: FloatArray, hi: FloatArray, style: _Style) -> Artist:
+    """A series drawn as the band between its lower and upper envelope, outlined in its
+    colour: a line where lo = hi, a band where a display column holds a range. (Filling is
+    some 30 times cheaper for Agg than stroking the zig-zag of the same extremes.)"""
+    return ax.fill_between(
+        x, lo, hi, facecolor=style.color, edgecolor=style.color, alpha=0.9,
+        linewidth=0.75 * style.width, zorder=2.0,
+    )
+
+
+def _truth_image(columns: FloatArray | None) -> NDArray[np.float64] | None:
+    """(1, C, 4) RGBA: white where no sample is in contact, `_TRUTH_GREY` where all are."""
+    if columns is None:
+        return None
+    grey = float(_TRUTH_GREY)
+    level = 1.0 - np.nan_to_num(columns, nan=0.0) * (1.0 - grey)
+    rgba = np.ones((1, columns.size, 4))
+    rgba[0, :, :3] = level[:, None]
+    return rgba
 
 
 class _Canvas:
@@ -559,17 +628,19 @@ class _Canvas:
         out: list[Artist] = []
         columns_dt = (lay.t_lim[1] - lay.t_lim[0]) / OVERVIEW_COLUMNS
         shades = [(w.t0, w.t1 - w.t0) for w in data.windows]
+        shade = _truth_image(data.truth_columns)
         for ax, panel in zip(self.overview, lay.overview, strict=True):
-            out.append(ax.broken_barh(shades, (0.0, 1.0), transform=ax.get_xaxis_transform(),
-                                      color=_WINDOW_SHADE, linewidth=0, zorder=0.4))
-            if panel != "force" and data.spans:
-                out.append(ax.broken_barh(
-                    data.spans, (0.0, 1.0), transform=ax.get_xaxis_transform(),
-                    color=_TRUTH_GREY, alpha=0.8, linewidth=0, zorder=0.6,
+            if panel != "force" and shade is not None:
+                y0, y1 = ax.get_ylim()
+                out.append(ax.imshow(
+                    shade, aspect="auto", interpolation="nearest", zorder=0.3,
+                    extent=(lay.t_lim[0], lay.t_lim[1], y0, y1),
                 ))
+            out.append(ax.broken_barh(shades, (0.0, 1.0), transform=ax.get_xaxis_transform(),
+                                      color=_WINDOW_SHADE, alpha=0.55, linewidth=0, zorder=0.4))
             for s in data.series[panel]:
-                x, y = envelope(s.t, s.y, OVERVIEW_COLUMNS).line()
-                out += ax.plot(x, y, color=s.style.color, linewidth=s.style.width, zorder=2.0)
+                env = envelope(s.t, s.y, OVERVIEW_COLUMNS)
+                out.append(_fill(ax, env.t, env.lo, env.hi, s.style))
         ax = self.overview[0]
         for style, times in data.failures:
             if times.size:  # one tick per display column that holds a failure
@@ -604,16 +675,14 @@ class _Canvas:
                     color=_TRUTH_GREY, alpha=0.8, linewidth=0, zorder=0.6,
                 ))
             for s in data.series[panel]:
-                xs: list[FloatArray] = []
-                ys: list[FloatArray] = []
                 for k, w in enumerate(windows):
                     a, b = np.searchsorted(s.t, [w.t0, w.t1], side="left")
                     b = min(int(b) + 1, s.t.size)
-                    x, y = envelope(s.t[a:b], s.y[a:b], per_window).line()
-                    xs += [np.clip(to_u(x, k), offsets[k], offsets[k] + 1.0), np.array([np.nan])]
-                    ys += [y, np.array([np.nan])]
-                out += ax.plot(np.concatenate(xs), np.concatenate(ys), color=s.style.color,
-                               linewidth=s.style.width, zorder=2.0)
+                    if b - a < 1:
+                        continue
+                    env = envelope(s.t[a:b], s.y[a:b], per_window)
+                    u = np.clip(to_u(env.t, k), offsets[k], offsets[k] + 1.0)
+                    out.append(_fill(ax, u, env.lo, env.hi, s.style))
         top, bottom = self.zoom[0], self.zoom[-1]
         for k, w in enumerate(windows):
             if w.marks:
@@ -667,7 +736,8 @@ def plot_foot(
     The windows are `zoom_windows(foot, evaluations)`; without evaluations, or when nothing
     stands out, the first two seconds are shown instead.
     """
-    data, t_lim = _prepare(foot, estimates, labels, t_range, evaluations or {})
+    data, t_lim = _prepare(foot, estimates, labels, t_range, _by_foot(evaluations or {}).get(
+        foot, {}))
     canvas = _Canvas(_layout(data, t_lim, _force_lim([data]), dpi))
     canvas.draw_foot(data)
     return canvas.fig
@@ -692,7 +762,8 @@ def write_figures(
     feet: list[str] = []
     for e in estimates:
         feet.extend(f for f in e.feet if f not in feet)
-    prepared = [_prepare(foot, estimates, labels, t_range, evaluations or {}) for foot in feet]
+    split = _by_foot(evaluations or {})
+    prepared = [_prepare(foot, estimates, labels, t_range, split.get(foot, {})) for foot in feet]
     force_lim = _force_lim([data for data, _ in prepared])
     canvases: dict[_Layout, _Canvas] = {}
     paths = []

@@ -109,27 +109,26 @@ def test_envelope_ignores_nan_unless_a_column_is_all_nan() -> None:
     assert np.isfinite(env.lo[:50]).all() and (env.lo[:50] == 0.0).all()
 
 
-def test_overview_lines_do_not_grow_with_the_log(case: Any) -> None:
-    """Cost the same for any log length: no overview line has more than 2 points per column,
-    however many samples the estimate has; a one-sample false contact is still drawn."""
+def test_overview_lines_do_not_grow_with_the_log() -> None:
+    """Cost the same for any log length: no overview series has more than 2 points per
+    display column, however many samples it has; a one-sample false contact is still drawn."""
     n = 200_000
     t = np.arange(n) / 400.0
-    c = (np.sin(2 * np.pi * 1.5 * t) > 0)[:, None]
-    blip = c.copy()
-    blip[150_001, 0] = True  # one sample in an air phase
-    assert not c[150_001, 0]
+    air = np.zeros((n, 1), dtype=np.bool_)
+    blip = air.copy()
+    blip[150_001, 0] = True  # one sample of false contact in 500 s of air
     est = ContactEstimate(
         name="gm", feet=("LF_FOOT",), t=t, probability=blip.astype(np.float64), contact=blip
     )
-    labels = ContactLabels(("LF_FOOT",), t, c, "forces")
-    fig = plot_foot("LF_FOOT", [est], labels)
+    fig = plot_foot("LF_FOOT", [est], ContactLabels(("LF_FOOT",), t, air, "forces"))
     overview = fig.axes[0]
-    sizes = [line.get_xdata().size for line in overview.get_lines()]
-    assert max(sizes) <= 2 * OVERVIEW_COLUMNS
-    (line,) = [ln for ln in overview.get_lines() if ln.get_xdata().size > 10]
-    x, y = np.asarray(line.get_xdata()), np.asarray(line.get_ydata())
-    near = np.abs(x - t[150_001]) < (t[-1] - t[0]) / OVERVIEW_COLUMNS
-    assert y[near].max() == 1.0  # the blip's column reaches 1
+    drawn = [p.vertices for c in overview.collections for p in c.get_paths()]
+    assert drawn and max(v.shape[0] for v in drawn) <= 2 * OVERVIEW_COLUMNS + 8
+    (band,) = [v for v in drawn if v.shape[0] > 100]  # the estimate's envelope
+    column = (t[-1] - t[0]) / OVERVIEW_COLUMNS
+    near = np.abs(band[:, 0] - t[150_001]) <= column
+    assert band[near, 1].max() == 1.0  # the blip's column reaches 1 ...
+    assert band[~near, 1].max() == 0.0  # ... and nothing else does
 
 
 # ------------------------------------------------------------------ zoomed windows
