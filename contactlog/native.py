@@ -5,8 +5,9 @@ from __future__ import annotations
 import functools
 import importlib
 import importlib.machinery
-import importlib.metadata
 import importlib.util
+import os
+import re
 import sys
 from pathlib import Path
 from types import ModuleType
@@ -70,15 +71,22 @@ def probe(module: str) -> ModuleType | None:
     return None
 
 
+_DIST_INFO = re.compile(r"^(?:pin|libpinocchio|pinocchio)-([0-9][^-]*)\.(?:dist|egg)-info$")
+
+
 def installed_pinocchio() -> str:
-    """The installed pinocchio's version, from the package metadata when there is one (no
-    import: pinocchio takes a second to load)."""
-    for dist in ("pin", "libpinocchio", "pinocchio"):
+    """The installed pinocchio's version, from its wheel's `.dist-info` folder name when
+    there is one: no import (pinocchio takes a second to load, importlib.metadata a tenth)."""
+    for entry in sys.path:
         try:
-            return importlib.metadata.version(dist)
-        except importlib.metadata.PackageNotFoundError:
+            names = os.listdir(entry or ".")
+        except OSError:
             continue
-    import pinocchio
+        for name in names:
+            found = _DIST_INFO.match(name)
+            if found:
+                return found.group(1)
+    import pinocchio  # a conda or source install: ask the module itself
 
     return str(pinocchio.__version__)
 
