@@ -515,14 +515,30 @@ def _layout(data: _Foot, t_lim: tuple[float, float], force_lim: tuple[float, flo
 # ---------------------------------------------------------------- drawing
 
 
-def _fill(ax: Axes, x: FloatArray, lo: FloatArray, hi: FloatArray, style: _Style) -> Artist:
+def _bands(
+    ax: Axes, parts: Sequence[tuple[FloatArray, FloatArray, FloatArray]], style: _Style
+) -> Artist:
     """A series drawn as the band between its lower and upper envelope, outlined in its
-    colour: a line where lo = hi, a band where a display column holds a range. (Filling is
-    some 30 times cheaper for Agg than stroking the zig-zag of the same extremes.)"""
-    return ax.fill_between(
-        x, lo, hi, facecolor=style.color, edgecolor=style.color, alpha=0.9,
-        linewidth=0.75 * style.width, zorder=2.0,
+    colour: a line where lo = hi, a band where a display column holds a range. One polygon
+    per stretch of finite samples of each (x, lo, hi) part, all in one collection. (Filling
+    is some 30 times cheaper for Agg than stroking the zig-zag of the same extremes, and a
+    bare PolyCollection some 10 times cheaper to make than `fill_between`.)"""
+    from matplotlib.collections import PolyCollection
+
+    polygons: list[FloatArray] = []
+    for x, lo, hi in parts:
+        ok = np.isfinite(x) & np.isfinite(lo) & np.isfinite(hi)
+        edges = np.flatnonzero(np.diff(np.concatenate(([False], ok, [False])).astype(np.int8)))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            upper = np.column_stack([x[a:b], hi[a:b]])
+            lower = np.column_stack([x[a:b], lo[a:b]])[::-1]
+            polygons.append(np.concatenate([upper, lower]))
+    bands = PolyCollection(
+        polygons, closed=True, facecolors=[style.color], edgecolors=[style.color],
+        linewidths=[0.75 * style.width], alpha=0.9, zorder=2.0,
     )
+    ax.add_collection(bands, autolim=False)
+    return bands
 
 
 def _truth_image(columns: FloatArray | None) -> NDArray[np.float64] | None:
@@ -640,7 +656,7 @@ class _Canvas:
                                       color=_WINDOW_SHADE, alpha=0.55, linewidth=0, zorder=0.4))
             for s in data.series[panel]:
                 env = envelope(s.t, s.y, OVERVIEW_COLUMNS)
-                out.append(_fill(ax, env.t, env.lo, env.hi, s.style))
+                out.append(_bands(ax, [(env.t, env.lo, env.hi)], s.style))
         ax = self.overview[0]
         for style, times in data.failures:
             if times.size:  # one tick per display column that holds a failure
@@ -675,6 +691,7 @@ class _Canvas:
                     color=_TRUTH_GREY, alpha=0.8, linewidth=0, zorder=0.6,
                 ))
             for s in data.series[panel]:
+                parts = []
                 for k, w in enumerate(windows):
                     a, b = np.searchsorted(s.t, [w.t0, w.t1], side="left")
                     b = min(int(b) + 1, s.t.size)
@@ -682,7 +699,8 @@ class _Canvas:
                         continue
                     env = envelope(s.t[a:b], s.y[a:b], per_window)
                     u = np.clip(to_u(env.t, k), offsets[k], offsets[k] + 1.0)
-                    out.append(_fill(ax, u, env.lo, env.hi, s.style))
+                    parts.append((u, env.lo, env.hi))
+                out.append(_bands(ax, parts, s.style))
         top, bottom = self.zoom[0], self.zoom[-1]
         for k, w in enumerate(windows):
             if w.marks:
