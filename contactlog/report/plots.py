@@ -441,11 +441,9 @@ def _prepare(
     errors = _errors(foot, evaluations, *t_lim)
     held = sum(any(w.t0 <= e[0] <= w.t1 for w in windows) for e in errors)
     note = ""
-    if errors:
-        note = (f"all {len(errors)} failures and\nmissed contacts are\nin these windows"
-                if held == len(errors) else
-                f"{held} of {len(errors)} failures and\nmissed contacts are in\nthese windows; "
-                "the\noverview ticks all\nfailures; events.csv\nlists them all")
+    if errors:  # failures and missed contacts
+        note = (f"all {len(errors)} errors\nare in the windows" if held == len(errors) else
+                f"{held} of {len(errors)} errors\nin the windows\n(all in events.csv)")
     failures = []
     for k, e in enumerate(_primary(evaluations)):
         times = np.array([f.t for f in e.failure_events if f.foot == foot], dtype=np.float64)
@@ -732,7 +730,10 @@ class _Canvas:
             self.fig.draw_artist(artist)
         # RGB (the figure is opaque): a quarter less to encode than matplotlib's RGBA
         rgb = np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[:, :, :3])
-        Image.fromarray(rgb).save(path, format="png", dpi=(self.layout.dpi, self.layout.dpi))
+        # zlib level 1: half the encoding time of the default 6, files 10 % larger
+        Image.fromarray(rgb).save(
+            path, format="png", compress_level=1, dpi=(self.layout.dpi, self.layout.dpi)
+        )
         for artist in artists:
             if artist is not self._title:
                 artist.remove()

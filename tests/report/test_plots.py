@@ -176,7 +176,7 @@ def test_zoom_windows_hold_every_failure_when_they_fit(case: Any) -> None:
             assert _inside(f.t, windows)
     fig = plot_foot("LF_FOOT", [est], truth, evaluations=evaluations)
     texts = [t.get_text() for ax in fig.axes for t in ax.texts]
-    assert any("all 3 failures and" in s for s in texts)
+    assert any("all 3 errors" in s for s in texts)
 
 
 def test_zoom_windows_say_how_many_failures_they_hold_when_there_are_too_many(
@@ -198,7 +198,7 @@ def test_zoom_windows_say_how_many_failures_they_hold_when_there_are_too_many(
     assert 0 < held < len(failures)
     fig = plot_foot("LF_FOOT", [est], truth, evaluations=evaluations)
     texts = " ".join(t.get_text() for ax in fig.axes for t in ax.texts)
-    assert f"{held} of {len(failures)} failures and" in texts
+    assert f"{held} of {len(failures)} errors" in texts
 
 
 def test_without_evaluations_the_zoom_shows_the_start(case: Any) -> None:
