@@ -34,6 +34,8 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
     from matplotlib.text import Text
+    from PIL.Image import Image as PILImage
+    from PIL.ImageFont import FreeTypeFont
 
 __all__ = [
     "OVERVIEW_COLUMNS",
@@ -136,8 +138,8 @@ class ZoomWindow:
 
     @property
     def title(self) -> str:
-        """The reasons in one short line: the first two, then how many more."""
-        shown = "; ".join(self.reasons[:2])
+        """The reasons, one a line: the first two, then how many more."""
+        shown = "\n".join(self.reasons[:2])
         more = len(self.reasons) - 2
         return f"{shown} (+{more})" if more > 0 else shown
 
@@ -298,6 +300,13 @@ _ZOOM = ("fused", "terms", "from_contact", "from_air")
 _HEIGHT = {"fused": 1.4, "terms": 1.0, "from_contact": 0.75, "from_air": 0.75, "force": 1.0}
 ZOOM_SLOTS = 4
 """Zoomed windows per figure, side by side."""
+_TITLE_SIZE = "medium"
+_TITLE_PAD_PT = 12.0
+_LABEL_SIZE = "x-small"
+_CAPTION_Y = 1.04
+"""Height of a window's caption, in the top zoom panel's axes units."""
+_NOTE_XY = (1.01, 0.0)
+"""Where the note on the errors goes, in the bottom zoom panel's axes units."""
 _SLOT_GAP = 0.06
 """Gap between two zoomed windows, in window widths."""
 
@@ -616,6 +625,7 @@ class _Canvas:
             ax.set_autoscale_on(False)
         self._background: object | None = None
         self._title: Text | None = None
+        self._fonts: dict[str, FreeTypeFont] = {}
 
     @staticmethod
     def _style(ax: Axes, panel: str, layout: _Layout) -> None:
@@ -628,14 +638,72 @@ class _Canvas:
         ax.tick_params(labelsize="small", length=2.5)
         ax.grid(True, axis="y", linewidth=0.3)
 
-    def draw_foot(self, data: _Foot) -> list[Artist]:
-        """Add `data`'s artists (spans, lines, marks, texts) to the axes; returns them."""
+    def draw_foot(self, data: _Foot, *, texts: bool = True) -> list[Artist]:
+        """Add `data`'s artists (spans, lines, marks and, if `texts`, its texts) to the axes;
+        returns them."""
         artists: list[Artist] = []
         artists += self._draw_overview(data)
         artists += self._draw_zoom(data)
-        self._title = self.overview[0].set_title(data.title, loc="left", fontsize="medium", pad=12)
-        artists.append(self._title)
+        if texts:
+            self._title = self.overview[0].set_title(
+                data.title, loc="left", fontsize=_TITLE_SIZE, pad=_TITLE_PAD_PT
+            )
+            artists.append(self._title)
+            top, bottom = self.zoom[0], self.zoom[-1]
+            for x, text in self._captions(data):
+                artists.append(top.text(
+                    x, _CAPTION_Y, text, ha="center", va="bottom", fontsize=_LABEL_SIZE,
+                    transform=top.get_xaxis_transform(), zorder=3.0,
+                ))
+            if data.note:
+                artists.append(bottom.text(
+                    _NOTE_XY[0], _NOTE_XY[1], data.note, ha="left", va="bottom",
+                    fontsize=_LABEL_SIZE, transform=bottom.transAxes,
+                ))
         return artists
+
+    @staticmethod
+    def _captions(data: _Foot) -> list[tuple[float, str]]:
+        """(x in zoom data coordinates, text) above each zoomed window."""
+        return [
+            (k * (1.0 + _SLOT_GAP) + 0.5, f"{w.title}\n{w.t0:.2f} - {w.t1:.2f} s")
+            for k, w in enumerate(data.windows[:ZOOM_SLOTS])
+        ]
+
+    def _stamp(self, image: PILImage, data: _Foot) -> None:
+        """Write the foot's texts (title, window captions, note) onto the rendered image
+        with Pillow, where `draw_foot(texts=True)` would have had matplotlib draw them (the
+        same font; Pillow draws a string in about 2 ms, matplotlib 3.11 in 10-20)."""
+        from PIL import ImageDraw
+
+        draw = ImageDraw.Draw(image)
+        height = image.height
+        px = self.layout.dpi / 72.0
+        box = self.overview[0].get_window_extent()
+        labels = [(box.x0, box.y1 + _TITLE_PAD_PT * px, "ld", data.title, _TITLE_SIZE)]
+        top, bottom = self.zoom[0], self.zoom[-1]
+        for x, text in self._captions(data):
+            xd, yd = top.get_xaxis_transform().transform((x, _CAPTION_Y))
+            labels.append((xd, yd, "md", text, _LABEL_SIZE))
+        if data.note:
+            xd, yd = bottom.transAxes.transform(_NOTE_XY)
+            labels.append((xd, yd, "ld", data.note, _LABEL_SIZE))
+        for x, y, anchor, text, size in labels:
+            draw.multiline_text(
+                (float(x), height - float(y)), text, fill=(0, 0, 0), font=self._font(size),
+                anchor=anchor, align="center" if anchor[0] == "m" else "left", spacing=2,
+            )
+
+    def _font(self, size: str) -> FreeTypeFont:
+        """matplotlib's default font at the matplotlib size name `size`, for Pillow."""
+        if size not in self._fonts:
+            from matplotlib.font_manager import FontProperties, findfont
+            from PIL import ImageFont
+
+            prop = FontProperties(size=size)
+            pixels = prop.get_size_in_points() * self.layout.dpi / 72.0
+            self._fonts[size] = ImageFont.truetype(findfont(prop), round(pixels))
+        return self._fonts[size]
 
     def _draw_overview(self, data: _Foot) -> list[Artist]:
         lay = self.layout
@@ -699,20 +767,13 @@ class _Canvas:
                     u = np.clip(to_u(env.t, k), offsets[k], offsets[k] + 1.0)
                     parts.append((u, env.lo, env.hi))
                 out.append(_bands(ax, parts, s.style))
-        top, bottom = self.zoom[0], self.zoom[-1]
+        top = self.zoom[0]
         for k, w in enumerate(windows):
             if w.marks:
                 out.append(top.vlines(
                     to_u(np.asarray(w.marks), k), 0.0, 1.0, colors="0.25", linewidth=0.7,
                     linestyles="dotted", transform=top.get_xaxis_transform(), zorder=2.2,
                 ))
-            out.append(top.text(
-                offsets[k] + 0.5, 1.04, f"{w.title}\n{w.t0:.2f} - {w.t1:.2f} s", ha="center",
-                va="bottom", fontsize="x-small", transform=top.get_xaxis_transform(), zorder=3.0,
-            ))
-        if data.note:
-            out.append(bottom.text(1.01, 0.0, data.note, ha="left", va="bottom",
-                                   fontsize="x-small", transform=bottom.transAxes))
         return out
 
     def write_png(self, data: _Foot, path: Path) -> None:
@@ -725,20 +786,16 @@ class _Canvas:
             self._background = canvas.copy_from_bbox(self.fig.bbox)
         else:
             canvas.restore_region(self._background)
-        artists = self.draw_foot(data)
+        artists = self.draw_foot(data, texts=False)
         for artist in sorted(artists, key=lambda a: a.get_zorder()):
             self.fig.draw_artist(artist)
         # RGB (the figure is opaque): a quarter less to encode than matplotlib's RGBA
-        rgb = np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[:, :, :3])
+        image = Image.fromarray(np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[:, :, :3]))
+        self._stamp(image, data)
         # zlib level 1: half the encoding time of the default 6, files 10 % larger
-        Image.fromarray(rgb).save(
-            path, format="png", compress_level=1, dpi=(self.layout.dpi, self.layout.dpi)
-        )
+        image.save(path, format="png", compress_level=1, dpi=(self.layout.dpi, self.layout.dpi))
         for artist in artists:
-            if artist is not self._title:
-                artist.remove()
-        if self._title is not None:  # the axes' own title: emptied, not removed
-            self._title.set_text("")
+            artist.remove()
 
 
 def plot_foot(
