@@ -64,9 +64,16 @@ def test_version_still_reports_the_compiled_loops(tmp_path: Path) -> None:
     assert "(compiled: " in stdout
 
 
-@pytest.mark.parametrize(
-    "command", ["analyze", "compare", "inspect", "robots", "simulate", "tune", "view"]
-)
+def _commands() -> list[str]:
+    """Every command of the app (a new command is checked without editing this test)."""
+    from contactlog.cli import app
+
+    names = [c.name or (c.callback.__name__ if c.callback else "") for c in app.registered_commands]
+    assert "analyze" in names
+    return names
+
+
+@pytest.mark.parametrize("command", _commands())
 def test_command_help_loads_no_heavy_library(tmp_path: Path, command: str) -> None:
     modules, stdout = imported(tmp_path, command, "--help")
     # typer itself validates parameter values with pydantic (TypeAdapters) once a command's
