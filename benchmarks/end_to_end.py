@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import os
 import re
 import statistics
@@ -315,18 +316,19 @@ def profile(log: Path, figures: bool, rrd: Path | None) -> None:
         rss, peak = _rss_mb()
         marks.append((stage, time.perf_counter() - began, time.process_time() - cpu0, rss, peak))
 
-    mark("start (interpreter and numpy already loaded)")
+    mark("=imports (interpreter start not included)")
     from contactlog.pipeline import analyze_log
     from contactlog.report import estimates, outputs, plots, rerun
 
-    mark("import the pipeline")
+    mark("=")
 
     def timed(module: Any, name: str) -> None:
         fn = getattr(module, name)
 
         def wrapper(*args: Any, **kwargs: Any) -> Any:
+            mark(f"=  {name}")
             result = fn(*args, **kwargs)
-            mark(f"  {name}")
+            mark("=")
             return result
 
         setattr(module, name, wrapper)
@@ -336,19 +338,22 @@ def profile(log: Path, figures: bool, rrd: Path | None) -> None:
     timed(estimates, "write_estimates_parquet")
     timed(plots, "write_figures")
     timed(rerun, "write_rrd")
-    analysis = analyze_log(log, progress=lambda stage: mark(f"start: {stage}"))
-    mark("evaluation done")
+    analysis = analyze_log(log, progress=lambda stage: mark(f"={stage}"))
+    mark("=write_analysis: building the report")
     with tempfile.TemporaryDirectory() as tmp:
         outputs.write_analysis(analysis, Path(tmp) / "out", figures=figures, rerun=rrd)
-    mark("outputs written")
+    mark("=")
     steps = analysis.prepared.recording.steps
-    print(f"profile of `analyze {log.name}` ({steps} steps; figures {figures}; .rrd {bool(rrd)}); "
-          "each line is the end of a stage")
-    print(f"{'stage':46s} {'t s':>7s} {'dt s':>6s} {'cpu s':>6s} {'RSS MB':>7s} {'peak MB':>8s}")
-    prev = prev_cpu = 0.0
-    for stage, t, cpu, rss, peak in marks:
-        print(f"{stage:46s} {t:7.2f} {t - prev:6.2f} {cpu - prev_cpu:6.2f} {rss:7.0f} {peak:8.0f}")
-        prev, prev_cpu = t, cpu
+    print(f"profile of `analyze {log.name}` ({steps} steps; figures {figures}; .rrd {bool(rrd)})")
+    head = f"{'stage':46s} {'wall s':>7s} {'cpu s':>6s} {'RSS MB':>7s} {'peak MB':>8s}"
+    print(head + "  (at the stage's end)")
+    total = cpu_total = 0.0
+    for (label, t0, c0, _, _), (_, t1, c1, rss, peak) in itertools.pairwise(marks):
+        name = label.lstrip("=")
+        if name and t1 - t0 >= 0.0:
+            print(f"{name:46s} {t1 - t0:7.2f} {c1 - c0:6.2f} {rss:7.0f} {peak:8.0f}")
+        total, cpu_total = t1, c1
+    print(f"{'in all':46s} {total:7.2f} {cpu_total:6.2f}")
     held = _held(analysis)
     total = sum(n for _, n in held)
     print(f"arrays the Analysis holds at the end: {total / 1e6:.0f} MB")
