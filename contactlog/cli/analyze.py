@@ -9,11 +9,10 @@ from typing import Annotated
 
 import typer
 
+from contactlog.cli._clock import process_elapsed_s
 from contactlog.cli._common import check_input, echo, guarded, log
 from contactlog.cli._options import TORQUE_HELP, torque_overrides
-from contactlog.config import load_config
 from contactlog.errors import UsageError
-from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
 
 __all__ = ["analyze", "progress_printer"]
 
@@ -103,6 +102,9 @@ def analyze(
     With several logs or a folder of logs (a batch), each log gets its folder under --out
     (default ./contactlog-out/), beside fleet.json, fleet.md and fleet.csv; see docs/fleet.md.
     """
+    from contactlog.config import load_config
+    from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
+
     overrides = [*(set_ or ()), *torque_overrides(torque)]
     if _is_batch(logs, jobs, engine, ray_address, force):
         if rerun is not None or write_mcap is not None:
@@ -150,7 +152,8 @@ def analyze(
     rec = analysis.prepared.recording
     echo(
         f"{log_path}: {rec.duration:.2f} s at {rec.rate:.0f} Hz, "
-        f"robot {analysis.prepared.robot.name}, analysed in {analysis.wall_s:.2f} s"
+        f"robot {analysis.prepared.robot.name}, analysed in {process_elapsed_s():.2f} s "
+        f"(reading to evaluation {analysis.wall_s:.2f} s)"  # the first: all the user waited
     )
     echo(summary_table(outputs.report))
     for note in outputs.report.notes:

@@ -3,29 +3,18 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import typer
 
 from contactlog.cli._common import check_input, echo, guarded
 from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.cli.analyze import progress_printer
-from contactlog.config import load_config
 from contactlog.errors import UsageError
-from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_prepared, prepare_log
-from contactlog.report.atomic import check_output_file, staged_outputs
-from contactlog.report.json import load_report
-from contactlog.report.model import Report
-from contactlog.report.outputs import build_analysis_report
-from contactlog.report.tables import (
-    ComparisonTable,
-    Metric,
-    TableSource,
-    comparison_table,
-    to_csv,
-    to_latex,
-    to_markdown,
-)
+
+if TYPE_CHECKING:
+    from contactlog.report.model import Report
+    from contactlog.report.tables import ComparisonTable, Metric, TableSource
 
 __all__ = ["compare", "parse_variant"]
 
@@ -103,6 +92,13 @@ def compare(
     Given fleet summaries (fleet.json of `analyze LOG... | DIR`), compare whole fleets: the
     pooled scores per robot and overall, and (two fleets) the logs whose F1 changed most.
     """
+    from contactlog.config import load_config
+    from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_prepared, prepare_log
+    from contactlog.report.atomic import check_output_file
+    from contactlog.report.json import load_report
+    from contactlog.report.outputs import build_analysis_report
+    from contactlog.report.tables import comparison_table
+
     if metric not in ("touchdown", "takeoff"):
         msg = f"--metric {metric!r}: choose touchdown or takeoff"
         raise UsageError(msg)
@@ -138,6 +134,9 @@ def compare(
 
 def _render(table: ComparisonTable, fmt: str, out: Path | None, extra: str = "") -> None:
     """Print the table in `fmt` (and `extra` lines after a Markdown one); write OUT.*."""
+    from contactlog.report.atomic import staged_outputs
+    from contactlog.report.tables import to_csv, to_latex, to_markdown
+
     render = {"md": to_markdown, "csv": to_csv, "latex": to_latex}
     echo(render[fmt](table).rstrip("\n"))
     if extra and fmt == "md":

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from contactlog.cli._common import check_input, echo, guarded, print_table
 from contactlog.errors import UsageError
-from contactlog.io.summary import LogSummary, csv_proposal, starter_config, summarize_log
-from contactlog.report.atomic import atomic_write_text, check_output_file
+
+if TYPE_CHECKING:
+    from contactlog.io.summary import LogSummary
 
 __all__ = ["inspect_log"]
 
@@ -74,6 +75,8 @@ def _print(summary: LogSummary) -> None:
 
 def _print_guesses(summary: LogSummary, preset: str | None) -> None:
     """What `--write-config` proposes for a CSV table, and why."""
+    from contactlog.io.summary import csv_proposal
+
     name, how, prop = csv_proposal(summary, preset)
     if name is None or prop is None:
         echo("mapping: no robot preset matches the columns; give --preset NAME")
@@ -151,6 +154,9 @@ def inspect_log(
 ) -> None:
     """Print a log's topics (or CSV columns), counts, rates, time range and gaps; propose or
     check a configuration."""
+    from contactlog.io.summary import starter_config, summarize_log
+    from contactlog.report.atomic import atomic_write_text, check_output_file
+
     if config is not None and write_config is not None:
         raise UsageError("--config and --write-config: give one of them")
     check_input(log)

@@ -10,10 +10,6 @@ import typer
 from contactlog.cli._common import check_input, echo, guarded, print_table
 from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.cli.analyze import progress_printer
-from contactlog.config import load_config
-from contactlog.pipeline import prepare_log
-from contactlog.report.atomic import atomic_write_text, check_output_file
-from contactlog.tune import OBJECTIVE, config_fragment, parse_grid, tune
 
 __all__ = ["tune_command"]
 
@@ -41,8 +37,12 @@ def tune_command(
     torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
 ) -> None:
     """Search parameters on labelled logs; print the best trials and write a config fragment."""
+    from contactlog.config import load_config
     from contactlog.errors import UsageError
     from contactlog.estimators.registry import ESTIMATORS
+    from contactlog.pipeline import prepare_log
+    from contactlog.report.atomic import atomic_write_text, check_output_file
+    from contactlog.tune import OBJECTIVE, config_fragment, parse_grid, tune
 
     if estimator not in ESTIMATORS:
         msg = f"--estimator {estimator!r}: unknown; valid names: {', '.join(ESTIMATORS)}"

@@ -179,6 +179,7 @@ def read_series(path: Path, config: Config) -> tuple[list[Series], list[str]]:
     if js is not None and js in columns and config.clock == "header":
         delay_ns = _receive_delay_ns(columns[js])
     converted: list[Series] = []
+    headerless: dict[str, list[str]] = {}  # one warning for all topics of a kind
     for topic, adapter in adapters.items():
         cols = columns.pop(topic, None)  # dropped as soon as converted: bounds peak memory
         if cols is None:
@@ -196,14 +197,13 @@ def read_series(path: Path, config: Config) -> tuple[list[Series], list[str]]:
                 if adapter.roles == ("scalar",) and delay_ns
                 else ""
             )
-            warnings.append(
-                f"{topic}: {short_type(adapter.msgtypes[0])} has no header; its log time"
-                f"{shift} is used"
-            )
+            headerless.setdefault(f"{short_type(adapter.msgtypes[0])} has no header; its log time"
+                                  f"{shift} is used", []).append(topic)
         for item in adapter.convert(cols, topic, source.topics()[topic].msgtype, ctx):
             one = replace(item, clock="log") if config.clock == "log" else item
             warnings.extend(one.warnings)
             converted.append(one)
+    warnings.extend(f"{', '.join(topics)}: {why}" for why, topics in headerless.items())
     chosen: list[Series] = []
     tf_series = [
         s
@@ -557,8 +557,7 @@ def _commands(
             f"{cmd.topic}: no command for joint(s) {', '.join(missing)}; their commanded torque "
             "is unknown"
         )
-    where = f"{cmd.topic} columns" if cmd.msgtype == "csv" else f"{cmd.topic} (effort)"
-    return out, where
+    return out, f"{cmd.topic} (effort)"
 
 
 def read_recording(

@@ -110,7 +110,6 @@ def write_analysis(
     go into the folder with the rest, so that they appear together with it or not at all.
     """
     from contactlog.report.estimates import write_estimates_parquet
-    from contactlog.report.plots import write_figures
 
     report = build_analysis_report(analysis, label)
     labels = analysis.truth.default if analysis.truth is not None else None
@@ -127,7 +126,11 @@ def write_analysis(
             analysis.prepared.state.valid,
         )
         if figures and analysis.estimates:
-            write_figures(tmp / "figures", analysis.estimates, labels)
+            from contactlog.report.plots import write_figures  # matplotlib only when drawing
+
+            write_figures(
+                tmp / "figures", analysis.estimates, labels, evaluations=analysis.evaluations
+            )
         for name, data in (extra or {}).items():
             (tmp / name).write_bytes(data)
         if rerun is not None:

@@ -112,6 +112,12 @@ def test_without_ground_truth_it_still_writes_estimates(trot_log: Path, tmp_path
             "topics.foot_forces={}",
             "--set",
             "topics.contact_truth=null",
+            "--set",  # the simulated log also has switches, mocap and the exact forces
+            "topics.foot_contact={}",
+            "--set",
+            "topics.mocap={}",
+            "--set",
+            "topics.truth_forces={}",
         ],
     )
     assert result.exit_code == 0, result.output
