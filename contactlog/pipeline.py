@@ -12,13 +12,13 @@ from pathlib import Path
 from contactlog.calibration import Calibration
 from contactlog.calibration import calibrate as find_noise_levels
 from contactlog.config import Config, apply_overrides
-from contactlog.errors import UsageError
+from contactlog.errors import DataError, UsageError
 from contactlog.estimators.defaults import CalibratedValue
 from contactlog.estimators.params import EstimatorParams, ProbParams, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate_all
-from contactlog.groundtruth import GroundTruth, GroundTruthParams, ground_truth
+from contactlog.groundtruth import GroundTruth, GroundTruthParams, LabelScales, ground_truth
 from contactlog.io.read import read_recording, resolve_config
 from contactlog.io.recording import Recording
 from contactlog.reconstruct.pipeline import ReconstructOptions, reconstruct
@@ -83,15 +83,30 @@ class Analysis:
 def reconstruction_notes(state: RobotState) -> tuple[str, ...]:
     """How the state was reconstructed, as report notes."""
     info = state.info
-    return (
+    notes = [
         f"base pose: {info.base_pose}; base velocity: {info.base_velocity}",
         f"joint velocity: {info.joint_velocity}; joint acceleration: {info.joint_acceleration}",
         f"joint torque: {info.torque}",
-    )
+    ]
+    derived = info.derived_note()
+    if derived is not None:
+        notes.append(derived)
+    return tuple(notes)
 
 
 def _noop(_: str) -> None:
     return None
+
+
+def _check_long_enough(path: Path, state: RobotState) -> None:
+    """DataError when no sample is left once the differentiators have settled."""
+    if not bool(state.valid.any()):
+        span_ms = (float(state.t[-1]) - float(state.t[0])) * 1e3 if state.steps else 0.0
+        raise DataError(
+            f"{path}: too short to estimate: {state.steps} samples ({span_ms:.0f} ms), none "
+            f"valid after the filters settle ({4 * state.info.acceleration_delay_s * 1e3:.0f} "
+            "ms) or outside gaps; use a longer log or a wider --start/--end"
+        )
 
 
 def prepare_log(
@@ -130,6 +145,7 @@ def prepare_log(
         log.warning("%s", warning)
     progress(f"reconstructing the state of {robot.name}")
     state = reconstruct(recording, robot, ReconstructOptions.from_config(cfg.reconstruction))
+    _check_long_enough(path, state)
     progress(f"rigid-body pass over {state.steps} steps")
     terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
     log.info("rigid-body pass: %s loop", terms.backend)
@@ -201,10 +217,25 @@ def evaluate_estimates(
     """Label the log and score every estimate against every label set it has."""
     truth_params = GroundTruthParams.from_config(prepared.config.ground_truth)
     eval_params = EvaluationParams.from_ground_truth(truth_params)
-    truth = ground_truth(prepared.recording, truth_params)
+    scales = LabelScales.from_robot(prepared.robot)
+    truth = ground_truth(prepared.recording, truth_params, scales)
+    for warning in truth.warnings:
+        log.warning("%s", warning)
     if truth.primary is None:
         return truth, truth_params, eval_params, {}
-    evaluations = evaluate_all(estimates, truth, valid=prepared.state.valid, params=eval_params)
+    evaluations = evaluate_all(
+        estimates,
+        truth,
+        valid=prepared.state.valid,
+        params=eval_params,
+        gap_factor=prepared.config.alignment.gap_factor,
+    )
+    scored = [e.samples.count for evals in evaluations.values() for e in evals]
+    if scored and not any(scored):
+        raise DataError(
+            f"{prepared.path}: too short to evaluate: no sample has both a valid estimate and "
+            f"valid {truth.primary} ground truth; use a longer log"
+        )
     return truth, truth_params, eval_params, evaluations
 
 

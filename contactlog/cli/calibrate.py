@@ -8,7 +8,6 @@ from typing import Annotated
 import typer
 
 from contactlog.cli._common import echo, guarded, print_table
-from contactlog.config import load_config
 from contactlog.errors import UsageError
 
 __all__ = ["calibrate_command"]
@@ -44,6 +43,7 @@ def calibrate_command(
     """
     from contactlog.calibration import calibrate
     from contactlog.calibration.files import write_params
+    from contactlog.config import load_config
     from contactlog.pipeline import given_prob_params, prepare_log
 
     if not log_path.exists():

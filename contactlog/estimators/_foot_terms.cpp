@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace {
 
@@ -399,8 +400,147 @@ PyObject* momentum_filter(PyObject*, PyObject* args) {
   Py_RETURN_NONE;
 }
 
+
+// The momentum term's inputs (probabilistic/momentum.py `momentum_inputs`, 2.1m m1-m3) for
+// legs of three joints: per step, the observer on the legs' rows (p = M v over each leg's
+// support columns, the exact first-order lag of (2.1m-1), restarted after a gap), then
+// lambda = J_fl^-T r_l, h = J_fl^-1 e, y = h.r_l and its variances (2.1m-2, 2.1m-3).
+// A second implementation of the numpy path, which stays the definition; near-singular
+// J_fl steps are left NaN in y (with r_l written) for the numpy least squares; a gap in the
+// residual (NaN r_l) gives NaN y and force, as in numpy.
+PyObject* momentum_inputs(PyObject*, PyObject* args) {
+  Py_ssize_t T, F, nv, NS;
+  PyObject *o_M, *o_v, *o_beta, *o_J, *o_a, *o_dt, *o_ct, *o_cv, *o_leg, *o_sup, *o_sv, *o_bl;
+  PyObject *o_e, *o_r, *o_y, *o_w, *o_m, *o_f;
+  double sigma_torque, sigma_model, base_sigma;
+  if (!PyArg_ParseTuple(args, "nnnnOOOOOOOOOOOOOdddOOOOO", &T, &F, &nv, &NS, &o_M, &o_v,
+                        &o_beta, &o_J, &o_a, &o_dt, &o_ct, &o_cv, &o_leg, &o_sup, &o_sv, &o_bl,
+                        &o_e, &sigma_torque, &sigma_model, &base_sigma, &o_r, &o_y, &o_w, &o_m,
+                        &o_f))
+    return nullptr;
+  if (T < 0 || F < 0 || nv < 3 || NS < 0) {
+    PyErr_SetString(PyExc_ValueError, "bad sizes");
+    return nullptr;
+  }
+  Buffer M, v, beta, J, a, dt, ct, cv, leg, sup, sv, bl, e, r, y, w, m, f;
+  if (!M.get(o_M, T * nv * nv, false, "M") || !v.get(o_v, T * nv, false, "v") ||
+      !beta.get(o_beta, T * nv, false, "beta") || !J.get(o_J, T * F * 3 * nv, false, "J_f") ||
+      !a.get(o_a, T, false, "a") || !dt.get(o_dt, T, false, "dt") ||
+      !ct.get(o_ct, T, false, "c_tau2") || !cv.get(o_cv, T, false, "c_v2") ||
+      !leg.get(o_leg, F * 3, false, "legs", false, contactlog::Kind::Int64) ||
+      !sup.get(o_sup, F * NS, false, "supports", false, contactlog::Kind::Int64) ||
+      !sv.get(o_sv, nv, false, "sigma_v2") || !bl.get(o_bl, nv, false, "base_linear") ||
+      !e.get(o_e, 3, false, "e") || !r.get(o_r, T * F * 3, true, "r") ||
+      !y.get(o_y, T * F, true, "y") || !w.get(o_w, T * F, true, "white") ||
+      !m.get(o_m, T * F, true, "model") || !f.get(o_f, T * F * 3, true, "force"))
+    return nullptr;
+  for (Py_ssize_t i = 0; i < F * 3; ++i)
+    if (leg.i()[i] < 0 || leg.i()[i] >= nv)
+      return PyErr_Format(PyExc_ValueError, "leg index %lld is outside [0, %zd)",
+                          static_cast<long long>(leg.i()[i]), nv);
+  for (Py_ssize_t i = 0; i < F * NS; ++i)
+    if (sup.i()[i] < -1 || sup.i()[i] >= nv)  // -1 pads
+      return PyErr_Format(PyExc_ValueError, "support index %lld is outside [-1, %zd)",
+                          static_cast<long long>(sup.i()[i]), nv);
+  const double *pM = M.d(), *pv = v.d(), *pb = beta.d(), *pJ = J.d(), *pa = a.d();
+  const double *pdt = dt.d(), *pct = ct.d(), *pcv = cv.d(), *psv = sv.d(), *pbl = bl.d();
+  const std::int64_t *legs = leg.i(), *sups = sup.i();
+  const double ex = e.d()[0], ey = e.d()[1], ez = e.d()[2];
+  double *pr = r.d(), *py = y.d(), *pw = w.d(), *pm = m.d(), *pf = f.d();
+  const double nan = std::nan("");
+  const Py_ssize_t R = 3 * F;
+  std::vector<double> p_prev(R), b_prev(R), r_prev(R), p_now(R), b_now(R);
+  bool prev_ok = false;
+  Py_BEGIN_ALLOW_THREADS;
+  for (Py_ssize_t t = 0; t < T; ++t) {
+    const double* Mt = pM + t * nv * nv;
+    const double* vt = pv + t * nv;
+    bool ok = true;
+    for (Py_ssize_t k = 0; k < F; ++k) {
+      for (int i = 0; i < 3; ++i) {
+        const std::int64_t row = legs[3 * k + i];
+        double acc = 0.0;
+        for (Py_ssize_t c = 0; c < NS; ++c) {
+          const std::int64_t col = sups[k * NS + c];
+          if (col >= 0) acc += Mt[row * nv + col] * vt[col];
+        }
+        p_now[3 * k + i] = acc;
+        b_now[3 * k + i] = pb[t * nv + row];
+        ok = ok && std::isfinite(acc) && std::isfinite(b_now[3 * k + i]);
+      }
+    }
+    for (Py_ssize_t j = 0; j < R; ++j) {
+      double rj = nan;
+      if (ok) {
+        rj = 0.0;  // the first step of a run: the observer starts at 0
+        if (prev_ok && t > 0) {
+          const double u = (p_now[j] - p_prev[j]) / pdt[t] - 0.5 * (b_now[j] + b_prev[j]);
+          rj = pa[t] * r_prev[j] + (1.0 - pa[t]) * u;
+        }
+      }
+      r_prev[j] = rj;
+      p_prev[j] = p_now[j];
+      b_prev[j] = b_now[j];
+      pr[t * R + j] = rj;
+    }
+    prev_ok = ok;
+    for (Py_ssize_t k = 0; k < F; ++k) {
+      const Py_ssize_t o = t * F + k;
+      const double* rl = pr + t * R + 3 * k;
+      double Jm[3][3];
+      double scale = 0.0;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          Jm[i][j] = pJ[((t * F + k) * 3 + i) * nv + legs[3 * k + j]];
+          scale += Jm[i][j] * Jm[i][j];
+        }
+      const double A00 = Jm[1][1] * Jm[2][2] - Jm[1][2] * Jm[2][1];
+      const double A01 = Jm[0][2] * Jm[2][1] - Jm[0][1] * Jm[2][2];
+      const double A02 = Jm[0][1] * Jm[1][2] - Jm[0][2] * Jm[1][1];
+      const double A10 = Jm[1][2] * Jm[2][0] - Jm[1][0] * Jm[2][2];
+      const double A11 = Jm[0][0] * Jm[2][2] - Jm[0][2] * Jm[2][0];
+      const double A12 = Jm[0][2] * Jm[1][0] - Jm[0][0] * Jm[1][2];
+      const double A20 = Jm[1][0] * Jm[2][1] - Jm[1][1] * Jm[2][0];
+      const double A21 = Jm[0][1] * Jm[2][0] - Jm[0][0] * Jm[2][1];
+      const double A22 = Jm[0][0] * Jm[1][1] - Jm[0][1] * Jm[1][0];
+      const double det = Jm[0][0] * A00 + Jm[0][1] * A10 + Jm[0][2] * A20;
+      if (!(std::fabs(det) > 1e-9 * scale * std::sqrt(scale))) {
+        py[o] = pw[o] = pm[o] = nan;
+        pf[3 * o] = pf[3 * o + 1] = pf[3 * o + 2] = nan;
+        continue;
+      }
+      const double id = 1.0 / det;
+      const double Ji[3][3] = {{A00 * id, A01 * id, A02 * id},
+                               {A10 * id, A11 * id, A12 * id},
+                               {A20 * id, A21 * id, A22 * id}};
+      double h[3];
+      for (int i = 0; i < 3; ++i) h[i] = Ji[i][0] * ex + Ji[i][1] * ey + Ji[i][2] * ez;
+      for (int i = 0; i < 3; ++i)  // lambda = J^-T r
+        pf[3 * o + i] = Ji[0][i] * rl[0] + Ji[1][i] * rl[1] + Ji[2][i] * rl[2];
+      const double hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+      double vel = 0.0, base = 0.0;
+      for (Py_ssize_t c = 0; c < NS; ++c) {
+        const std::int64_t col = sups[k * NS + c];
+        if (col < 0) continue;
+        double mh = 0.0;
+        for (int i = 0; i < 3; ++i) mh += Mt[legs[3 * k + i] * nv + col] * h[i];
+        vel += psv[col] * mh * mh;
+        base += pbl[col] * mh * mh;
+      }
+      py[o] = h[0] * rl[0] + h[1] * rl[1] + h[2] * rl[2];
+      pw[o] = pct[t] * sigma_torque * sigma_torque * hh + pcv[t] * vel +
+              base_sigma * base_sigma * base;
+      pm[o] = sigma_model * sigma_model * hh;
+    }
+  }
+  Py_END_ALLOW_THREADS;
+  Py_RETURN_NONE;
+}
+
 PyMethodDef methods[] = {
     {"run", run, METH_VARARGS, "The per-foot measurement terms over all steps, into outputs."},
+    {"momentum_inputs", momentum_inputs, METH_VARARGS,
+     "The momentum term's residual, normal force and its variances per foot-step (2.1m)."},
     {"momentum_filter", momentum_filter, METH_VARARGS,
      "The forward filter with the momentum term's augmented state inside (2.1m)."},
     {nullptr, nullptr, 0, nullptr},

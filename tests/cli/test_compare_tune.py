@@ -39,10 +39,9 @@ def test_compare_reads_saved_reports(trot_log: Path, tmp_path: Path) -> None:
     from_report = runner.invoke(app, ["compare", str(out / "report.json"), "--format", "csv"])
     from_folder = runner.invoke(app, ["compare", str(out), "--format", "csv"])
     assert from_report.exit_code == 0, from_report.output
-    table = [line for line in from_report.output.splitlines() if not line.startswith("...")]
-    assert table == [line for line in from_folder.output.splitlines()
-                     if not line.startswith("...")]
-    assert table == [line for line in from_log.output.splitlines() if not line.startswith("...")]
+    table = from_report.stdout.splitlines()  # stdout: the table (progress, warnings: stderr)
+    assert table == from_folder.stdout.splitlines()
+    assert table == from_log.stdout.splitlines()
 
 
 def test_compare_rejects_a_foreign_json(tmp_path: Path) -> None:

@@ -305,3 +305,48 @@ def test_residual_on_the_leg_rows_equals_the_full_observer(
     assert np.isnan(gap[12:14]).all() and np.isfinite(gap[14:]).all()
     assert np.all(gap[14] == 0.0)
     np.testing.assert_allclose(gap[:12], full[:12, rows], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(("base_velocity", "nan"), [(True, False), (False, False), (True, True)])
+def test_compiled_momentum_inputs_equal_the_numpy_path(base_velocity: bool, nan: bool) -> None:
+    import pinocchio as pin
+
+    from contactlog import native
+    from contactlog.estimators.defaults import resolve_params
+    from contactlog.estimators.probabilistic.measurements import foot_loop
+    from contactlog.estimators.probabilistic.noise import prob_noise
+    from contactlog.reconstruct.state import ReconstructionInfo, RobotState
+    from contactlog.robot import RobotSpec, compute_terms, load_robot
+
+    module = native.load("contactlog.estimators._foot_terms")
+    if module is None or not hasattr(module, "momentum_inputs"):  # pragma: no cover
+        pytest.fail("the compiled foot terms are not built (python setup.py build_ext)")
+    robot = load_robot(RobotSpec(preset="anymal_b"))
+    rng = np.random.default_rng(8)
+    T = 200
+    model = robot.model
+    q = np.array([pin.randomConfiguration(model, -np.ones(model.nq), np.ones(model.nq))
+                  for _ in range(T)])
+    v, a = rng.normal(size=(2, T, robot.nv))
+    tau = rng.normal(scale=20.0, size=(T, len(robot.joint_names)))
+    if nan:  # a gap: the observer restarts after it
+        v[50:55] = np.nan
+    t = np.arange(T) * 0.0025
+    info = ReconstructionInfo("synthetic", "synthetic", "measured", "exact", 0.0, True)
+    state = RobotState(t=t, q=q, v=v, a=a, tau=tau, valid=np.ones(T, bool), info=info,
+                       has_base_velocity=base_velocity)
+    terms = compute_terms(robot, q, np.nan_to_num(v), a, t=t)
+    terms = dataclasses.replace(terms, CTv=np.where(np.isnan(v), np.nan, terms.CTv))
+    given = estimator_params("prob", {"dynamics_source": "momentum"})
+    assert isinstance(given, ProbParams)
+    params, _ = resolve_params(given, log_scales(robot, q, t))
+    noise = prob_noise(robot, state, params)
+    assert (noise.momentum is not None
+            and (noise.momentum.base_acceleration > 0.0) == (not base_velocity))
+    loop = foot_loop(robot, terms, state, noise)
+    fast = mom.momentum_inputs(robot, terms, state, noise, loop.supports)
+    ref = mom.momentum_inputs(robot, terms, state, noise, loop.supports, compiled=False)
+    for x, y in ((fast.y, ref.y), (fast.white, ref.white), (fast.model, ref.model),
+                 (fast.force, ref.force)):
+        np.testing.assert_allclose(x, y, rtol=1e-8, atol=1e-9)
+    assert np.isnan(fast.y).sum() == (5 * 4 if nan else 0)  # the gap, on every foot

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
@@ -264,17 +265,20 @@ def _base_linear_columns(robot: RobotModel, support: NDArray[np.intp]) -> NDArra
     return np.flatnonzero(np.isin(support, robot.base_v_idx[:3]))
 
 
-def momentum_inputs(
+def momentum_inputs(  # noqa: PLR0917
     robot: RobotModel,
     terms: RigidBodyTerms,
     state: RobotState,
     noise: ProbNoise,
     supports: tuple[NDArray[np.intp], ...],
+    compiled: bool = True,
 ) -> MomentumInputs:
     """(m1)-(m3) for every foot: the residual's normal force and its noise. No accelerations.
 
     `supports` are each foot's Jacobian columns that can be non-zero (its leg and the base:
-    the leg's rows of `M` are zero elsewhere).
+    the leg's rows of `M` are zero elsewhere). With legs of three joints the compiled loop
+    (`_foot_terms.cpp`) does it in one pass when installed (`compiled`); the numpy path below
+    is the definition, and a test holds the two equal.
     """
     mom = noise.momentum
     if mom is None or state.tau is None:
@@ -282,55 +286,116 @@ def momentum_inputs(
         raise ValueError(msg)
     T, F = terms.steps, len(robot.legs)
     tau_gen = generalized_torque(robot, state.tau)
-    rows = np.unique(np.concatenate([leg.v_idx for leg in robot.legs]))
-    where = np.full(robot.nv, -1, dtype=np.intp)
-    where[rows] = np.arange(rows.size)
-    r = observer_residual(terms.M, state.v, tau_gen, terms.CTv, terms.g, state.t, mom.gain,
-                          rows)
     dt = step_durations(state.t)
     c_tau2, c_v2 = observer_noise_gains(mom.gain, dt)
-    y, white, model = np.empty((T, F)), np.empty((T, F)), np.empty((T, F))
-    force = np.empty((T, F, 3))
-    xyz = np.arange(3)
+    module = native.load("contactlog.estimators._foot_terms") if compiled else None
     J3 = terms.J_f.reshape(T, 3 * F, robot.nv)
-    for k, leg in enumerate(robot.legs):
+    xyz = np.arange(3)
+    if (module is not None and hasattr(module, "momentum_inputs")
+            and all(leg.n == 3 for leg in robot.legs)):
+        r_legs, y, white, model, force = _compiled_inputs(
+            module, robot, terms, state.v, tau_gen, dt, c_tau2, c_v2, noise, supports)
+    else:
+        r_legs, y, white, model, force = _numpy_inputs(
+            robot, terms, state, tau_gen, c_tau2, c_v2, noise, supports)
+    for k, leg in enumerate(robot.legs):  # near-singular J_fl: the regularized least squares
+        r_l = r_legs[k]
+        odd = np.flatnonzero(~np.isfinite(y[:, k]) & np.isfinite(r_l).all(axis=0))
+        if not odd.size:
+            continue
         sup = supports[k]
-        J_fl = gather_steps_last(J3, 3 * k + xyz, leg.v_idx)
-        M_rows = gather_steps_last(terms.M, leg.v_idx, sup)
+        M_rows = gather_steps_last(terms.M[odd], leg.v_idx, sup)
         extra = None
         if mom.base_acceleration > 0.0:
-            Mb_all = M_rows[:, _base_linear_columns(robot, sup)]
-            extra = mom.base_acceleration**2 * sl_matmul_nt(Mb_all, Mb_all)
-        r_l = np.ascontiguousarray(r[:, where[leg.v_idx]].T)
-        sig_v2 = noise.sig_v[sup] ** 2
-        if leg.n == 3:
-            Mb = (M_rows[:, _base_linear_columns(robot, sup)] if mom.base_acceleration > 0.0
-                  else None)
-            nf = normal_force_square(r_l, J_fl, M_rows, sig_v2, c_tau2, c_v2,
-                                     mom.sigma_torque, mom.sigma_model, noise.e, Mb,
-                                     mom.base_acceleration)
-            odd = np.flatnonzero(~np.isfinite(nf.y) & np.isfinite(r_l).all(axis=0))
-            if odd.size:  # near-singular J_fl: the regularized least squares there
-                sub = normal_force(
-                    r_l[:, odd], J_fl[..., odd],
-                    residual_covariance(M_rows[..., odd], sig_v2, c_tau2[odd], c_v2[odd],
-                                        mom.sigma_torque,
-                                        None if extra is None else extra[..., odd]),
-                    mom.sigma_model, noise.e)
-                for full, part in ((nf.y, sub.y), (nf.white, sub.white),
-                                   (nf.model, sub.model)):
-                    full[odd] = part
-                nf.force[:, odd] = sub.force
-        else:
-            S_w = residual_covariance(M_rows, sig_v2, c_tau2, c_v2, mom.sigma_torque, extra)
-            nf = normal_force(r_l, J_fl, S_w, mom.sigma_model, noise.e)
-        y[:, k], white[:, k], model[:, k] = nf.y, nf.white, nf.model
-        force[:, k] = nf.force.T
+            Mb = M_rows[:, _base_linear_columns(robot, sup)]
+            extra = mom.base_acceleration**2 * sl_matmul_nt(Mb, Mb)
+        S_w = residual_covariance(M_rows, noise.sig_v[sup] ** 2, c_tau2[odd], c_v2[odd],
+                                  mom.sigma_torque, extra)
+        J_fl = gather_steps_last(J3[odd], 3 * k + xyz, leg.v_idx)
+        nf = normal_force(r_l[:, odd], J_fl, S_w, mom.sigma_model, noise.e)
+        y[odd, k], white[odd, k], model[odd, k] = nf.y, nf.white, nf.model
+        force[odd, k] = nf.force.T
     return MomentumInputs(
         y=y, white=white, model=model, a=np.exp(-mom.gain * dt),
         force_var=mom.force_scale**2 * dt / mom.force_time,
         error_decay=np.exp(-dt / mom.error_time), force_scale=mom.force_scale, force=force,
     )
+
+
+_LegInputs = tuple[list[FloatArray], FloatArray, FloatArray, FloatArray, FloatArray]
+"""Per leg its residual rows `(n, T)`; then y, white, model `(T, F)` and force `(T, F, 3)`,
+NaN where `J_fl` is near singular."""
+
+
+def _numpy_inputs(  # noqa: PLR0917
+    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, tau_gen: FloatArray,
+    c_tau2: FloatArray, c_v2: FloatArray, noise: ProbNoise,
+    supports: tuple[NDArray[np.intp], ...],
+) -> _LegInputs:
+    """(m1)-(m3) in numpy: the observer on the legs' rows, then each leg's normal force."""
+    mom = noise.momentum
+    assert mom is not None
+    T, F = terms.steps, len(robot.legs)
+    rows = np.unique(np.concatenate([leg.v_idx for leg in robot.legs]))
+    where = np.full(robot.nv, -1, dtype=np.intp)
+    where[rows] = np.arange(rows.size)
+    r = observer_residual(terms.M, state.v, tau_gen, terms.CTv, terms.g, state.t, mom.gain,
+                          rows)
+    y, white, model = np.empty((T, F)), np.empty((T, F)), np.empty((T, F))
+    force = np.empty((T, F, 3))
+    xyz = np.arange(3)
+    J3 = terms.J_f.reshape(T, 3 * F, robot.nv)
+    r_legs: list[FloatArray] = []
+    for k, leg in enumerate(robot.legs):
+        sup = supports[k]
+        J_fl = gather_steps_last(J3, 3 * k + xyz, leg.v_idx)
+        M_rows = gather_steps_last(terms.M, leg.v_idx, sup)
+        r_l = np.ascontiguousarray(r[:, where[leg.v_idx]].T)
+        r_legs.append(r_l)
+        sig_v2 = noise.sig_v[sup] ** 2
+        Mb = (M_rows[:, _base_linear_columns(robot, sup)] if mom.base_acceleration > 0.0
+              else None)
+        if leg.n == 3:
+            nf = normal_force_square(r_l, J_fl, M_rows, sig_v2, c_tau2, c_v2,
+                                     mom.sigma_torque, mom.sigma_model, noise.e, Mb,
+                                     mom.base_acceleration)
+        else:
+            extra = None if Mb is None else mom.base_acceleration**2 * sl_matmul_nt(Mb, Mb)
+            S_w = residual_covariance(M_rows, sig_v2, c_tau2, c_v2, mom.sigma_torque, extra)
+            nf = normal_force(r_l, J_fl, S_w, mom.sigma_model, noise.e)
+        y[:, k], white[:, k], model[:, k] = nf.y, nf.white, nf.model
+        force[:, k] = nf.force.T
+    return r_legs, y, white, model, force
+
+
+def _compiled_inputs(  # noqa: PLR0917
+    module: ModuleType, robot: RobotModel, terms: RigidBodyTerms, v: FloatArray,
+    tau_gen: FloatArray, dt: FloatArray, c_tau2: FloatArray, c_v2: FloatArray,
+    noise: ProbNoise, supports: tuple[NDArray[np.intp], ...],
+) -> _LegInputs:
+    """(m1)-(m3) in the compiled loop (legs of three joints)."""
+    mom = noise.momentum
+    assert mom is not None
+    T, F, nv = terms.steps, len(robot.legs), robot.nv
+    NS = max(s.size for s in supports)
+    sup = np.full((F, NS), -1, dtype=np.int64)
+    for k, s_k in enumerate(supports):
+        sup[k, : s_k.size] = s_k
+    legs = np.ascontiguousarray(np.stack([leg.v_idx for leg in robot.legs]), dtype=np.int64)
+    base_lin = np.zeros(nv)
+    if mom.base_acceleration > 0.0 and robot.base_kind == "floating":
+        base_lin[robot.base_v_idx[:3]] = 1.0
+    c = np.ascontiguousarray
+    r3, force = np.empty((T, F, 3)), np.empty((T, F, 3))
+    y, white, model = np.empty((T, F)), np.empty((T, F)), np.empty((T, F))
+    module.momentum_inputs(
+        T, F, nv, NS, c(terms.M), c(v), c(tau_gen + terms.CTv - terms.g), c(terms.J_f),
+        np.exp(-mom.gain * dt), c(dt), c(c_tau2), c(c_v2), legs, sup,
+        c(noise.sig_v**2, dtype=np.float64), base_lin, c(noise.e, dtype=np.float64),
+        float(mom.sigma_torque), float(mom.sigma_model), float(mom.base_acceleration),
+        r3, y, white, model, force,
+    )
+    return [np.ascontiguousarray(r3[:, k].T) for k in range(F)], y, white, model, force
 
 
 @dataclass(frozen=True)

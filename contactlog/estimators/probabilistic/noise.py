@@ -143,7 +143,7 @@ def availability(robot: RobotModel, state: RobotState, params: ProbParams) -> Av
             f"T(N|F) widens the foot velocity by {base_velocity:.3g} m/s"
         )
     extra_v = 0.0 if (state.has_base_velocity or not floating) else base_velocity
-    no_imu = floating and not state.has_imu
+    no_imu = floating and not state.has_base_acceleration
     momentum = params.dynamics_source == "momentum"
     if momentum and use_dyn and floating and not state.has_base_velocity:
         notes.append(
@@ -154,7 +154,7 @@ def availability(robot: RobotModel, state: RobotState, params: ProbParams) -> Av
         )
     if no_imu and use_dyn and not momentum:  # the momentum source reads no accelerations
         notes.append(
-            "no IMU: base acceleration unknown, dynamics noise widened by "
+            "no base acceleration (no accelerometer, no odometry): dynamics noise widened by "
             f"{required(params.base_acceleration_sigma, 'base_acceleration_sigma'):.3g} "
             "(m/s^2, rad/s^2) on the base coordinates"
         )
