@@ -1,20 +1,23 @@
 """The every-robot acceptance benchmark of issue 12: defaults only, realistic simulated logs.
 
-Run (held-out seeds, every robot; logs are simulated once into --work and reused):
+Run (the held-out seeds 20-24, every robot; logs are simulated once into --work and reused,
+so a re-run only re-analyses):
 
-    nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots-logs \
+    nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs \
         --update-docs docs/results.md
 
-Development (the seeds and robots the defaults were chosen on; never the reported ones):
+Tuning (seeds 0-4, every robot: the seeds the defaults and the calibration were checked and
+chosen on; never the reported ones):
 
-    nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots-logs --dev
+    nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs --tuning
 
 Each log is simulated with `contactlog simulate SCENARIO --robot R --seed S --duration 20
 --noise real` (20 s, 5 seeds per robot and gait), then `prob` and `gm` run with their
 defaults (scaled to the robot, the calibration on: no --set) and are scored against the
-simulator's exact contact flags. The bars, per robot and gait: prob touch-down mean
-<= 10 ms, take-off mean within +-15 ms, F1 >= 0.95 on every seed, no false contacts, and prob
-at least as good as GM on F1 and false contacts. A row that misses a bar says which.
+simulator's exact ground force (its contact flags: the foot carried a force in the sample).
+The bars, per robot and gait: prob touch-down mean <= 10 ms, take-off mean within +-15 ms,
+F1 >= 0.95 on every seed, no false contacts, and prob at least as good as GM on F1 and false
+contacts. A row that misses a bar says which.
 """
 
 from __future__ import annotations
@@ -65,10 +68,9 @@ LOGS: tuple[LogSpec, ...] = (
     LogSpec("anymal_c", "walk", "walk"),
 )
 
-DEV_ROBOTS = ("anymal_b", "go1", "solo12")
-"""The robots the defaults were chosen on (with `DEV_SEEDS` only)."""
-DEV_SEEDS = (0, 1, 2)
-REPORT_SEEDS = (100, 101, 102, 103, 104)
+TUNING_SEEDS = (0, 1, 2, 3, 4)
+"""The seeds the defaults and the calibration were checked and chosen on (every robot)."""
+REPORT_SEEDS = (20, 21, 22, 23, 24)
 """The seeds of the reported table: never looked at while choosing the defaults."""
 
 TRUTH = "simulator"
@@ -157,10 +159,9 @@ def _fmt(x: Sequence[float]) -> str:
     return f"{np.mean(x):.1f} ± {np.std(x, ddof=1) if len(x) > 1 else 0.0:.1f}"
 
 
-def row(spec: LogSpec, scores: list[dict[str, Score]], dev: bool) -> dict[str, object]:
+def row(spec: LogSpec, scores: list[dict[str, Score]]) -> dict[str, object]:
     """The table row of one robot and gait over its seeds, with the bars it misses."""
-    out: dict[str, object] = {"robot": spec.robot, "gait": spec.label,
-                              "set": "development robot" if dev else "held-out robot"}
+    out: dict[str, object] = {"robot": spec.robot, "gait": spec.label}
     misses: list[str] = []
     for name in ("prob", "gm"):
         td = [d for s in scores for d in s[name].touchdowns_ms]
@@ -190,16 +191,16 @@ def row(spec: LogSpec, scores: list[dict[str, Score]], dev: bool) -> dict[str, o
 
 def table(rows: list[dict[str, object]], seeds: Sequence[int]) -> str:
     """The rows as a Markdown table."""
-    head = ("| robot | gait | set | prob touch-down ms | prob take-off ms | prob fails | "
+    head = ("| robot | gait | prob touch-down ms | prob take-off ms | prob fails | "
             "prob F1 (min) | GM touch-down ms | GM fails | GM F1 (min) | bars |")
-    lines = [head, "|" + "---|" * 11]
+    lines = [head, "|" + "---|" * 10]
     for r in rows:
         p, g = r["prob"], r["gm"]
         assert isinstance(p, dict) and isinstance(g, dict)
         misses = r["misses"]
         assert isinstance(misses, list)
         lines.append(
-            f"| {r['robot']} | {r['gait']} | {r['set']} | {p['touchdown']} | {p['takeoff']} | "
+            f"| {r['robot']} | {r['gait']} | {p['touchdown']} | {p['takeoff']} | "
             f"{p['failures']} | {p['f1_mean']:.3f} ({p['f1_min']:.3f}) | {g['touchdown']} | "
             f"{g['failures']} | {g['f1_mean']:.3f} ({g['f1_min']:.3f}) | "
             + ("all met" if not misses else "misses: " + ", ".join(misses)) + " |"
@@ -222,29 +223,44 @@ def update_docs(path: Path, text: str) -> None:
     path.write_text(new, encoding="utf-8")
 
 
+def seed_set(seeds: Sequence[int]) -> str:
+    """Which seed set `seeds` are: "held-out", "tuning", or "mixed" (never reported)."""
+    if set(seeds) <= set(REPORT_SEEDS):
+        return "held-out"
+    if set(seeds) <= set(TUNING_SEEDS):
+        return "tuning"
+    return "mixed"
+
+
 def main() -> None:
     """Simulate what is missing, analyse, print the table."""
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--work", type=Path, required=True, help="Folder of the simulated logs.")
-    parser.add_argument("--dev", action="store_true",
-                        help="The development set: seeds 0-2 of the development robots.")
+    parser.add_argument("--work", type=Path, default=Path("/tmp/robots_logs"),
+                        help="Folder of the simulated logs (kept: re-runs only re-analyse).")
+    parser.add_argument("--tuning", action="store_true",
+                        help=f"The tuning seeds {TUNING_SEEDS} instead of the held-out ones.")
     parser.add_argument("--seeds", type=int, nargs="*", help="Override the seeds.")
     parser.add_argument("--robots", nargs="*", help="Only these robots.")
     parser.add_argument("--noise", default="real", help="The simulator's noise profile.")
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--set", dest="overrides", action="append", default=[],
-                        help="A configuration override (development only: the reported "
+                        help="A configuration override (tuning only: the reported "
                              "table uses none).")
     parser.add_argument("--update-docs", type=Path, help="Write the table into this file.")
     parser.add_argument("--sim-path", help="PYTHONPATH of the `contactlog simulate` runs "
                         "(another checkout's simulator); default: this one.")
     args = parser.parse_args()
     args.work.mkdir(parents=True, exist_ok=True)
-    seeds = tuple(args.seeds) if args.seeds else (DEV_SEEDS if args.dev else REPORT_SEEDS)
-    robots = set(args.robots or (DEV_ROBOTS if args.dev else {s.robot for s in LOGS}))
-    if args.update_docs and (args.dev or args.overrides or set(seeds) & set(DEV_SEEDS)):
-        raise SystemExit("--update-docs reports held-out seeds with the defaults only")
+    seeds = tuple(args.seeds) if args.seeds else (TUNING_SEEDS if args.tuning else REPORT_SEEDS)
+    robots = set(args.robots or {s.robot for s in LOGS})
+    which = seed_set(seeds)
+    if args.update_docs and (which != "held-out" or args.overrides or args.robots):
+        raise SystemExit("--update-docs reports the held-out seeds of every robot with the "
+                         "defaults only")
+    print(f"seeds {', '.join(map(str, seeds))}: {which} "
+          f"(tuning seeds: {', '.join(map(str, TUNING_SEEDS))}; held-out seeds: "
+          f"{', '.join(map(str, REPORT_SEEDS))})", file=sys.stderr)
     began = time.perf_counter()
     rows = []
     results: dict[str, object] = {}
@@ -256,28 +272,33 @@ def main() -> None:
             path = simulate(args.work, spec, seed, args.noise, args.duration, args.sim_path)
             scores.append(analyse(path, args.overrides))
             results[path.name] = {k: asdict(v) for k, v in scores[-1].items()}
-        r = row(spec, scores, spec.robot in DEV_ROBOTS)
+        r = row(spec, scores)
         rows.append(r)
         print(f"{spec.robot} {spec.label}: {r['misses'] or 'all bars met'}", file=sys.stderr)
-    text = table(rows, seeds)
-    (args.work / ("dev.json" if args.dev else "report.json")).write_text(
-        json.dumps({"rows": rows, "logs": results}, indent=1))
+    text = table(rows, seeds) + (
+        f" Seed set: {which} (the defaults were chosen on seeds "
+        f"{', '.join(map(str, TUNING_SEEDS))}; held-out seeds: "
+        f"{', '.join(map(str, REPORT_SEEDS))}).")
+    (args.work / f"{which}.json").write_text(
+        json.dumps({"seeds": list(seeds), "set": which, "overrides": args.overrides,
+                    "rows": rows, "logs": results}, indent=1))
     print(text)
     print(f"({time.perf_counter() - began:.0f} s)", file=sys.stderr)
     if args.update_docs:
-        cmd = ("nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots-logs "
+        cmd = ("nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs "
                f"--update-docs {args.update_docs}")
         update_docs(args.update_docs, "\n".join([
             "## Every robot with the defaults (issue 12)", "",
             f"    {cmd}", "",
-            f"{args.duration:g} s logs, `--noise {args.noise}`, 5 seeds per robot and gait, "
-            "defaults only (scaled to the robot, calibration on), scored against the "
-            "simulator's exact contact flags. The defaults were chosen on seeds "
-            f"{', '.join(map(str, DEV_SEEDS))} of {', '.join(DEV_ROBOTS)} (the development "
-            "robots); the seeds below were never looked at, and the other robots are held "
-            "out entirely. Delays are mean ± std over all events of the 5 seeds; fails are "
-            "false contacts in air phases, summed; F1 is the mean (and the minimum) over "
-            "the seeds.", "", text,
+            f"{args.duration:g} s logs, `--noise {args.noise}`, {len(seeds)} seeds per robot "
+            "and gait, defaults only (scaled to the robot, calibration on), scored against "
+            "the simulator's exact ground force (its contact flags). The defaults and the "
+            f"calibration were checked and chosen on seeds {', '.join(map(str, TUNING_SEEDS))} "
+            "(`--tuning`); the held-out seeds below "
+            f"({', '.join(map(str, REPORT_SEEDS))}) were not looked at before this run. "
+            "Delays are mean ± std over all events of the seeds; fails are false contacts "
+            "in air phases, summed; F1 is the mean (and the minimum) over the seeds.", "",
+            text,
         ]))
 
 

@@ -230,7 +230,10 @@ def calibrate(
     prior, _ = resolve_params(given, scales)
     for i in range(passes):
         resolved, _ = resolve_params(given, scales, found)
-        first = estimate_prob(robot, terms, state, resolved)
+        # The phases come from the paper's terms: the unilateral factor makes more of the
+        # noisiest air steps confident and biases the air fits (docs/estimators.md).
+        first = estimate_prob(robot, terms, state,
+                              resolved.model_copy(update={"unilateral_contact": False}))
         phases = confident_phases(first.probability, first.contact, state.t, state.valid)
         fits, notes = _fits(robot, terms, state, resolved, phases, scales, prior)
         for name, fit in fits.items():

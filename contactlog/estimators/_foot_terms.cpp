@@ -4,6 +4,7 @@
 // probabilistic/kinematics.py, which stay the definitions (and the fallback without a
 // compiler): dynamics_term with
 // free_acceleration, contact_force and contact_acceleration (method.md 2.1, paper eq. 4-7),
+// pushing_probability (the unilateral contact factor, docs/estimators.md),
 // differential_log_ratio (method.md 2.2, eq. 8-9), and the spreads e^T J S J^T e that
 // gap_function (method.md 2.3, eq. 10) and the transitions use. For legs of three joints
 // only (every preset but the rail leg); tests/estimators/test_probabilistic.py checks it
@@ -18,6 +19,7 @@
 namespace {
 
 constexpr double kLog2Pi = 1.8378770664093453;
+constexpr double kLog2 = 0.6931471805599453;
 constexpr Py_ssize_t kAhead = 4;  // steps to prefetch ahead
 
 struct Vec3 {
@@ -78,9 +80,20 @@ double gaussian_logpdf(const Vec3& r, const Mat3& S) {
   return -0.5 * (quad + std::log(d0 * d1 * d2) + 3.0 * kLog2Pi);
 }
 
+// log Phi(x), the standard normal's log CDF (scipy.special.log_ndtr): erfc where it does
+// not underflow, the asymptotic series of Mills' ratio below x = -30 (error < 1e-11).
+double log_ndtr(double x) {
+  constexpr double kSqrtHalf = 0.7071067811865476;
+  if (x > 0.0) return std::log1p(-0.5 * std::erfc(x * kSqrtHalf));
+  if (x > -30.0) return std::log(0.5 * std::erfc(-x * kSqrtHalf));
+  const double r = 1.0 / (x * x);
+  const double series = 1.0 - r * (1.0 - r * (3.0 - r * (15.0 - r * 105.0)));
+  return -0.5 * x * x - std::log(-x) - 0.5 * kLog2Pi + std::log(series);
+}
+
 struct Params {
   double sigma_d, sigma_qdd, k_force, force_floor, sigma_base_acc, sigma_J, vmax;
-  bool rows_z;
+  bool rows_z, unilateral;
 };
 
 using contactlog::Buffer;
@@ -89,16 +102,17 @@ PyObject* run(PyObject*, PyObject* args) {
   Py_ssize_t T, F, nv, NB, NS;
   PyObject *o_M, *o_h, *o_J, *o_v, *o_af, *o_Ma, *o_a, *o_tau, *o_leg, *o_base, *o_sup;
   PyObject *o_sq, *o_sv, *o_e, *o_dyn, *o_force, *o_diff, *o_var;
-  int use_dyn, use_diff, rows_z;
+  int use_dyn, use_diff, rows_z, unilateral;
   Params p{};
-  if (!PyArg_ParseTuple(args, "nnnnnOOOOOOOOOOOOOOppdddddpddOOOO", &T, &F, &nv, &NB, &NS, &o_M,
-                        &o_h, &o_J, &o_v, &o_af, &o_Ma, &o_a, &o_tau, &o_leg, &o_base, &o_sup,
-                        &o_sq, &o_sv,
+  if (!PyArg_ParseTuple(args, "nnnnnOOOOOOOOOOOOOOppdddddpddpOOOO", &T, &F, &nv, &NB, &NS,
+                        &o_M, &o_h, &o_J, &o_v, &o_af, &o_Ma, &o_a, &o_tau, &o_leg, &o_base,
+                        &o_sup, &o_sq, &o_sv,
                         &o_e, &use_dyn, &use_diff, &p.sigma_d, &p.sigma_qdd, &p.k_force,
-                        &p.force_floor, &p.sigma_base_acc, &rows_z, &p.sigma_J, &p.vmax, &o_dyn,
-                        &o_force, &o_diff, &o_var))
+                        &p.force_floor, &p.sigma_base_acc, &rows_z, &p.sigma_J, &p.vmax,
+                        &unilateral, &o_dyn, &o_force, &o_diff, &o_var))
     return nullptr;
   p.rows_z = rows_z != 0;
+  p.unilateral = unilateral != 0;
   if (T < 0 || F < 0 || nv < 3 || NB < 0 || NS < 0) {
     PyErr_SetString(PyExc_ValueError, "bad sizes");
     return nullptr;
@@ -210,7 +224,8 @@ PyObject* run(PyObject*, PyObject* args) {
       const Vec3 Ja = mul(J_d, a_free);
       Vec3 q{};
       for (int i = 0; i < 3; ++i) q[i] = drift[i] + Ja[i];
-      const Vec3 Lq = mul(inverse_sym(A), q);
+      const Mat3 Lam = inverse_sym(A);
+      const Vec3 Lq = mul(Lam, q);
       Vec3 lam{}, S_lam{};
       for (int i = 0; i < 3; ++i) {
         lam[i] = -Lq[i];
@@ -220,8 +235,8 @@ PyObject* run(PyObject*, PyObject* args) {
       Mat3 cov_F = mul(M_inv, M_inv);
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) cov_F.m[i][j] *= p.sigma_d * p.sigma_d;
+      Mat3 extra{};  // sum over the base columns of M_lb M_lb^T (torque space)
       if (p.sigma_base_acc > 0.0) {
-        Mat3 extra{};
         for (Py_ssize_t b = 0; b < NB; ++b) {
           const std::int64_t col = bases[k * NB + b];
           if (col < 0) continue;
@@ -250,6 +265,20 @@ PyObject* run(PyObject*, PyObject* args) {
         out_force[3 * sk + i] = lam[i];
       }
       out_dyn[sk] = gaussian_logpdf(r_N, cov_N) - gaussian_logpdf(r_F, cov_F);
+      if (p.unilateral) {
+        // pushing_probability: lambda_hat = Lambda B^T (torque terms), so e . lambda_hat
+        // has the variance w^T (sigma_d^2 I + s_b^2 extra) w with w = B Lambda e.
+        const Mat3 LB = mul_nt(Lam, B);  // Lambda B^T: (3 axes, 3 joints)
+        Vec3 w{};
+        for (int j = 0; j < 3; ++j) w[j] = ex * LB.m[0][j] + ey * LB.m[1][j] + ez * LB.m[2][j];
+        const Vec3 Ew = mul(extra, w);
+        const double var_e = p.sigma_d * p.sigma_d * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]) +
+                             p.sigma_base_acc * p.sigma_base_acc *
+                                 (w[0] * Ew[0] + w[1] * Ew[1] + w[2] * Ew[2]);
+        const double lam_e = ex * lam[0] + ey * lam[1] + ez * lam[2];
+        const double z = lam_e / std::sqrt(var_e > 1e-300 ? var_e : 1e-300);
+        out_dyn[sk] += z < 0.0 ? kLog2 + log_ndtr(z) : 0.0;
+      }
     }
   }
   Py_END_ALLOW_THREADS;

@@ -160,6 +160,11 @@ class ProbParams(_EstimatorParams):
         "weak evidence of contact, e.g. at a hop's apex (see docs/estimators.md).",
     )
     use_dynamics: bool = Field(default=True, description="Use the dynamics term.")
+    unilateral_contact: bool = Field(
+        default=True,
+        description="The dynamics term's contact needs a pushing force: L(N) times "
+        "P(e . lambda >= 0) (docs/estimators.md).",
+    )
     align_dynamics: bool = Field(
         default=True,
         description="Read the torques and nonlinear terms as late as the causal "

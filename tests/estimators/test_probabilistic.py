@@ -570,6 +570,7 @@ ODD_LEG = RobotSpec(preset="anymal_b", legs={"LF_FOOT": ["LF_HAA", "LF_KFE", "LH
     ("spec", "overrides", "imu", "base_velocity", "nan"),
     [
         (RobotSpec(), {}, True, True, False),
+        (RobotSpec(), {"unilateral_contact": False}, True, True, False),
         (RobotSpec(), {"force_rows": "z", "impact_axis": (0.1, -0.2, 1.0)}, True, True, False),
         (RobotSpec(), {}, False, False, False),
         (RobotSpec(), {"use_dynamics": False}, True, True, False),
@@ -638,7 +639,7 @@ def test_compiled_foot_terms_refuse_bad_inputs() -> None:
         T, F, nv, 1, 3, z((T, nv, nv)), z((T, nv)), z((T, F, 3, nv)), z((T, F, 3)),
         None, None, None, None, np.array([[0, 1, 7]]), np.array([[-1]]), np.array([[0, 1, 2]]),
         z(nv), z(nv), z(3),
-        False, True, 1.0, 1.0, 0.1, 1.0, 0.0, False, 0.01, 3.0,
+        False, True, 1.0, 1.0, 0.1, 1.0, 0.0, False, 0.01, 3.0, True,
         z((T, F)), z((T, F, 3)), z((T, F)), z((T, F, 2)),
     ]
     with pytest.raises(ValueError, match="leg index 7"):
@@ -680,3 +681,57 @@ def test_dynamics_term_reads_torques_as_late_as_the_filtered_accelerations(
     }
     assert says_contact["plain"] > 0.3
     assert says_contact["aligned"] < 0.05
+
+
+def _unit_leg(tau_z: np.ndarray, unilateral: bool) -> tuple[Any, Any]:
+    """A 3-joint leg with M_l = I and J_fl = I, no base coupling and no drift, so that
+    a_free = tau, lambda_hat = -tau and Lambda B^T = I (known answers)."""
+    from contactlog.estimators.probabilistic.dynamics import dynamics_hypotheses
+    from contactlog.estimators.probabilistic.noise import DynamicsNoise
+
+    T = tau_z.size
+    eye = np.repeat(np.eye(3)[:, :, None], T, axis=2)
+    zero = np.zeros((3, T))
+    tau = zero.copy()
+    tau[2] = tau_z
+    noise = DynamicsNoise(sigma_d=2.0, sigma_qdd=1.0, force_scale=1.0, force_floor=0.5,
+                          z_only=False, base_acceleration=0.0, unilateral=unilateral,
+                          axis=np.array([0.0, 0.0, 1.0]), delay=0.0)
+    args = (eye.copy(), zero.copy(), eye.copy(), zero.copy(), zero.copy())
+    hyp = dynamics_hypotheses(*args, tau)
+    return hyp, (args, tau, noise)
+
+
+def _pushing(tau_z: np.ndarray, sigma_d: float = 2.0) -> np.ndarray:
+    """The factor's known answer: min(1, 2 Phi(e . lambda / spread)), in logs."""
+    return np.asarray(np.minimum(0.0, np.log(2.0) + norm.logcdf(-tau_z / sigma_d)))
+
+
+def test_pushing_probability_known_values() -> None:
+    """e . lambda_hat = -tau_z with spread sigma_d: the factor is min(1, 2 Phi(-tau_z /
+    sigma_d)), so a foot the leg presses down (tau_z < 0) is pushed by the ground and keeps
+    its likelihood, an ambiguous one too (tau_z = 0), one it pulls up loses it."""
+    from contactlog.estimators.probabilistic.dynamics import pushing_probability
+
+    tau_z = np.array([-20.0, -2.0, 0.0, 2.0, 20.0, 200.0])
+    hyp, (_, _, noise) = _unit_leg(tau_z, True)
+    np.testing.assert_allclose(hyp.force[2], -tau_z, atol=1e-6)
+    got = pushing_probability(np.repeat(np.eye(3)[:, :, None], tau_z.size, axis=2), hyp, noise)
+    np.testing.assert_allclose(got, _pushing(tau_z), rtol=1e-6, atol=1e-9)
+    assert got[0] == 0.0 and got[2] == 0.0 and got[-1] < -4000  # pulled hard: -z^2/2
+
+
+def test_unilateral_contact_adds_exactly_the_pushing_probability() -> None:
+    """`unilateral_contact` multiplies L(N) by the factor and changes nothing else."""
+    from contactlog.estimators.probabilistic.dynamics import dynamics_term
+
+    tau_z = np.array([-30.0, -1.0, 0.5, 4.0])
+    _, (args, tau, noise_on) = _unit_leg(tau_z, True)
+    _, (_, _, noise_off) = _unit_leg(tau_z, False)
+    M_l, h_l, J_fl, Mlb_ab, drift = args
+    a_l = np.zeros((3, tau_z.size))
+    on = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau, noise_on)
+    off = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau, noise_off)
+    np.testing.assert_allclose(on.log_ratio - off.log_ratio, _pushing(tau_z), rtol=1e-6,
+                               atol=1e-9)
+    np.testing.assert_array_equal(on.force, off.force)

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import log_ndtr
 
 from contactlog.estimators._common import (
     sl_gaussian_logpdf,
@@ -28,9 +29,11 @@ __all__ = [
     "dynamics_hypotheses",
     "dynamics_term",
     "free_acceleration",
+    "pushing_probability",
 ]
 
 FloatArray = NDArray[np.float64]
+LOG2 = float(np.log(2.0))
 
 
 @dataclass(frozen=True)
@@ -150,4 +153,39 @@ def dynamics_term(  # noqa: PLR0917
     log_ratio = sl_gaussian_logpdf(a_l - hyp.a_contact, cov_N) - sl_gaussian_logpdf(
         a_l - hyp.a_free, cov_F
     )
+    if noise.unilateral:
+        log_ratio = log_ratio + pushing_probability(J_fl, hyp, noise, extra_torque_cov)
     return DynamicsTerm(log_ratio=log_ratio, force=np.ascontiguousarray(force.T))
+
+
+def pushing_probability(
+    J_fl: FloatArray,
+    hyp: DynamicsHypotheses,
+    noise: DynamicsNoise,
+    extra_torque_cov: FloatArray | None = None,
+) -> FloatArray:
+    """`log min(1, 2 P(e . lambda >= 0))`: a contact is unilateral, the ground never pulls.
+
+    Under the contact hypothesis the foot force is `lambda_hat` with the spread the torque
+    noise gives it, `Cov = Lambda B^T (S_d + extra) B Lambda` (`B = M^-1 J_fl^T`, `Lambda =
+    (J_fl B)^-1`, damped as in `contact_force`). `L_dyn(N)` is multiplied by twice the
+    probability that its component along `e` is not negative, at most 1: a pushing or an
+    undetermined force (a blind term) changes nothing, a pulling one counts against contact
+    (docs/estimators.md, "Unilateral contact"). Steps last; returns (T,).
+    """
+    if noise.z_only:
+        J_fl = J_fl.copy()
+        J_fl[:2] = 0.0
+    A = sl_matmul(J_fl, hyp.B)
+    mu = 1e-9 * (A[0, 0] + A[1, 1] + A[2, 2]) / 3.0 + 1e-12
+    for i in range(3):
+        A[i, i] += mu
+    LB = sl_matmul(sl_spd_inverse(A), np.ascontiguousarray(np.swapaxes(hyp.B, 0, 1)))
+    cov = sl_matmul_nt(LB, LB) * noise.sigma_d**2
+    if extra_torque_cov is not None:
+        cov += sl_matmul_nt(sl_matmul(LB, extra_torque_cov), LB)
+    e = noise.axis
+    lam_e = e[0] * hyp.force[0] + e[1] * hyp.force[1] + e[2] * hyp.force[2]
+    var_e = sum(e[i] * e[j] * cov[i, j] for i in range(3) for j in range(3))
+    z = lam_e / np.sqrt(np.maximum(var_e, 1e-300))
+    return np.asarray(np.minimum(0.0, LOG2 + log_ndtr(z)), dtype=np.float64)

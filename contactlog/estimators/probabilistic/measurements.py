@@ -183,7 +183,7 @@ def _foot_terms_compiled(  # noqa: PLR0917
         np.array([leg.v_idx for leg in robot.legs], dtype=np.int64), bases, supports,
         nz.sig_q**2, nz.sig_v**2, nz.e, dyn, loop.use_diff,
         dn.sigma_d, dn.sigma_qdd, dn.force_scale, dn.force_floor, dn.base_acceleration,
-        dn.z_only, nz.sigma_jacobian, nz.joint_speed_limit, *out, var,
+        dn.z_only, nz.sigma_jacobian, nz.joint_speed_limit, dn.unilateral, *out, var,
     )
     return var
 

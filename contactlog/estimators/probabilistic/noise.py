@@ -49,6 +49,10 @@ class DynamicsNoise:
     """Keep only the z row of the contact (slipping feet)."""
     base_acceleration: float
     """Spread of the unknown base acceleration without an IMU (0 with one)."""
+    unilateral: bool
+    """The contact hypothesis needs a pushing force: `L(N)` times `P(e . lambda >= 0)`."""
+    axis: FloatArray
+    """The impact axis `e` (unit), along which the ground pushes."""
     delay: float
     """s: how late the measured accelerations are (the causal differentiator's delay,
     `RobotState.info.acceleration_delay_s`); the torques and `h` are read this much later to
@@ -159,6 +163,8 @@ def prob_noise(
                 required(params.base_acceleration_sigma, "base_acceleration_sigma")
                 if avail.no_imu else 0.0
             ),
+            unilateral=params.unilateral_contact,
+            axis=unit_axis(params.impact_axis),
             delay=state.info.acceleration_delay_s if params.align_dynamics else 0.0,
         ),
         sigma_jacobian=required(params.sigma_jacobian, "sigma_jacobian"),
