@@ -74,6 +74,7 @@ REPORT_SEEDS = (20, 21, 22, 23, 24)
 """The seeds of the reported table: never looked at while choosing the defaults."""
 
 TRUTH = "simulator"
+FORCES = "forces"
 BARS = {"touchdown_ms": 10.0, "takeoff_ms": 15.0, "f1": 0.95}
 
 
@@ -142,11 +143,19 @@ def _config(path: Path) -> Config:
 
 
 def analyse(path: Path, overrides: Sequence[str]) -> dict[str, Score]:
-    """prob and gm on one log, defaults unless `overrides` (development only)."""
+    """prob and gm on one log, defaults unless `overrides` (tuning only): scored against the
+    simulator's exact contact (`TRUTH`) and, as `prob@forces` / `gm@forces`, against the
+    simulated force sensors' labels (thresholds from the data, ground_truth defaults)."""
     prepared = prepare_log(path, _config(path),
                            overrides=[f"ground_truth.source={TRUTH}", *overrides])
     analysis = analyze_prepared(prepared, ("prob", "gm"))
-    return {name: _score(evals[0]) for name, evals in analysis.evaluations.items()}
+    out: dict[str, Score] = {}
+    for name, evals in analysis.evaluations.items():
+        out[name] = _score(evals[0])
+        for ev in evals[1:]:
+            if ev.truth_source == FORCES:
+                out[f"{name}@{FORCES}"] = _score(ev)
+    return out
 
 
 def _mean(x: Sequence[float]) -> float | None:
@@ -211,6 +220,26 @@ def table(rows: list[dict[str, object]], seeds: Sequence[int]) -> str:
     return "\n".join(lines)
 
 
+def force_table(specs: Sequence[LogSpec], scores: Sequence[list[dict[str, Score]]]) -> str:
+    """The same logs against the force-sensor labels (no bars: they lag the contact)."""
+    lines = ["| robot | gait | prob touch-down ms | prob take-off ms | prob fails | prob F1 | "
+             "GM touch-down ms | GM take-off ms | GM fails | GM F1 |", "|" + "---|" * 10]
+    for spec, per_seed in zip(specs, scores, strict=True):
+        cells = []
+        for name in ("prob", "gm"):
+            got = [s[f"{name}@{FORCES}"] for s in per_seed if f"{name}@{FORCES}" in s]
+            if not got:
+                cells += ["-", "-", "-", "-"]
+                continue
+            td = [d for g in got for d in g.touchdowns_ms]
+            to = [d for g in got for d in g.takeoffs_ms]
+            f1 = [g.f1 if g.f1 is not None else 0.0 for g in got]
+            cells += [_fmt(td), _fmt(to), str(sum(g.failures for g in got)),
+                      f"{np.mean(f1):.3f}"]
+        lines.append(f"| {spec.robot} | {spec.label} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def update_docs(path: Path, text: str) -> None:
     """Replace the block between the benchmark's markers in `path` (append it if absent)."""
     begin, end = "<!-- benchmarks/robots.py: begin -->", "<!-- benchmarks/robots.py: end -->"
@@ -263,6 +292,7 @@ def main() -> None:
           f"{', '.join(map(str, REPORT_SEEDS))})", file=sys.stderr)
     began = time.perf_counter()
     rows = []
+    done: list[tuple[LogSpec, list[dict[str, Score]]]] = []
     results: dict[str, object] = {}
     for spec in LOGS:
         if spec.robot not in robots:
@@ -274,6 +304,7 @@ def main() -> None:
             results[path.name] = {k: asdict(v) for k, v in scores[-1].items()}
         r = row(spec, scores)
         rows.append(r)
+        done.append((spec, scores))
         print(f"{spec.robot} {spec.label}: {r['misses'] or 'all bars met'}", file=sys.stderr)
     text = table(rows, seeds) + (
         f" Seed set: {which} (the defaults were chosen on seeds "
@@ -282,7 +313,11 @@ def main() -> None:
     (args.work / f"{which}.json").write_text(
         json.dumps({"seeds": list(seeds), "set": which, "overrides": args.overrides,
                     "rows": rows, "logs": results}, indent=1))
+    forces = force_table([d[0] for d in done], [d[1] for d in done])
     print(text)
+    print()
+    print("Against the simulated force sensors' labels:")
+    print(forces)
     print(f"({time.perf_counter() - began:.0f} s)", file=sys.stderr)
     if args.update_docs:
         cmd = ("nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs "
@@ -298,7 +333,12 @@ def main() -> None:
             f"({', '.join(map(str, REPORT_SEEDS))}) were not looked at before this run. "
             "Delays are mean ± std over all events of the seeds; fails are false contacts "
             "in air phases, summed; F1 is the mean (and the minimum) over the seeds.", "",
-            text,
+            text, "",
+            "The same runs against the labels of the simulated force sensors (10 ms lag, "
+            "per-foot gain errors; `ground_truth` defaults: thresholds from the data). They "
+            "lag the exact contact, so an estimator on time shows early (negative) delays "
+            "here; no bars.", "",
+            forces,
         ]))
 
 

@@ -22,7 +22,7 @@ from contactlog.errors import DataError, UsageError
 from contactlog.estimators.params import deep_merge, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, run_estimator
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate
-from contactlog.groundtruth import GroundTruthParams, ground_truth
+from contactlog.groundtruth import GroundTruthParams, LabelScales, ground_truth
 from contactlog.pipeline import PreparedLog, calibrated_values
 
 __all__ = [
@@ -105,7 +105,10 @@ def parse_grid(estimator: str, specs: Sequence[str]) -> dict[str, list[Any]]:
     grid: dict[str, list[Any]] = {}
     for spec in specs:
         key, sep, raw = spec.partition("=")
-        values = [yaml.safe_load(v) for v in raw.split(",") if v.strip()]
+        try:
+            values = [yaml.safe_load(v) for v in raw.split(",") if v.strip()]
+        except yaml.YAMLError:
+            values = []
         if not sep or not key.strip() or not values:
             msg = f"--grid {spec!r}: expected key=v1,v2,... e.g. --grid gain=10,50,100"
             raise UsageError(msg)
@@ -138,9 +141,13 @@ def tune(
     labelled = []
     for prepared in logs:
         gt_params = GroundTruthParams.from_config(prepared.config.ground_truth)
-        truth = ground_truth(prepared.recording, gt_params)
+        scales = LabelScales.from_robot(prepared.robot)
+        truth = ground_truth(prepared.recording, gt_params, scales)
         if truth.default is None:
-            msg = f"{prepared.path}: no ground truth (foot forces or exact flags) to tune against"
+            msg = (
+                f"{prepared.path}: no ground truth (forces, switches, mocap, labels or exact "
+                "flags) to tune against"
+            )
             raise DataError(msg)
         labelled.append((prepared, truth.default, EvaluationParams.from_ground_truth(gt_params)))
     keys = list(grid)
@@ -159,7 +166,15 @@ def tune(
                 estimator, prepared.robot, prepared.terms, prepared.state, params,
                 scales=prepared.scales, calibrated=calibrated_values(prepared, estimator),
             )
-            evaluations.append(evaluate(estimate, labels, prepared.state.valid, eval_params))
+            evaluations.append(
+                evaluate(
+                    estimate,
+                    labels,
+                    prepared.state.valid,
+                    eval_params,
+                    prepared.config.alignment.gap_factor,
+                )
+            )
         trials.append(_score(values, evaluations))
     trials.sort(key=Trial.key)
     return TuneResult(

@@ -18,7 +18,7 @@ from contactlog.config import (
     load_config,
 )
 from contactlog.errors import ConfigError
-from contactlog.io.fixtures import (
+from contactlog.testing import (
     make_typestore,
     synthetic_config,
     synthetic_messages,
@@ -61,6 +61,12 @@ def test_load_valid_config_and_relative_urdf(tmp_path: Path) -> None:
         ({"units": {"joint_angles": "grad"}}, "field units.joint_angles"),
         ({"alignment": {"gap_factor": 0.5}}, "field alignment.gap_factor"),
         ({"topix": {}}, "field topix"),
+        ({"reconstruction": {"orientation_filter_hz": 0}}, "orientation_filter_hz"),
+        ({"reconstruction": {"twist_frame": "odom"}}, "twist_frame"),
+        ({"csv": {"time_unit": "min"}}, "field csv.time_unit"),
+        ({"units": {"foot_force_scale": {"LF_FOOT": "big"}}}, "foot_force_scale"),
+        ({"topics": {"mocap": ["/mocap/LF"]}}, "field topics.mocap"),
+        ({"robot": {"passive_joints": "rail"}}, "field robot.passive_joints"),
         ("robot: [unclosed", "not valid YAML"),
         ("- a\n- b\n", "must be a YAML mapping"),
     ],

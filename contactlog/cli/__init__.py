@@ -7,7 +7,8 @@ from typing import Annotated
 import typer
 
 from contactlog import __version__
-from contactlog.cli._common import configure_logging
+from contactlog.cli._clock import process_elapsed_s  # noqa: F401  (starts its fallback clock)
+from contactlog.cli._common import configure_logging, install_signal_handlers
 from contactlog.cli.analyze import analyze
 from contactlog.cli.calibrate import calibrate_command
 from contactlog.cli.compare import compare
@@ -25,6 +26,9 @@ app = typer.Typer(
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    # Plain click output: usage errors as one `Error:` line, and flags without the "<bool>" /
+    # "<int>" the rich help panels show although flags take no value.
+    rich_markup_mode=None,
 )
 
 
@@ -74,4 +78,5 @@ app.command("robots")(robots)
 
 def main() -> None:
     """Console-script entry point."""
+    install_signal_handlers()
     app()

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
 from contactlog.cli._common import echo, guarded, print_table
 from contactlog.errors import UsageError
-from contactlog.robot import PRESETS, RobotModel, RobotSpec, load_robot
+
+if TYPE_CHECKING:
+    from contactlog.robot import RobotModel
 
 __all__ = ["robots"]
 
@@ -33,9 +35,14 @@ def robots(
     ] = None,
 ) -> None:
     """List the robot presets with nq, nv, total mass, contact frames and legs."""
+    from contactlog.robot import PRESETS, RobotSpec, load_robot
+
     if urdf is not None or preset is not None:
         if base not in ("floating", "fixed", "rail"):
             msg = f"--base {base!r}: choose floating, fixed or rail"
+            raise UsageError(msg)
+        if urdf is not None and base == "rail" and not base_joint:
+            msg = "--base rail needs --base-joint NAME (repeatable): the joints that move the base"
             raise UsageError(msg)
         spec = RobotSpec(
             preset=preset,

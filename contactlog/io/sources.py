@@ -108,10 +108,20 @@ class McapSource(LogSource):
         self.recover: dict[Path, bool] = {}
         self._topics: dict[str, TopicInfo] = {}
         self._index: dict[Path, Any] = {}
+        self._checked: set[Path] = set()
         for file in self.files:
             self._open_info(file)
 
+    def _check_for_rerun(self, file: Path) -> None:
+        """Walk the file's records once before rerun's reader, which trusts their sizes."""
+        from contactlog.io.mcapfast import check_records
+
+        if file not in self._checked:
+            check_records(file)
+            self._checked.add(file)
+
     def _reader(self, file: Path, decoders: list[str], topics: list[str] | None = None) -> Any:
+        self._check_for_rerun(file)
         rrc = _rerun_chunk()
 
         include = [_anchored(t) for t in topics] if topics is not None else None
@@ -140,6 +150,7 @@ class McapSource(LogSource):
                     ch.topic, schema.name if schema is not None else "?", count
                 )
             return
+        self._check_for_rerun(file)
         rrc = _rerun_chunk()
 
         try:
@@ -158,8 +169,7 @@ class McapSource(LogSource):
                 f"{file}: MCAP summary missing or invalid (crashed recorder?); read "
                 f"{info.message_count or 0} messages up to the truncation"
             )
-            self.warnings.append(msg)
-            log.warning(msg)
+            self.warnings.append(msg)  # printed once, by whoever reports the warnings
         for ch in info.channels:
             msgtype = ch.schema.name if ch.schema is not None else "?"
             count = int(ch.message_count) if ch.message_count is not None else -1
@@ -376,8 +386,14 @@ class RosbagsSource(LogSource):
     def log_times(self) -> dict[str, NDArray[np.int64]]:
         """Receive times per topic (no deserialization)."""
         parts: dict[str, list[int]] = {}
-        for conn, stamp, _raw in self.reader.messages():
-            parts.setdefault(conn.topic, []).append(stamp)
+        try:
+            for conn, stamp, _raw in self.reader.messages():
+                parts.setdefault(conn.topic, []).append(stamp)
+        except Exception as err:  # rosbags and the decompressors raise many types
+            first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+            raise DataError(
+                f"{self.path}: reading failed ({first}); the bag may be corrupt"
+            ) from None
         return {t: np.sort(np.asarray(p, dtype=np.int64)) for t, p in parts.items()}
 
 
