@@ -127,7 +127,7 @@ def analyze(
             msg = "--rerun and --write-mcap write one file for one log; give them one log"
             raise UsageError(msg)
         if params is not None or calibrate_until is not None:
-            msg = ("--params and --calibrate-until apply to one log; a batch calibrates each "
+            msg = ("--params and --calibrate-until calibrate one log; a batch calibrates each "
                    "log on its own")
             raise UsageError(msg)
         from contactlog.cli._batch import analyze_batch
@@ -149,7 +149,11 @@ def analyze(
         )
         return
     log_path = logs[0]
-    from contactlog.report.markdown import blind_term_warnings, calibration_summary, summary_table
+    from contactlog.report.markdown import (
+        blind_term_warnings,
+        calibration_summary,
+        summary_table,
+    )
     from contactlog.report.outputs import (
         check_analysis_outputs,
         default_out_dir,
