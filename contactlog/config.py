@@ -202,7 +202,9 @@ class ReconstructionConfig(_Section):
     """How the robot state is reconstructed from the recording."""
 
     differentiator: Literal["causal", "zero_phase"] = "causal"
-    cutoff_hz: float = Field(40.0, gt=0.0, description="Differentiator low-pass cut-off.")
+    cutoff_hz: float = Field(
+        50.0, gt=0.0, description="Differentiator low-pass cut-off (docs/estimators.md)."
+    )
     velocity_filter_hz: float = Field(
         2.0, gt=0.0, description="Kinematic-inertial base-velocity filter crossover."
     )

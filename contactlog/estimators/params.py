@@ -180,7 +180,7 @@ class ProbParams(_EstimatorParams):
     )
     initial_probability: float = Field(default=0.5, gt=0.0, lt=1.0, description="p before step 0.")
     threshold_on: float = Field(
-        default=0.8, gt=0.0, lt=1.0, description="Contact when p rises above."
+        default=0.9, gt=0.0, lt=1.0, description="Contact when p rises above."
     )
     threshold_off: float = Field(
         default=0.2, gt=0.0, lt=1.0, description="Air when p falls below (<= threshold_on)."

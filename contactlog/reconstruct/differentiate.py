@@ -18,7 +18,7 @@ class Differentiator:
     """A differentiator: causal or zero-phase, with a 2nd-order Butterworth low-pass."""
 
     causal: bool = True
-    cutoff_hz: float = 40.0
+    cutoff_hz: float = 50.0
 
     def delay_s(self, dt: float) -> float:
         """Low-frequency delay: sqrt(2)/(2 pi f_c) for the filter plus dt/2 for the difference."""

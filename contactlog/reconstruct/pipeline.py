@@ -44,7 +44,7 @@ class ReconstructOptions:
     """Reconstruction choices (see docs/ingest.md)."""
 
     causal: bool = True
-    cutoff_hz: float = 40.0
+    cutoff_hz: float = 50.0
     velocity_filter_hz: float = 2.0
     imu_frame: str | None = None
     """URDF frame the IMU is mounted at (rigidly on the base); None: the base frame itself."""

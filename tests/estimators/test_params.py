@@ -56,7 +56,7 @@ def test_defaults_are_multiples_of_the_robot_scales() -> None:
     assert set(sources) == set(flatten_params(p))
     # Dimensionless defaults stay (the paper's clamp, the flag hysteresis).
     assert (p.clamp_differential, p.clamp_differential_contact) == (0.9, 0.75)
-    assert (p.threshold_on, p.threshold_off) == (0.8, 0.2)
+    assert (p.threshold_on, p.threshold_off) == (0.9, 0.2)
     assert p.impact.method == "deterministic" and p.impact.samples == 500
 
 
