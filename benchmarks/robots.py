@@ -321,16 +321,20 @@ def main() -> None:
     print(f"({time.perf_counter() - began:.0f} s)", file=sys.stderr)
     if args.update_docs:
         cmd = ("nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs "
-               f"--update-docs {args.update_docs}")
+               + (f"--seeds {' '.join(map(str, seeds))} " if args.seeds else "")
+               + f"--update-docs {args.update_docs}")
         update_docs(args.update_docs, "\n".join([
             "## Every robot with the defaults (issue 12)", "",
             f"    {cmd}", "",
             f"{args.duration:g} s logs, `--noise {args.noise}`, {len(seeds)} seeds per robot "
             "and gait, defaults only (scaled to the robot, calibration on), scored against "
-            "the simulator's exact ground force (its contact flags). The defaults and the "
-            f"calibration were checked and chosen on seeds {', '.join(map(str, TUNING_SEEDS))} "
-            "(`--tuning`); the held-out seeds below "
-            f"({', '.join(map(str, REPORT_SEEDS))}) were not looked at before this run. "
+            "the simulator's exact ground force (its contact flags). Seeds "
+            f"{', '.join(map(str, TUNING_SEEDS))} are reserved for choosing defaults "
+            "(`--tuning`; round 2 chose its defaults on seed 0 of every robot, "
+            "docs/estimators.md), seeds "
+            f"{', '.join(map(str, REPORT_SEEDS))} are held out; the held-out seeds below "
+            f"({', '.join(map(str, seeds))}) were not looked at before this run, and no "
+            "default was changed after it. "
             "Delays are mean ± std over all events of the seeds; fails are false contacts "
             "in air phases, summed; F1 is the mean (and the minimum) over the seeds.", "",
             text, "",
