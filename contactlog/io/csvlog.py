@@ -11,6 +11,7 @@ one file column may feed several canonical names.
 
 from __future__ import annotations
 
+import logging
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -24,6 +25,8 @@ from contactlog.config import CsvConfig
 from contactlog.errors import DataError
 from contactlog.io.adapters import Series
 from contactlog.io.checks import check_text_file
+
+log = logging.getLogger("contactlog")
 
 __all__ = [
     "TimeColumn",
@@ -132,7 +135,34 @@ def read_table(path: Path, cfg: CsvConfig) -> pd.DataFrame:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise DataError(f"{path}: cannot parse the CSV table ({first}); check the file") from None
     df.columns = [str(c).strip() for c in df.columns]
-    return df
+    return _drop_cut_last_row(path, df)
+
+
+def _drop_cut_last_row(path: Path, df: pd.DataFrame) -> pd.DataFrame:
+    """Without its final newline, the last line may be a write cut short (a logger killed
+    mid-line): dropped, with a warning, when it lacks fields or a cell of it is not a number."""
+    if len(df) < 2:
+        return df
+    with path.open("rb") as fh:
+        fh.seek(-1, 2)
+        if fh.read(1) == b"\n":
+            return df
+    last = df.iloc[-1]
+    filled = df.iloc[:-1].notna().any(axis=0)
+    short = bool((last.isna() & filled).any())
+    text = False  # a number cut short ("-", "1e"): a text cell in a column of numbers
+    for col in [c for c in df.columns if not pd.api.types.is_numeric_dtype(df[c].dtype)]:
+        before = df[col].iloc[:-1]
+        if pd.to_numeric(before, errors="coerce").notna().sum() == before.notna().sum() and (
+            pd.isna(pd.to_numeric(pd.Series([last[col]]), errors="coerce")).all()
+        ):
+            text = True
+            break
+    if not (short or text):
+        return df
+    log.warning("%s: the last line has no newline and is incomplete (a cut write?); it is "
+                "dropped", path)
+    return df.iloc[:-1]
 
 
 def time_stamps(path: Path, df: pd.DataFrame, cfg: CsvConfig) -> tuple[NDArray[np.int64], str]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from contactlog.config import CsvConfig, parse_config
@@ -249,3 +250,22 @@ def test_ground_truth_columns_switch_labels_mocap(tmp_path: Path) -> None:
     assert not rec.mocap.valid[30:40, 0].any()
     assert rec.valid is not None and rec.valid.all()  # truth gaps do not invalidate estimates
     assert np.isnan(rec.mocap.values[:, 0, 0]).all()  # x, y not in the table
+
+
+@pytest.mark.parametrize(
+    ("tail", "rows"),
+    [
+        ("0.2,-", 2),  # a number cut short: the write stopped mid-line
+        ("0.2", 2),  # fields missing
+        ("0.2,-0.3", 3),  # complete, only the final newline is missing: kept
+        ("0.2,-0.3\n", 3),
+    ],
+)
+def test_a_cut_last_line_is_dropped(tmp_path: Path, tail: str, rows: int) -> None:
+    from contactlog.io.csvlog import read_table
+
+    path = tmp_path / "cut.csv"
+    path.write_text("time,joint/a/position\n0.0,1.5\n0.1,-0.25\n" + tail)
+    df = read_table(path, CsvConfig())
+    assert len(df) == rows
+    assert pd.to_numeric(df["joint/a/position"]).notna().all()
