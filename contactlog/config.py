@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from contactlog.errors import ConfigError
 from contactlog.robot.model import RobotSpec
@@ -202,7 +202,9 @@ class ReconstructionConfig(_Section):
     """How the robot state is reconstructed from the recording."""
 
     differentiator: Literal["causal", "zero_phase"] = "causal"
-    cutoff_hz: float = Field(40.0, gt=0.0, description="Differentiator low-pass cut-off.")
+    cutoff_hz: float = Field(
+        50.0, gt=0.0, description="Differentiator low-pass cut-off (docs/estimators.md)."
+    )
     velocity_filter_hz: float = Field(
         2.0, gt=0.0, description="Kinematic-inertial base-velocity filter crossover."
     )
@@ -249,6 +251,11 @@ class Config(_Section):
     estimators: dict[str, Any] = Field(
         default_factory=dict, description="Estimator parameters, by estimator name."
     )
+    calibration: Literal["auto", "off"] = Field(
+        "auto",
+        description="auto: estimate the noise levels the estimators need from the log itself "
+        "(values given under `estimators` still win); off: scaled defaults only.",
+    )
     ground_truth: dict[str, Any] = Field(
         default_factory=dict, description="Ground-truth labelling parameters."
     )
@@ -257,6 +264,14 @@ class Config(_Section):
         description="The scenario that made a simulated log (written by `contactlog simulate`, "
         "read by `contactlog simulate --config`); the analysis ignores it.",
     )
+
+    @field_validator("calibration", mode="before")
+    @classmethod
+    def _yaml_switch(cls, value: Any) -> Any:
+        """YAML reads a bare `off` (and `on`) as a boolean: take it as meant."""
+        if isinstance(value, bool):
+            return "auto" if value else "off"
+        return value
 
 
 def _one_line(err: ValidationError) -> str:

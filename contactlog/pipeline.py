@@ -9,9 +9,12 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from contactlog.calibration import Calibration
+from contactlog.calibration import calibrate as find_noise_levels
 from contactlog.config import Config, apply_overrides
 from contactlog.errors import DataError, UsageError
-from contactlog.estimators.params import EstimatorParams, params_from_config
+from contactlog.estimators.defaults import CalibratedValue
+from contactlog.estimators.params import EstimatorParams, ProbParams, params_from_config
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate_all
@@ -21,6 +24,7 @@ from contactlog.io.recording import Recording
 from contactlog.reconstruct.pipeline import ReconstructOptions, reconstruct
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot import RigidBodyTerms, RobotModel, compute_terms, load_robot
+from contactlog.robot.scales import RobotScales, log_scales
 
 __all__ = [
     "DEFAULT_ESTIMATORS",
@@ -28,7 +32,9 @@ __all__ = [
     "PreparedLog",
     "analyze_log",
     "analyze_prepared",
+    "calibrated_values",
     "evaluate_estimates",
+    "given_prob_params",
     "prepare_log",
     "reconstruction_notes",
     "run_estimators",
@@ -52,6 +58,12 @@ class PreparedLog:
     state: RobotState
     terms: RigidBodyTerms
     prepare_s: float
+    scales: RobotScales
+    """The robot's scales on this log (nominal stance = the log's median joint angles, the
+    log's sample rate): what every default with a unit is a multiple of."""
+    calibration: Calibration | None = None
+    """The noise levels found in the log (`calibration: auto`) or read from a params file;
+    None with `calibration: off`."""
 
 
 @dataclass(frozen=True)
@@ -105,14 +117,28 @@ def prepare_log(
     start: float | None = None,
     end: float | None = None,
     progress: Progress = _noop,
+    calibrate_until: float | None = None,
+    params: Path | None = None,
+    calibrate: bool = True,
 ) -> PreparedLog:
-    """Read, reconstruct and run the rigid-body pass once for `path`."""
+    """Read, reconstruct and run the rigid-body pass once for `path`, and calibrate.
+
+    The calibration (`contactlog.calibration`) runs when the configuration says
+    `calibration: auto` (the default), on the first `calibrate_until` seconds if given;
+    `params` (a file of `contactlog calibrate --out`) replaces it by the values stored there;
+    `calibrate=False` skips it whatever the configuration says.
+    """
     began = time.perf_counter()
     path = Path(path)
     cfg = resolve_config(path, config)
     if overrides:
         cfg = apply_overrides(cfg, list(overrides))
     robot = load_robot(cfg.robot.spec())
+    calibration = None
+    if params is not None:  # before the log is read: a wrong file fails fast
+        from contactlog.calibration.files import read_params
+
+        calibration = read_params(params, robot.name)
     progress(f"reading {path.name}")
     recording = read_recording(path, cfg, start=start, end=end)
     for warning in recording.warnings:
@@ -123,7 +149,37 @@ def prepare_log(
     progress(f"rigid-body pass over {state.steps} steps")
     terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
     log.info("rigid-body pass: %s loop", terms.backend)
-    return PreparedLog(path, cfg, robot, recording, state, terms, time.perf_counter() - began)
+    scales = log_scales(robot, state.q, state.t)
+    if calibration is None and calibrate and cfg.calibration == "auto":
+        progress("calibrating the noise levels")
+        calibration = find_noise_levels(
+            robot, terms, state, given_prob_params(cfg), until_s=calibrate_until
+        )
+        log.info("calibration: %d values in %.3f s", len(calibration.values),
+                 calibration.seconds)
+    return PreparedLog(
+        path, cfg, robot, recording, state, terms, time.perf_counter() - began, scales,
+        calibration,
+    )
+
+
+def given_prob_params(cfg: Config) -> ProbParams:
+    """The probabilistic estimator's parameters as the configuration gives them."""
+    given = params_from_config("prob", cfg.estimators)
+    if not isinstance(given, ProbParams):  # pragma: no cover - the registry's contract
+        msg = "estimators.prob: not the probabilistic estimator's parameters"
+        raise UsageError(msg)
+    return given
+
+
+def calibrated_values(prepared: PreparedLog, name: str) -> Mapping[str, CalibratedValue] | None:
+    """The calibrated values estimator `name` uses on `prepared`: none when the calibration is
+    off (also when an override turned it off after `prepare_log`), unless they came from a
+    params file."""
+    cal = prepared.calibration
+    if cal is None or (cal.source is None and prepared.config.calibration == "off"):
+        return None
+    return cal.for_estimator(name)
 
 
 def run_estimators(
@@ -147,7 +203,8 @@ def run_estimators(
             continue
         progress(f"estimator {name}")
         estimates.append(
-            run_estimator(name, prepared.robot, prepared.terms, prepared.state, chosen)
+            run_estimator(name, prepared.robot, prepared.terms, prepared.state, chosen,
+                          scales=prepared.scales, calibrated=calibrated_values(prepared, name))
         )
     return tuple(estimates), tuple(notes)
 
@@ -229,6 +286,8 @@ def analyze_log(
     start: float | None = None,
     end: float | None = None,
     progress: Progress = _noop,
+    calibrate_until: float | None = None,
+    params: Path | None = None,
 ) -> Analysis:
     """The whole analysis of one log, as `contactlog analyze` runs it."""
     _check_names(estimators)
@@ -238,5 +297,6 @@ def analyze_log(
     for name in estimators:  # parameter errors before the log is read, not after
         params_from_config(name, cfg.estimators)
     GroundTruthParams.from_config(cfg.ground_truth)
-    prepared = prepare_log(path, cfg, start=start, end=end, progress=progress)
+    prepared = prepare_log(path, cfg, start=start, end=end, progress=progress,
+                           calibrate_until=calibrate_until, params=params)
     return analyze_prepared(prepared, estimators, progress=progress)

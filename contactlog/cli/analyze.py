@@ -96,6 +96,16 @@ def analyze(
         bool, typer.Option("--force", help="Batch: analyse logs whose outputs are up to date.")
     ] = False,
     torque: Annotated[str | None, typer.Option(help=TORQUE_HELP)] = None,
+    params: Annotated[
+        Path | None,
+        typer.Option("--params", help="Calibrated parameters from `contactlog calibrate --out` "
+                     "(instead of calibrating this log); values in the configuration still win."),
+    ] = None,
+    calibrate_until: Annotated[
+        float | None,
+        typer.Option("--calibrate-until", metavar="SECONDS",
+                     help="Calibrate on the first SECONDS of the log only."),
+    ] = None,
 ) -> None:
     """Run the contact estimators on LOG, evaluate them against its ground truth, write reports.
 
@@ -105,10 +115,20 @@ def analyze(
     from contactlog.config import load_config
     from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
 
+    if params is not None and calibrate_until is not None:
+        msg = "--params and --calibrate-until: give one (a params file is already calibrated)"
+        raise UsageError(msg)
+    if calibrate_until is not None and calibrate_until <= 0:
+        msg = f"--calibrate-until {calibrate_until}: give a positive number of seconds"
+        raise UsageError(msg)
     overrides = [*(set_ or ()), *torque_overrides(torque)]
     if _is_batch(logs, jobs, engine, ray_address, force):
         if rerun is not None or write_mcap is not None:
             msg = "--rerun and --write-mcap write one file for one log; give them one log"
+            raise UsageError(msg)
+        if params is not None or calibrate_until is not None:
+            msg = ("--params and --calibrate-until calibrate one log; a batch calibrates each "
+                   "log on its own")
             raise UsageError(msg)
         from contactlog.cli._batch import analyze_batch
 
@@ -129,7 +149,11 @@ def analyze(
         )
         return
     log_path = logs[0]
-    from contactlog.report.markdown import summary_table
+    from contactlog.report.markdown import (
+        blind_term_warnings,
+        calibration_summary,
+        summary_table,
+    )
     from contactlog.report.outputs import (
         check_analysis_outputs,
         default_out_dir,
@@ -146,7 +170,8 @@ def analyze(
     cfg = load_config(config) if config is not None else None
     names = tuple(estimator) if estimator else DEFAULT_ESTIMATORS
     show = progress_printer()
-    analysis = analyze_log(log_path, cfg, names, overrides, start=start, end=end, progress=show)
+    analysis = analyze_log(log_path, cfg, names, overrides, start=start, end=end, progress=show,
+                           calibrate_until=calibrate_until, params=params)
     show(f"writing {out_dir}")
     outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures, label=label)
     rec = analysis.prepared.recording
@@ -156,6 +181,9 @@ def analyze(
         f"(reading to evaluation {analysis.wall_s:.2f} s)"  # the first: all the user waited
     )
     echo(summary_table(outputs.report))
+    echo(calibration_summary(outputs.report))
+    for line in blind_term_warnings(outputs.report):
+        echo(line)
     for note in outputs.report.notes:
         echo(f"note: {note}")
     top = ", ".join(str(f) for f in outputs.files if f.parent == Path("."))

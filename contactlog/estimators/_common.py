@@ -14,10 +14,14 @@ from contactlog.robot.model import RobotModel
 
 __all__ = [
     "LOG_2PI",
+    "along_axis",
+    "along_rows",
     "compiled_loops",
     "coordinate_sigmas",
+    "delayed",
     "gather_steps_last",
     "generalized_torque",
+    "previous_step",
     "schmitt_trigger",
     "sl_cholesky",
     "sl_gaussian_logpdf",
@@ -89,6 +93,39 @@ def unit_axis(axis: tuple[float, float, float]) -> FloatArray:
     """The impact axis `e` as a unit vector."""
     e = np.asarray(axis, dtype=np.float64)
     return np.asarray(e / np.linalg.norm(e), dtype=np.float64)
+
+
+def along_axis(x: FloatArray, e: FloatArray) -> FloatArray:
+    """`x @ e` over the last axis (length 3); a coordinate axis `e` is a strided copy."""
+    axis = np.flatnonzero(e)
+    if axis.size == 1:
+        return np.asarray(e[axis[0]] * x[..., axis[0]], dtype=np.float64)
+    return np.asarray(x @ e, dtype=np.float64)
+
+
+def along_rows(J: FloatArray, e: FloatArray) -> FloatArray:
+    """`e^T J` for a steps-last `J (3, m, T)`: (m, T); a view for a coordinate axis."""
+    axis = np.flatnonzero(e)
+    if axis.size == 1 and e[axis[0]] == 1.0:
+        return np.asarray(J[int(axis[0])], dtype=np.float64)
+    return np.asarray(np.tensordot(e, J, axes=1), dtype=np.float64)
+
+
+def delayed(x: FloatArray, t: FloatArray, delay: float) -> FloatArray:
+    """`x (T, ...)` read `delay` seconds earlier: linear interpolation on the stamps `t`; before
+    the first sample, the first sample. `delay <= 0` returns `x` itself."""
+    if delay <= 0.0 or t.size < 2:
+        return x
+    when = t - delay
+    j = np.clip(np.searchsorted(t, when, side="right") - 1, 0, t.size - 2)
+    w = np.clip((when - t[j]) / (t[j + 1] - t[j]), 0.0, 1.0)
+    w = w.reshape((-1,) + (1,) * (x.ndim - 1))
+    return np.asarray((1.0 - w) * x[j] + w * x[j + 1], dtype=np.float64)
+
+
+def previous_step(x: FloatArray) -> FloatArray:
+    """The value at step t-1 for every step t along axis 0 (step 0 uses its own)."""
+    return np.concatenate((x[:1], x[:-1]), axis=0)
 
 
 def schmitt_trigger(

@@ -4,13 +4,39 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ContactEstimate"]
+__all__ = ["BlindTerm", "ContactEstimate", "ParameterSource", "SourceKind"]
 
 FloatArray = NDArray[np.float64]
+
+SourceKind = Literal["given", "calibrated", "scaled", "default"]
+"""Where a parameter value came from: the configuration, the log's calibration, a multiple
+of the robot's scales, or a fixed dimensionless default."""
+
+
+@dataclass(frozen=True)
+class ParameterSource:
+    """Where one effective parameter value came from, and how it was made."""
+
+    kind: SourceKind
+    detail: str = ""
+    """E.g. "0.15 x stance torque (13.7 N m)", or how the calibration found it."""
+
+
+@dataclass(frozen=True)
+class BlindTerm:
+    """A measurement term that told the filter almost nothing on this log, and why."""
+
+    term: str
+    """"dynamics", "differential" or "kinematics"."""
+    fraction: float
+    """Share of the valid foot-steps whose alone-posterior stayed within [0.4, 0.6]."""
+    reason: str
+    """E.g. "torque noise 2 N m against joint torques of at most 0.9 N m"."""
 
 
 @dataclass(frozen=True)
@@ -38,4 +64,8 @@ class ContactEstimate:
     notes: tuple[str, ...] = ()
     """What was unavailable or degraded, e.g. "no torques: dynamics term off"."""
     parameters: Mapping[str, float | str | bool] = field(default_factory=dict)
-    """The parameter values used, flattened, for the report."""
+    """The effective parameter values, flattened (`terrain.sigma`), for the report."""
+    sources: Mapping[str, ParameterSource] = field(default_factory=dict)
+    """Per key of `parameters`: where its value came from."""
+    blind_terms: tuple[BlindTerm, ...] = ()
+    """The terms whose alone-posterior stayed near 0.5 for almost the whole log."""

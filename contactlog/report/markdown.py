@@ -8,7 +8,19 @@ from pathlib import Path
 from contactlog.report.atomic import atomic_write_text
 from contactlog.report.model import EventBlock, Report, SamplesBlock
 
-__all__ = ["fmt_delay", "render_markdown", "summary_table", "write_markdown"]
+__all__ = [
+    "blind_term_warnings",
+    "calibration_summary",
+    "fmt_delay",
+    "render_markdown",
+    "summary_table",
+    "write_markdown",
+]
+
+
+def _g(x: object) -> str:
+    """A parameter value: 4 significant digits for floats."""
+    return f"{x:.4g}" if isinstance(x, float) else str(x)
 
 
 def _f(x: float | None, digits: int = 2) -> str:
@@ -158,11 +170,28 @@ def render_markdown(report: Report) -> str:
                 )
                 lines.append("")
     lines += ["## Estimators", ""]
+    if report.scales:
+        scales = ", ".join(f"{k} {_g(v)}" for k, v in report.scales.items() if v is not None)
+        lines += [f"Robot scales on this log (the scaled defaults multiply these): {scales}.", ""]
     for name, est in report.estimators.items():
-        params = ", ".join(f"{k}={v}" for k, v in est.parameters.items()) or "defaults"
-        lines.append(f"- **{name}** ({', '.join(est.feet)}): {params}")
-        lines.extend(f"  - note: {n}" for n in est.notes)
-    lines.append("")
+        lines.append(f"### {name} ({', '.join(est.feet)})")
+        lines.append("")
+        lines.extend(f"- note: {n}" for n in est.notes)
+        if est.notes:
+            lines.append("")
+        rows = []
+        for key, value in est.parameters.items():
+            origin = est.parameter_sources.get(key)
+            how = "" if origin is None else origin.source + (
+                f": {origin.detail}" if origin.detail else ""
+            )
+            rows.append([key, _g(value), how])
+        if rows:
+            lines += _grid(["parameter", "value", "source"], rows)
+        else:
+            lines.append("Parameters: defaults.")
+        lines.append("")
+    lines += _calibration_lines(report)
     if report.evaluation.possible:
         lines += [
             "## Matching rule",
@@ -184,6 +213,38 @@ def render_markdown(report: Report) -> str:
     rtf = "" if t.realtime_factor is None else f", {t.realtime_factor:.1f}x real time"
     lines += [f"Analysis took {t.wall_s:.2f} s{rtf}.", ""]
     return "\n".join(lines)
+
+
+def calibration_summary(report: Report) -> str:
+    """One line on the calibration, for the terminal."""
+    cal = report.calibration
+    if cal is None or cal.mode == "off":
+        return "calibration: off (scaled defaults and given values only)"
+    if cal.mode == "file":
+        return f"calibration: {len(cal.values)} values read from {cal.source}"
+    part = "the whole log" if cal.until_s is None else f"its first {cal.until_s:g} s"
+    took = report.timing.calibration_s
+    return (f"calibration: {len(cal.values)} values found in {part} "
+            f"({cal.confident_steps.get('contact', 0)} contact and "
+            f"{cal.confident_steps.get('air', 0)} air foot-steps"
+            + ("" if took is None else f", {took:.2f} s") + ")")
+
+
+def _calibration_lines(report: Report) -> list[str]:
+    """The report's calibration section."""
+    cal = report.calibration
+    if cal is None:
+        return []
+    lines = ["## Calibration", "", calibration_summary(report)[0].upper()
+             + calibration_summary(report)[1:] + ".", ""]
+    if cal.values:
+        lines += _grid(["parameter", "value", "how"],
+                       [[k, _g(v.value), v.detail] for k, v in cal.values.items()])
+        lines.append("")
+    lines.extend(f"- {n}" for n in cal.notes)
+    if cal.notes:
+        lines.append("")
+    return lines
 
 
 def write_markdown(path: str | Path, report: Report) -> Path:
@@ -216,3 +277,9 @@ def summary_table(report: Report) -> str:
     out.insert(1, "  ".join("-" * w for w in widths))
     out.append(f"(against {report.ground_truth.default} ground truth; mean ± std)")
     return "\n".join(out)
+
+
+def blind_term_warnings(report: Report) -> list[str]:
+    """One line per blind term of every estimator, for the terminal."""
+    return [f"warning: {name}: {b.term} term blind on {100 * b.fraction:.0f} % of the log: "
+            f"{b.reason}" for name, est in report.estimators.items() for b in est.blind_terms]

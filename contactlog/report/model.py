@@ -9,6 +9,9 @@ from pydantic import BaseModel, ConfigDict, Field
 __all__ = [
     "REPORT_FORMAT",
     "REPORT_FORMAT_VERSION",
+    "BlindTermBlock",
+    "CalibratedBlock",
+    "CalibrationBlock",
     "DelayBlock",
     "EstimatorBlock",
     "EvaluationBlock",
@@ -16,6 +19,7 @@ __all__ = [
     "FootBlock",
     "GroundTruthBlock",
     "LogBlock",
+    "ParameterSourceBlock",
     "Report",
     "SamplesBlock",
     "ScoresBlock",
@@ -94,6 +98,24 @@ class ScoresBlock(_Block):
     per_foot: dict[str, FootBlock]
 
 
+class ParameterSourceBlock(_Block):
+    """Where one effective parameter value came from."""
+
+    source: Literal["given", "calibrated", "scaled", "default"] = Field(
+        description="given: the configuration; calibrated: found in the log; scaled: a "
+        "multiple of the robot's scales; default: a fixed dimensionless default"
+    )
+    detail: str = Field(description="how it was made, e.g. '0.15 x stance torque (13.7 N m)'")
+
+
+class BlindTermBlock(_Block):
+    """A measurement term whose alone-posterior stayed within 0.4-0.6 for almost the whole log."""
+
+    term: str
+    fraction: float = Field(ge=0.0, le=1.0, description="share of valid foot-steps in 0.4-0.6")
+    reason: str = Field(description="its noise against the signal it measures")
+
+
 class EstimatorBlock(_Block):
     """One estimator: scores against the default ground truth (null without one), and more."""
 
@@ -109,7 +131,13 @@ class EstimatorBlock(_Block):
     against: dict[str, ScoresBlock] = Field(
         description="the same scores against the other ground-truth sources"
     )
-    parameters: dict[str, ParamValue]
+    parameters: dict[str, ParamValue] = Field(description="every effective parameter value")
+    parameter_sources: dict[str, ParameterSourceBlock] = Field(
+        default_factory=dict, description="per key of `parameters`: where its value came from"
+    )
+    blind_terms: list[BlindTermBlock] = Field(
+        default_factory=list, description="terms that told the filter almost nothing, and why"
+    )
     notes: list[str]
 
 
@@ -127,6 +155,9 @@ class TimingBlock(_Block):
 
     wall_s: float = Field(ge=0.0)
     realtime_factor: Number = Field(description="log duration / wall time; > 1 is faster")
+    calibration_s: Number = Field(
+        default=None, description="of wall_s, the time the calibration took (null: none ran)"
+    )
 
 
 class GroundTruthBlock(_Block):
@@ -154,6 +185,30 @@ class EvaluationBlock(_Block):
     gap_margin_s: float = Field(0.1, ge=0.0)
 
 
+class CalibratedBlock(_Block):
+    """One value the calibration found."""
+
+    value: float
+    detail: str = Field(description="how it was found")
+
+
+class CalibrationBlock(_Block):
+    """What the self-calibration found in the log (docs/estimators.md, "Calibration")."""
+
+    mode: Literal["auto", "off", "file"] = Field(
+        description="auto: found in this log; file: read from `--params`; off: none"
+    )
+    source: str | None = Field(description="the params file (mode file)")
+    until_s: float | None = Field(description="only the first until_s seconds were used")
+    seconds_used: float = Field(ge=0.0)
+    confident_steps: dict[str, int] = Field(
+        description="foot-steps the first pass was confident about: contact, air"
+    )
+    passes: int = Field(ge=0)
+    values: dict[str, CalibratedBlock] = Field(description="estimators.prob key -> value")
+    notes: list[str]
+
+
 class Report(_Block):
     """A contactlog analysis report (report.json)."""
 
@@ -168,3 +223,11 @@ class Report(_Block):
     estimators: dict[str, EstimatorBlock]
     notes: list[str]
     config: dict[str, Any] = Field(description="the configuration the run used")
+    calibration: CalibrationBlock | None = Field(
+        default=None, description="the self-calibration; null in reports of older versions"
+    )
+    scales: dict[str, float | int | None] | None = Field(
+        default=None,
+        description="the robot's scales on this log, which the scaled defaults multiply "
+        "(contactlog.robot.scales.RobotScales.as_dict)",
+    )

@@ -79,7 +79,20 @@ def build_analysis_report(analysis: Analysis, label: str | None = None) -> Repor
         config=cfg.model_dump(mode="json"),
         notes=analysis.notes,
         label=label,
+        scales=analysis.prepared.scales.as_dict(),
+        calibration=analysis.prepared.calibration,
+        calibration_mode=_calibration_mode(analysis),
     )
+
+
+def _calibration_mode(analysis: Analysis) -> str:
+    """auto, file or off: what the estimates of this analysis used."""
+    cal = analysis.prepared.calibration
+    if cal is None:
+        return "off"
+    if cal.source is not None:
+        return "file"
+    return "auto" if analysis.prepared.config.calibration == "auto" else "off"
 
 
 def check_analysis_outputs(out_dir: Path, rerun: Path | None = None) -> None:

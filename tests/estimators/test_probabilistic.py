@@ -14,16 +14,27 @@ import pytest
 from scipy.stats import norm
 
 import contactlog.estimators.probabilistic as prob
-from contactlog.estimators import ProbParams, estimator_params, run_estimator
-from contactlog.estimators._common import compiled_loops
+import contactlog.estimators.probabilistic.estimator as prob_estimator
+import contactlog.estimators.probabilistic.filter as prob_filter
+import contactlog.estimators.probabilistic.measurements as prob_measurements
+from contactlog.estimators import (
+    ConstantTransitionParams,
+    ProbParams,
+    estimator_params,
+    run_estimator,
+)
+from contactlog.estimators._common import compiled_loops, previous_step
+from contactlog.estimators.defaults import resolve_params
 from contactlog.estimators.probabilistic import (
     forward_filter,
     forward_filter_reference,
     kinematics_log_ratio,
     transition_from_contact,
 )
+from contactlog.estimators.probabilistic.noise import prob_noise
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState
 from contactlog.robot import RobotModel, RobotSpec, compute_terms, load_robot
+from contactlog.robot.scales import log_scales, robot_scales
 
 INFO = ReconstructionInfo("synthetic", "synthetic", "measured", "exact", 0.0, True)
 ROBOTS = ["rail", "anymal"]
@@ -126,7 +137,11 @@ def test_apex_10cm_kinematics_says_air(
     assert isinstance(params, ProbParams)
     est = run_estimator("prob", robot, log.terms, log.state, params)
     # The known answer at the apex (v = 0): P_gap = Phi(-0.1 / sigma_phi) with
-    # sigma_phi^2 = e^T J S_q J^T e + 0.2^2, J from pinocchio directly.
+    # sigma_phi^2 = e^T J S_q J^T e + sigma_pi^2, J from pinocchio directly, and the
+    # effective (scaled) spreads the estimate reports.
+    used = est.parameters
+    leg_length = 0.5 if name == "rail" else 0.6854
+    assert used["terrain.sigma"] == pytest.approx(0.3 * leg_length, rel=1e-3)
     q = log.state.q[0]
     data = robot.model.createData()
     pin.computeJointJacobians(robot.model, data, q)
@@ -135,12 +150,12 @@ def test_apex_10cm_kinematics_says_air(
         J = pin.getFrameJacobian(
             robot.model, data, leg.frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )[2]
-        s_q = np.full(robot.nv, 0.02)
+        s_q = np.full(robot.nv, float(used["sigma_q_joint"]))
         if robot.base_kind == "rail":
-            s_q[robot.base_v_idx] = 0.04
+            s_q[robot.base_v_idx] = used["sigma_q_base_linear"]
         else:
-            s_q[:3] = 0.04
-        sigma = np.sqrt(np.sum((J * s_q) ** 2) + 0.2**2)
+            s_q[:3] = used["sigma_q_base_linear"]
+        sigma = np.sqrt(np.sum((J * s_q) ** 2) + float(used["terrain.sigma"]) ** 2)
         gap = data.oMf[leg.frame_id].translation[2] - robot.foot_radius
         assert gap == pytest.approx(0.1, abs=1e-9)
         expected = norm.cdf(-gap / sigma)
@@ -200,14 +215,14 @@ def test_scan_filter_matches_log_space_reference() -> None:
     fast = forward_filter(llr, leave, land, 0.3)
     ref = forward_filter_reference(llr, leave, land, 0.3)
     np.testing.assert_allclose(fast, ref, atol=1e-12)
-    saved = prob._FILTER_CHUNK
+    saved = prob_filter._FILTER_CHUNK
     try:
-        prob._FILTER_CHUNK = 300  # several chunks, each carried into the next
+        prob_filter._FILTER_CHUNK = 300  # several chunks, each carried into the next
         np.testing.assert_allclose(
-            prob._forward_filter_doubling(llr, leave, land, 0.3), ref, atol=1e-12
+            prob_filter._forward_filter_doubling(llr, leave, land, 0.3), ref, atol=1e-12
         )
     finally:
-        prob._FILTER_CHUNK = saved
+        prob_filter._FILTER_CHUNK = saved
     # Both loops: the compiled one (when built) and the numpy fallback; per-column p0.
     p0 = np.array([0.1, 0.5, 0.9])
     ref0 = np.column_stack([
@@ -216,7 +231,7 @@ def test_scan_filter_matches_log_space_reference() -> None:
     ])
     np.testing.assert_allclose(forward_filter(llr, leave, land, p0), ref0, atol=1e-12)
     np.testing.assert_allclose(
-        prob._forward_filter_doubling(llr, leave, land, p0), ref0, atol=1e-12
+        prob_filter._forward_filter_doubling(llr, leave, land, p0), ref0, atol=1e-12
     )
 
 
@@ -236,7 +251,8 @@ def test_filter_broadcasts_the_transitions_on_both_loops() -> None:
     leave, land = np.full((200, 1), 0.05), rng.uniform(0.01, 0.3, (200, 4))
     ref = forward_filter_reference(llr, np.broadcast_to(leave, llr.shape), land, 0.5)
     np.testing.assert_allclose(forward_filter(llr, leave, land), ref, atol=1e-12)
-    np.testing.assert_allclose(prob._forward_filter_doubling(llr, leave, land), ref, atol=1e-12)
+    doubling = prob_filter._forward_filter_doubling(llr, leave, land)
+    np.testing.assert_allclose(doubling, ref, atol=1e-12)
 
 
 def test_filter_known_two_steps() -> None:
@@ -249,7 +265,6 @@ def test_filter_known_two_steps() -> None:
 
 
 def test_transition_from_contact_known_values() -> None:
-    params = ProbParams(stance_duration=0.5, takeoff_acceleration=40.0)
     dt = np.array([0.0025])
     sigma = np.array([0.1])
     # v = 0: l_stay = N(0; 0, s), l_leave = (Phi(0) - Phi(-aF dt / s)) / (aF dt).
@@ -258,11 +273,11 @@ def test_transition_from_contact_known_values() -> None:
     l_leave = (0.5 - norm.cdf(-a / 0.1)) / a
     pi = 0.0025 / 0.5
     expected = l_leave * pi / (l_leave * pi + l_stay * (1 - pi))
-    got = transition_from_contact(np.array([0.0]), sigma, dt, params)
+    got = transition_from_contact(np.array([0.0]), sigma, dt, 40.0, 0.5)
     assert got[0] == pytest.approx(expected, rel=1e-9)
     # A foot moving up at 0.8 a_F dt has probably left; one pressed down has not.
     fast = transition_from_contact(
-        np.array([0.08, -0.08]), np.full(2, 0.02), np.full(2, 0.0025), params
+        np.array([0.08, -0.08]), np.full(2, 0.02), np.full(2, 0.0025), 40.0, 0.5
     )
     l_leave_up = (norm.cdf(4.0) - norm.cdf(-1.0)) / a
     l_stay_up = norm.pdf(4.0) / 0.02
@@ -368,11 +383,9 @@ def test_deterministic_and_montecarlo_impact_modes_agree(sim: ModuleType, rail: 
 def test_blocked_evaluation_gives_the_same_estimate(
     sim: ModuleType, anymal: RobotModel, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import contactlog.estimators.probabilistic as prob
-
     log = sim.takeoff_log(anymal, stance=20, steps=45, lift=150.0)
     whole = run_estimator("prob", anymal, log.terms, log.state)
-    monkeypatch.setattr(prob, "_CHUNK", 7)
+    monkeypatch.setattr(prob_measurements, "_CHUNK", 7)
     blocks = run_estimator("prob", anymal, log.terms, log.state)
     np.testing.assert_allclose(blocks.probability, whole.probability, rtol=1e-12, atol=1e-15)
     for key in whole.terms:
@@ -434,13 +447,14 @@ def _reference_footholds(  # noqa: PLR0917
     floor = params.transition_floor
     switch = (
         params.switch_probability
-        if isinstance(params, prob.ConstantTransitionParams) else None
+        if isinstance(params, ConstantTransitionParams) else None
     )
     t_leave_all = (
         np.full((T, F), switch)
         if switch is not None
         else prob.transition_from_contact(
-            prob._previous(prep.v_e), prob._previous(prep.sigma_v), dt, params
+            previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
+            params.takeoff_acceleration, params.stance_duration,
         )
     )
     log_n = np.full(F, math.log(params.initial_probability))
@@ -464,7 +478,8 @@ def _reference_footholds(  # noqa: PLR0917
             land = np.full(F, switch)
         else:
             land = prob.transition_from_air(
-                height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k], params
+                height[j], prep.sigma_pf[j], g_h, g_s, prep.v_e[j], prep.sigma_v[j], dt[k],
+                params.impact,
             )
         prior = dt[k] / params.stance_duration
         land = np.clip(np.where(np.isfinite(land), land, prior), floor, 1.0 - floor)
@@ -490,7 +505,9 @@ def _reference_footholds(  # noqa: PLR0917
 
 
 @pytest.mark.parametrize("source", ["same", "nearest"])
-def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) -> None:
+def test_blocked_footholds_recursion_equals_the_step_by_step_one(
+    sim: ModuleType, anymal: RobotModel, source: str
+) -> None:
     T, F = 600, 4
     t = np.arange(T) * 0.0025
     phase = np.arange(F)[None, :] * 0.7
@@ -500,24 +517,28 @@ def test_blocked_footholds_recursion_equals_the_step_by_step_one(source: str) ->
     pts[..., 2] = z
     vz = np.gradient(z, t, axis=0)
     llr_static = np.where(z < 0.03, 8.0, -8.0)
-    prep = prob._Prepared(
+    prep = prob_measurements.Measurements(
         llr={}, force=None, contact_point=pts, sigma_pf=np.full((T, F), 0.03), v_e=vz,
         sigma_v=np.full((T, F), 0.3), notes=(),
     )
-    params = estimator_params(
+    given = estimator_params(
         "prob", {"terrain": {"model": "footholds", "source": source, "roughness": 0.02}}
     )
-    assert isinstance(params, ProbParams)
+    assert isinstance(given, ProbParams)
+    params, _ = resolve_params(given, robot_scales(anymal, sample_rate=400.0))
+    noise = prob_noise(anymal, sim.static_log(anymal, sim.standing_q(anymal), 2, [0]).state,
+                       params)
     e = np.array([0.0, 0.0, 1.0])
     sig_q = np.array([0.02])
     dt = np.full((T, F), 0.0025)
     t_leave = prob.transition_from_contact(
-        prob._previous(prep.v_e), prob._previous(prep.sigma_v), dt, params
+        previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
+        params.takeoff_acceleration, params.stance_duration,
     )
     prior = dt / params.stance_duration
     floor = params.transition_floor
     t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), floor, 1.0 - floor)
-    *fast, n_bad = prob._footholds_filter(prep, params, e, sig_q, dt, llr_static, t_leave)
+    *fast, n_bad = prob_estimator.footholds_filter(prep, params, noise, dt, llr_static, t_leave)
     assert n_bad == 0
     ref = _reference_footholds(prep, params, e, sig_q, dt, llr_static, False)
     touchdowns = np.sum(np.diff((ref[0] > 0.5).astype(int), axis=0) == 1)
@@ -547,11 +568,12 @@ def _random_log(spec: RobotSpec, imu: bool, base_velocity: bool, T: int = 300) -
 ODD_LEG = RobotSpec(preset="anymal_b", legs={"LF_FOOT": ["LF_HAA", "LF_KFE", "LH_HFE"]})
 
 
-@pytest.mark.skipif(prob._foot_terms_kernel() is None, reason="no compiled foot terms")
+@pytest.mark.skipif(prob_measurements.foot_terms_kernel() is None, reason="no compiled foot terms")
 @pytest.mark.parametrize(
     ("spec", "overrides", "imu", "base_velocity", "nan"),
     [
         (RobotSpec(), {}, True, True, False),
+        (RobotSpec(), {"unilateral_contact": False}, True, True, False),
         (RobotSpec(), {"force_rows": "z", "impact_axis": (0.1, -0.2, 1.0)}, True, True, False),
         (RobotSpec(), {}, False, False, False),
         (RobotSpec(), {"use_dynamics": False}, True, True, False),
@@ -573,9 +595,10 @@ def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
         state.a[40:50] = np.nan
         assert state.tau is not None
         state.tau[45:60] = np.nan
-    params = estimator_params("prob", overrides)
-    assert isinstance(params, ProbParams)
-    module = prob._foot_terms_kernel()
+    given = estimator_params("prob", overrides)
+    assert isinstance(given, ProbParams)
+    params, _ = resolve_params(given, log_scales(robot, state.q, state.t))
+    module = prob_measurements.foot_terms_kernel()
     assert module is not None
     calls: list[int] = []
 
@@ -587,12 +610,12 @@ def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
     for with_a in (True, False):  # terms with M a and a_f from the pass, or without
         terms = compute_terms(robot, state.q, state.v, a if with_a else None, t=t)
         with monkeypatch.context() as m:
-            m.setattr(prob, "_foot_terms_kernel", Spy)
-            fast = prob._prepare(robot, terms, state, params)
+            m.setattr(prob_measurements, "foot_terms_kernel", Spy)
+            fast = prob_measurements.prepare_measurements(robot, terms, state, params)
         assert calls, "the compiled loop ran"
         with monkeypatch.context() as m:
-            m.setattr(prob, "_foot_terms_kernel", lambda: None)
-            ref = prob._prepare(robot, terms, state, params)
+            m.setattr(prob_measurements, "foot_terms_kernel", lambda: None)
+            ref = prob_measurements.prepare_measurements(robot, terms, state, params)
         assert fast.notes == ref.notes
         assert fast.llr.keys() == ref.llr.keys()
         for key in ref.llr:
@@ -609,9 +632,9 @@ def test_compiled_foot_terms_equal_the_numpy_functions(  # noqa: PLR0917
             np.testing.assert_allclose(getattr(fast, name), getattr(ref, name), rtol=1e-12)
 
 
-@pytest.mark.skipif(prob._foot_terms_kernel() is None, reason="no compiled foot terms")
+@pytest.mark.skipif(prob_measurements.foot_terms_kernel() is None, reason="no compiled foot terms")
 def test_compiled_foot_terms_refuse_bad_inputs() -> None:
-    module = prob._foot_terms_kernel()
+    module = prob_measurements.foot_terms_kernel()
     assert module is not None
     T, F, nv = 2, 1, 3
     z = np.zeros
@@ -619,7 +642,7 @@ def test_compiled_foot_terms_refuse_bad_inputs() -> None:
         T, F, nv, 1, 3, z((T, nv, nv)), z((T, nv)), z((T, F, 3, nv)), z((T, F, 3)),
         None, None, None, None, np.array([[0, 1, 7]]), np.array([[-1]]), np.array([[0, 1, 2]]),
         z(nv), z(nv), z(3),
-        False, True, 1.0, 1.0, 0.1, 1.0, 0.0, False, 0.01, 3.0,
+        False, True, 1.0, 1.0, 0.1, 1.0, 0.0, False, 0.01, 3.0, True,
         z((T, F)), z((T, F, 3)), z((T, F)), z((T, F, 2)),
     ]
     with pytest.raises(ValueError, match="leg index 7"):
@@ -632,3 +655,86 @@ def test_compiled_foot_terms_refuse_bad_inputs() -> None:
     args[19] = True  # the dynamics term needs a_f, Ma, a and tau
     with pytest.raises(ValueError, match="a_f is required"):
         module.run(*args)
+
+
+def test_dynamics_term_reads_torques_as_late_as_the_filtered_accelerations(
+    sim: ModuleType, anymal: RobotModel
+) -> None:
+    """A swinging leg in the air, its accelerations from the causal differentiator (late by
+    its delay): without alignment the torques seem to meet an external force at every
+    sharp change of the swing; read as late as the accelerations, the leg looks free."""
+    from contactlog.reconstruct.differentiate import Differentiator, differentiate
+
+    q = sim.lifted_q(anymal, 0.3)
+    v0 = np.zeros(anymal.nv)
+    v0[anymal.legs[0].v_idx] = [4.0, -8.0, 12.0]  # a fast, lightly damped oscillation
+    log = sim.simulate(anymal, q, 120, sim.pd(anymal, q, 400.0, 1.0), lambda i: [], v0=v0)
+    diff = Differentiator()
+    a = differentiate(log.state.t, log.state.v, diff)
+    info = dataclasses.replace(log.state.info, acceleration_delay_s=diff.delay_s(0.0025))
+    state = dataclasses.replace(log.state, a=a, info=info, valid=np.arange(120) >= 20)
+    terms = compute_terms(anymal, state.q, state.v, state.a, t=state.t)
+    params = {"sigma_d": 1.0, "sigma_qdd": 5.0}
+    late = run_estimator("prob", anymal, terms, state, estimator_params("prob", params))
+    plain = run_estimator("prob", anymal, terms, state,
+                          estimator_params("prob", {**params, "align_dynamics": False}))
+    says_contact = {  # the swinging foot (0); measured: 0.58 plain, 0 aligned
+        name: float(np.mean(est.terms["dynamics"][20:, 0] > 0.5)) for name, est in
+        (("aligned", late), ("plain", plain))
+    }
+    assert says_contact["plain"] > 0.3
+    assert says_contact["aligned"] < 0.05
+
+
+def _unit_leg(tau_z: np.ndarray, unilateral: bool) -> tuple[Any, Any]:
+    """A 3-joint leg with M_l = I and J_fl = I, no base coupling and no drift, so that
+    a_free = tau, lambda_hat = -tau and Lambda B^T = I (known answers)."""
+    from contactlog.estimators.probabilistic.dynamics import dynamics_hypotheses
+    from contactlog.estimators.probabilistic.noise import DynamicsNoise
+
+    T = tau_z.size
+    eye = np.repeat(np.eye(3)[:, :, None], T, axis=2)
+    zero = np.zeros((3, T))
+    tau = zero.copy()
+    tau[2] = tau_z
+    noise = DynamicsNoise(sigma_d=2.0, sigma_qdd=1.0, force_scale=1.0, force_floor=0.5,
+                          z_only=False, base_acceleration=0.0, unilateral=unilateral,
+                          axis=np.array([0.0, 0.0, 1.0]), delay=0.0)
+    args = (eye.copy(), zero.copy(), eye.copy(), zero.copy(), zero.copy())
+    hyp = dynamics_hypotheses(*args, tau)
+    return hyp, (args, tau, noise)
+
+
+def _pushing(tau_z: np.ndarray, sigma_d: float = 2.0) -> np.ndarray:
+    """The factor's known answer: min(1, 2 Phi(e . lambda / spread)), in logs."""
+    return np.asarray(np.minimum(0.0, np.log(2.0) + norm.logcdf(-tau_z / sigma_d)))
+
+
+def test_pushing_probability_known_values() -> None:
+    """e . lambda_hat = -tau_z with spread sigma_d: the factor is min(1, 2 Phi(-tau_z /
+    sigma_d)), so a foot the leg presses down (tau_z < 0) is pushed by the ground and keeps
+    its likelihood, an ambiguous one too (tau_z = 0), one it pulls up loses it."""
+    from contactlog.estimators.probabilistic.dynamics import pushing_probability
+
+    tau_z = np.array([-20.0, -2.0, 0.0, 2.0, 20.0, 200.0])
+    hyp, (_, _, noise) = _unit_leg(tau_z, True)
+    np.testing.assert_allclose(hyp.force[2], -tau_z, atol=1e-6)
+    got = pushing_probability(np.repeat(np.eye(3)[:, :, None], tau_z.size, axis=2), hyp, noise)
+    np.testing.assert_allclose(got, _pushing(tau_z), rtol=1e-6, atol=1e-9)
+    assert got[0] == 0.0 and got[2] == 0.0 and got[-1] < -4000  # pulled hard: -z^2/2
+
+
+def test_unilateral_contact_adds_exactly_the_pushing_probability() -> None:
+    """`unilateral_contact` multiplies L(N) by the factor and changes nothing else."""
+    from contactlog.estimators.probabilistic.dynamics import dynamics_term
+
+    tau_z = np.array([-30.0, -1.0, 0.5, 4.0])
+    _, (args, tau, noise_on) = _unit_leg(tau_z, True)
+    _, (_, _, noise_off) = _unit_leg(tau_z, False)
+    M_l, h_l, J_fl, Mlb_ab, drift = args
+    a_l = np.zeros((3, tau_z.size))
+    on = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau, noise_on)
+    off = dynamics_term(M_l, h_l, J_fl, Mlb_ab, drift, a_l, tau, noise_off)
+    np.testing.assert_allclose(on.log_ratio - off.log_ratio, _pushing(tau_z), rtol=1e-6,
+                               atol=1e-9)
+    np.testing.assert_array_equal(on.force, off.force)
