@@ -15,6 +15,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace {
 
@@ -285,8 +286,284 @@ PyObject* run(PyObject*, PyObject* args) {
   Py_RETURN_NONE;
 }
 
+// ---- The momentum term's filter (probabilistic/momentum.py, docs/estimators.md 2.1m) ----
+// A second implementation of momentum_filter_reference, which stays the definition: the
+// forward algorithm of method.md 1 with, per foot, the augmented state (z, f) of each
+// hypothesis tracked by a Kalman filter and merged every step (m4-m5). The parity test
+// holds the two together.
+
+// log_ndtr: the one above (the dynamics term's unilateral factor uses it too).
+
+struct Belief {
+  double z, f, zz, zf, ff;
+};
+
+// predict_within: f' = rho f + w (var q), z' = a z + (1 - a) f'.
+Belief predict_within(const Belief& b, double a, double rho, double q) {
+  const double c = 1.0 - a;
+  Belief o{};
+  o.f = rho * b.f;
+  o.ff = rho * rho * b.ff + q;
+  const double zf0 = rho * b.zf;
+  o.zf = a * zf0 + c * o.ff;
+  o.zz = a * a * b.zz + 2.0 * a * c * zf0 + c * c * o.ff;
+  o.z = a * b.z + c * o.f;
+  return o;
+}
+
+// predict_switch: z carries over, f' ~ N(mean, var).
+Belief predict_switch(const Belief& b, double a, double mean, double var) {
+  const double c = 1.0 - a;
+  return Belief{a * b.z + c * mean, mean, a * a * b.zz + c * c * var, c * var, var};
+}
+
+Belief collapse(double w1, const Belief& b1, double w2, const Belief& b2) {
+  Belief o{};
+  o.z = w1 * b1.z + w2 * b2.z;
+  o.f = w1 * b1.f + w2 * b2.f;
+  const double dz1 = b1.z - o.z, df1 = b1.f - o.f, dz2 = b2.z - o.z, df2 = b2.f - o.f;
+  o.zz = w1 * (b1.zz + dz1 * dz1) + w2 * (b2.zz + dz2 * dz2);
+  o.zf = w1 * (b1.zf + dz1 * df1) + w2 * (b2.zf + dz2 * df2);
+  o.ff = w1 * (b1.ff + df1 * df1) + w2 * (b2.ff + df2 * df2);
+  return o;
+}
+
+// update with y = z + n, n ~ N(0, R): the posterior; `inn2` and `S` of the predictive
+// density N(y; z, S), and for `positive` (f > 0) log of the truncation factor
+// Phi(f+ / sd+) / Phi(f- / sd-) (0 where both are 1 to double precision).
+void update(Belief& b, double y, double R, bool positive, double& inn2, double& S,
+            double& trunc) {
+  S = b.zz + R;
+  const double inn = y - b.z, kz = b.zz / S, kf = b.zf / S;
+  Belief o{b.z + kz * inn, b.f + kf * inn, b.zz - kz * b.zz, b.zf - kz * b.zf, b.ff - kf * b.zf};
+  inn2 = inn * inn;
+  trunc = 0.0;
+  if (positive) {
+    const double x1 = o.f / std::sqrt(o.ff), x0 = b.f / std::sqrt(b.ff);
+    if (x1 < 8.5 || x0 < 8.5) trunc = log_ndtr(x1) - log_ndtr(x0);
+  }
+  b = o;
+}
+
+PyObject* momentum_filter(PyObject*, PyObject* args) {
+  Py_ssize_t T, F;
+  PyObject *o_y, *o_R, *o_V, *o_a, *o_q, *o_rho, *o_llr, *o_leave, *o_land, *o_start;
+  PyObject *o_p, *o_out, *o_states;
+  double scale, limit;
+  if (!PyArg_ParseTuple(args, "nnOOOOOOdOOOdOOOO", &T, &F, &o_y, &o_R, &o_V, &o_a, &o_q,
+                        &o_rho, &scale, &o_llr, &o_leave, &o_land, &limit, &o_start, &o_p,
+                        &o_out, &o_states))
+    return nullptr;
+  if (T < 0 || F < 0) {
+    PyErr_SetString(PyExc_ValueError, "bad sizes");
+    return nullptr;
+  }
+  Buffer y, R, V, a, q, rho, llr, leave, land, start, p, out, states;
+  if (!y.get(o_y, T * F, false, "y") || !R.get(o_R, T * F, false, "white") ||
+      !V.get(o_V, T * F, false, "model") || !a.get(o_a, T, false, "a") ||
+      !q.get(o_q, T, false, "force_var") || !rho.get(o_rho, T, false, "error_decay") ||
+      !llr.get(o_llr, T * F, false, "log_ratio") || !leave.get(o_leave, T * F, false, "t_leave") ||
+      !land.get(o_land, T * F, false, "t_land") || !start.get(o_start, 11 * F, false, "start") ||
+      !p.get(o_p, T * F, true, "p") || !out.get(o_out, T * F, true, "llr") ||
+      !states.get(o_states, T * 11 * F, true, "states", true))
+    return nullptr;
+  const double *py = y.d(), *pR = R.d(), *pV = V.d(), *pa = a.d(), *pq = q.d(), *prho = rho.d();
+  const double *pllr = llr.d(), *pleave = leave.d(), *pland = land.d(), *pst = start.d();
+  double *pp = p.d(), *pout = out.d(), *pstates = states.d();
+  const double s2 = scale * scale;
+  Py_BEGIN_ALLOW_THREADS;
+  for (Py_ssize_t k = 0; k < F; ++k) {
+    double logit = pst[k];
+    Belief con{pst[F + k], pst[2 * F + k], pst[3 * F + k], pst[4 * F + k], pst[5 * F + k]};
+    Belief air{pst[6 * F + k], pst[7 * F + k], pst[8 * F + k], pst[9 * F + k], pst[10 * F + k]};
+    bool was_finite = true;
+    for (Py_ssize_t t = 0; t < T; ++t) {
+      const Py_ssize_t i = t * F + k;
+      const double at = pa[t], r = prho[t], tl = pleave[i], tf = pland[i];
+      const double e = std::exp(-std::fabs(logit)), inv = 1.0 / (1.0 + e);
+      const double pn = logit >= 0.0 ? inv : e * inv, pf = logit >= 0.0 ? e * inv : inv;
+      const double w_stay_n = pn * (1.0 - tl), w_land = pf * tf;
+      const double w_stay_f = pf * (1.0 - tf), w_leave = pn * tl;
+      const double prior_n = w_stay_n + w_land, prior_f = w_stay_f + w_leave;
+      Belief c2 = collapse(w_stay_n / prior_n, predict_within(con, at, 1.0, pq[t]),
+                           w_land / prior_n, predict_switch(air, at, 0.0, s2));
+      Belief a2 = collapse(w_stay_f / prior_f, predict_within(air, at, r, (1.0 - r * r) * pV[i]),
+                           w_leave / prior_f, predict_switch(con, at, 0.0, pV[i]));
+      const bool finite = std::isfinite(py[i]);
+      if (t > 0 && finite && !was_finite) {  // the observer restarted: z is exactly 0
+        c2.z = c2.zz = c2.zf = 0.0;
+        a2.z = a2.zz = a2.zf = 0.0;
+      }
+      was_finite = finite;
+      double term = 0.0;
+      if (finite) {
+        double inn_n, S_n, tr_n, inn_f, S_f, tr_f;
+        update(c2, py[i], pR[i], true, inn_n, S_n, tr_n);
+        update(a2, py[i], pR[i], false, inn_f, S_f, tr_f);
+        term = -0.5 * (std::log(S_n / S_f) + inn_n / S_n - inn_f / S_f) + tr_n;
+        term = term > limit ? limit : (term < -limit ? -limit : term);
+      }
+      logit = std::log(prior_n / prior_f) + pllr[i] + term;
+      logit = logit > 700.0 ? 700.0 : (logit < -700.0 ? -700.0 : logit);
+      con = c2;
+      air = a2;
+      pp[i] = 1.0 / (1.0 + std::exp(-logit));
+      pout[i] = term;
+      if (pstates != nullptr) {
+        double* s = pstates + t * 11 * F + k;
+        const double vals[11] = {logit, con.z, con.f, con.zz, con.zf, con.ff,
+                                 air.z, air.f, air.zz, air.zf, air.ff};
+        for (int j = 0; j < 11; ++j) s[j * F] = vals[j];
+      }
+    }
+  }
+  Py_END_ALLOW_THREADS;
+  Py_RETURN_NONE;
+}
+
+
+// The momentum term's inputs (probabilistic/momentum.py `momentum_inputs`, 2.1m m1-m3) for
+// legs of three joints: per step, the observer on the legs' rows (p = M v over each leg's
+// support columns, the exact first-order lag of (2.1m-1), restarted after a gap), then
+// lambda = J_fl^-T r_l, h = J_fl^-1 e, y = h.r_l and its variances (2.1m-2, 2.1m-3).
+// A second implementation of the numpy path, which stays the definition; near-singular
+// J_fl steps are left NaN in y (with r_l written) for the numpy least squares; a gap in the
+// residual (NaN r_l) gives NaN y and force, as in numpy.
+PyObject* momentum_inputs(PyObject*, PyObject* args) {
+  Py_ssize_t T, F, nv, NS;
+  PyObject *o_M, *o_v, *o_beta, *o_J, *o_a, *o_dt, *o_ct, *o_cv, *o_leg, *o_sup, *o_sv, *o_bl;
+  PyObject *o_e, *o_r, *o_y, *o_w, *o_m, *o_f;
+  double sigma_torque, sigma_model, base_sigma;
+  if (!PyArg_ParseTuple(args, "nnnnOOOOOOOOOOOOOdddOOOOO", &T, &F, &nv, &NS, &o_M, &o_v,
+                        &o_beta, &o_J, &o_a, &o_dt, &o_ct, &o_cv, &o_leg, &o_sup, &o_sv, &o_bl,
+                        &o_e, &sigma_torque, &sigma_model, &base_sigma, &o_r, &o_y, &o_w, &o_m,
+                        &o_f))
+    return nullptr;
+  if (T < 0 || F < 0 || nv < 3 || NS < 0) {
+    PyErr_SetString(PyExc_ValueError, "bad sizes");
+    return nullptr;
+  }
+  Buffer M, v, beta, J, a, dt, ct, cv, leg, sup, sv, bl, e, r, y, w, m, f;
+  if (!M.get(o_M, T * nv * nv, false, "M") || !v.get(o_v, T * nv, false, "v") ||
+      !beta.get(o_beta, T * nv, false, "beta") || !J.get(o_J, T * F * 3 * nv, false, "J_f") ||
+      !a.get(o_a, T, false, "a") || !dt.get(o_dt, T, false, "dt") ||
+      !ct.get(o_ct, T, false, "c_tau2") || !cv.get(o_cv, T, false, "c_v2") ||
+      !leg.get(o_leg, F * 3, false, "legs", false, contactlog::Kind::Int64) ||
+      !sup.get(o_sup, F * NS, false, "supports", false, contactlog::Kind::Int64) ||
+      !sv.get(o_sv, nv, false, "sigma_v2") || !bl.get(o_bl, nv, false, "base_linear") ||
+      !e.get(o_e, 3, false, "e") || !r.get(o_r, T * F * 3, true, "r") ||
+      !y.get(o_y, T * F, true, "y") || !w.get(o_w, T * F, true, "white") ||
+      !m.get(o_m, T * F, true, "model") || !f.get(o_f, T * F * 3, true, "force"))
+    return nullptr;
+  for (Py_ssize_t i = 0; i < F * 3; ++i)
+    if (leg.i()[i] < 0 || leg.i()[i] >= nv)
+      return PyErr_Format(PyExc_ValueError, "leg index %lld is outside [0, %zd)",
+                          static_cast<long long>(leg.i()[i]), nv);
+  for (Py_ssize_t i = 0; i < F * NS; ++i)
+    if (sup.i()[i] < -1 || sup.i()[i] >= nv)  // -1 pads
+      return PyErr_Format(PyExc_ValueError, "support index %lld is outside [-1, %zd)",
+                          static_cast<long long>(sup.i()[i]), nv);
+  const double *pM = M.d(), *pv = v.d(), *pb = beta.d(), *pJ = J.d(), *pa = a.d();
+  const double *pdt = dt.d(), *pct = ct.d(), *pcv = cv.d(), *psv = sv.d(), *pbl = bl.d();
+  const std::int64_t *legs = leg.i(), *sups = sup.i();
+  const double ex = e.d()[0], ey = e.d()[1], ez = e.d()[2];
+  double *pr = r.d(), *py = y.d(), *pw = w.d(), *pm = m.d(), *pf = f.d();
+  const double nan = std::nan("");
+  const Py_ssize_t R = 3 * F;
+  std::vector<double> p_prev(R), b_prev(R), r_prev(R), p_now(R), b_now(R);
+  bool prev_ok = false;
+  Py_BEGIN_ALLOW_THREADS;
+  for (Py_ssize_t t = 0; t < T; ++t) {
+    const double* Mt = pM + t * nv * nv;
+    const double* vt = pv + t * nv;
+    bool ok = true;
+    for (Py_ssize_t k = 0; k < F; ++k) {
+      for (int i = 0; i < 3; ++i) {
+        const std::int64_t row = legs[3 * k + i];
+        double acc = 0.0;
+        for (Py_ssize_t c = 0; c < NS; ++c) {
+          const std::int64_t col = sups[k * NS + c];
+          if (col >= 0) acc += Mt[row * nv + col] * vt[col];
+        }
+        p_now[3 * k + i] = acc;
+        b_now[3 * k + i] = pb[t * nv + row];
+        ok = ok && std::isfinite(acc) && std::isfinite(b_now[3 * k + i]);
+      }
+    }
+    for (Py_ssize_t j = 0; j < R; ++j) {
+      double rj = nan;
+      if (ok) {
+        rj = 0.0;  // the first step of a run: the observer starts at 0
+        if (prev_ok && t > 0) {
+          const double u = (p_now[j] - p_prev[j]) / pdt[t] - 0.5 * (b_now[j] + b_prev[j]);
+          rj = pa[t] * r_prev[j] + (1.0 - pa[t]) * u;
+        }
+      }
+      r_prev[j] = rj;
+      p_prev[j] = p_now[j];
+      b_prev[j] = b_now[j];
+      pr[t * R + j] = rj;
+    }
+    prev_ok = ok;
+    for (Py_ssize_t k = 0; k < F; ++k) {
+      const Py_ssize_t o = t * F + k;
+      const double* rl = pr + t * R + 3 * k;
+      double Jm[3][3];
+      double scale = 0.0;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+          Jm[i][j] = pJ[((t * F + k) * 3 + i) * nv + legs[3 * k + j]];
+          scale += Jm[i][j] * Jm[i][j];
+        }
+      const double A00 = Jm[1][1] * Jm[2][2] - Jm[1][2] * Jm[2][1];
+      const double A01 = Jm[0][2] * Jm[2][1] - Jm[0][1] * Jm[2][2];
+      const double A02 = Jm[0][1] * Jm[1][2] - Jm[0][2] * Jm[1][1];
+      const double A10 = Jm[1][2] * Jm[2][0] - Jm[1][0] * Jm[2][2];
+      const double A11 = Jm[0][0] * Jm[2][2] - Jm[0][2] * Jm[2][0];
+      const double A12 = Jm[0][2] * Jm[1][0] - Jm[0][0] * Jm[1][2];
+      const double A20 = Jm[1][0] * Jm[2][1] - Jm[1][1] * Jm[2][0];
+      const double A21 = Jm[0][1] * Jm[2][0] - Jm[0][0] * Jm[2][1];
+      const double A22 = Jm[0][0] * Jm[1][1] - Jm[0][1] * Jm[1][0];
+      const double det = Jm[0][0] * A00 + Jm[0][1] * A10 + Jm[0][2] * A20;
+      if (!(std::fabs(det) > 1e-9 * scale * std::sqrt(scale))) {
+        py[o] = pw[o] = pm[o] = nan;
+        pf[3 * o] = pf[3 * o + 1] = pf[3 * o + 2] = nan;
+        continue;
+      }
+      const double id = 1.0 / det;
+      const double Ji[3][3] = {{A00 * id, A01 * id, A02 * id},
+                               {A10 * id, A11 * id, A12 * id},
+                               {A20 * id, A21 * id, A22 * id}};
+      double h[3];
+      for (int i = 0; i < 3; ++i) h[i] = Ji[i][0] * ex + Ji[i][1] * ey + Ji[i][2] * ez;
+      for (int i = 0; i < 3; ++i)  // lambda = J^-T r
+        pf[3 * o + i] = Ji[0][i] * rl[0] + Ji[1][i] * rl[1] + Ji[2][i] * rl[2];
+      const double hh = h[0] * h[0] + h[1] * h[1] + h[2] * h[2];
+      double vel = 0.0, base = 0.0;
+      for (Py_ssize_t c = 0; c < NS; ++c) {
+        const std::int64_t col = sups[k * NS + c];
+        if (col < 0) continue;
+        double mh = 0.0;
+        for (int i = 0; i < 3; ++i) mh += Mt[legs[3 * k + i] * nv + col] * h[i];
+        vel += psv[col] * mh * mh;
+        base += pbl[col] * mh * mh;
+      }
+      py[o] = h[0] * rl[0] + h[1] * rl[1] + h[2] * rl[2];
+      pw[o] = pct[t] * sigma_torque * sigma_torque * hh + pcv[t] * vel +
+              base_sigma * base_sigma * base;
+      pm[o] = sigma_model * sigma_model * hh;
+    }
+  }
+  Py_END_ALLOW_THREADS;
+  Py_RETURN_NONE;
+}
+
 PyMethodDef methods[] = {
     {"run", run, METH_VARARGS, "The per-foot measurement terms over all steps, into outputs."},
+    {"momentum_inputs", momentum_inputs, METH_VARARGS,
+     "The momentum term's residual, normal force and its variances per foot-step (2.1m)."},
+    {"momentum_filter", momentum_filter, METH_VARARGS,
+     "The forward filter with the momentum term's augmented state inside (2.1m)."},
     {nullptr, nullptr, 0, nullptr},
 };
 
