@@ -85,8 +85,27 @@ def _se3_row(placement: pin.SE3) -> FloatArray:
     return np.concatenate((np.asarray(placement.rotation).ravel(), placement.translation))
 
 
+_PACKED: dict[int, tuple[RobotModel, PackedModel | None]] = {}
+"""`pack_model`'s results by robot (the robot is kept, so its id is not reused): a per-step
+caller (`contactlog.online`) would otherwise pack the model at every step."""
+
+
 def pack_model(robot: RobotModel) -> PackedModel | None:
-    """`robot.model` as a `PackedModel`, or None if it has a joint the kernel cannot rebuild."""
+    """`robot.model` as a `PackedModel`, or None if it has a joint the kernel cannot rebuild.
+
+    Packed once per robot object (a `RobotModel` is frozen; its pinocchio model is not
+    changed after `load_robot`)."""
+    hit = _PACKED.get(id(robot))
+    if hit is not None and hit[0] is robot:
+        return hit[1]
+    packed = _pack_model(robot)
+    if len(_PACKED) >= 32:
+        _PACKED.clear()
+    _PACKED[id(robot)] = (robot, packed)
+    return packed
+
+
+def _pack_model(robot: RobotModel) -> PackedModel | None:
     model = robot.model
     nj = model.njoints - 1
     codes = np.empty(nj, dtype=np.int64)

@@ -68,6 +68,10 @@ class RobotModel:
     """Unactuated (base) velocity coordinates: 6 for a free flyer, the rail joints, or none."""
     foot_radius: float
     package_dirs: tuple[Path, ...] = field(default=())
+    _supports: dict[int, IntArray] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    """`support_v_idx` by frame, computed once (the online estimator asks at every step)."""
 
     @property
     def nq(self) -> int:
@@ -92,13 +96,18 @@ class RobotModel:
     def support_v_idx(self, frame_id: int) -> IntArray:
         """Velocity coordinates that move frame `frame_id`: the only non-zero columns of its
         Jacobian, ascending."""
+        known = self._supports.get(frame_id)
+        if known is not None:
+            return known.copy()
         model = self.model
         joints = model.supports[model.frames[frame_id].parentJoint]
         idx = [
             i for jid in joints if jid > 0
             for i in range(model.joints[jid].idx_v, model.joints[jid].idx_v + model.joints[jid].nv)
         ]
-        return np.array(sorted(idx), dtype=np.intp)
+        support = np.array(sorted(idx), dtype=np.intp)
+        self._supports[frame_id] = support
+        return support.copy()
 
     def selection(self) -> NDArray[np.float64]:
         """`S^T` (nv x n_joints): maps joint torques to generalized forces."""
