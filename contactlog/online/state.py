@@ -138,6 +138,13 @@ class StateStream:
         self.warmup = int(np.ceil(4 * self.delay / self.dt))
         self.layout: Layout | None = None
         self._rail = _rail_names(robot) if robot.base_kind == "rail" else ()
+        model = robot.model
+        self._revolute_only = all(
+            model.joints[model.getJointId(name)].nq == 1 for name in robot.joint_names
+        ) and np.array_equal(
+            robot.joint_q_idx,
+            [model.joints[model.getJointId(name)].idx_q for name in robot.joint_names],
+        )
         self._mount_q, self._mount_r = _imu_mount(robot, options.imu_frame)
         self._channels: dict[str, CausalDerivative] = {}
         self._count = 0
@@ -238,7 +245,10 @@ class StateStream:
         q = np.zeros((n, robot.nq))
         v = np.zeros((n, robot.nv))
         a = np.zeros((n, robot.nv))
-        _set_joint_q(robot, q, blk.qj, robot.joint_names)
+        if self._revolute_only:  # `_set_joint_q` without its per-joint look-ups
+            q[:, robot.joint_q_idx] = blk.qj
+        else:
+            _set_joint_q(robot, q, blk.qj, robot.joint_names)
         vj = blk.vj if blk.vj is not None else self._d("qj", t, blk.qj)
         idx = robot.joint_v_idx
         v[:, idx] = vj
