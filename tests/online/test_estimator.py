@@ -187,3 +187,21 @@ def test_unsupported_choices_are_usage_errors(
         online.Estimator(robot, ProbParams(), sample_rate=400.0)
     with pytest.raises(UsageError, match="sample_rate must be a positive rate"):
         online.Estimator(robot, params, sample_rate=0.0)
+
+
+def test_the_documented_example_runs_without_a_log() -> None:
+    """docs/online.md's example: a preset, scaled defaults, samples built by hand."""
+    import contactlog
+
+    robot = contactlog.load_robot(contactlog.RobotSpec(preset="anymal_b"))
+    params = online.online_params(robot, sample_rate=400.0)
+    est = online.Estimator(robot, params, sample_rate=400.0)
+    J = len(robot.joint_names)
+    q = robot.neutral()[robot.joint_q_idx]
+    imu = online.ImuSample((0, 0, 0, 1), (0, 0, 0), (0, 0, 9.81))
+    base = online.BaseSample((0, 0, 0.5), (0, 0, 0, 1), (0, 0, 0), (0, 0, 0))
+    results = [est.step(online.Sample(t=k / 400.0, q=q, v=np.zeros(J), tau=np.zeros(J),
+                                      imu=imu, base=base)) for k in range(20)]
+    assert results[-1].feet == robot.feet
+    assert results[-1].probability.shape == (4,) and results[-1].ready
+    assert np.all((results[-1].probability >= 0.0) & (results[-1].probability <= 1.0))
