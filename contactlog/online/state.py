@@ -13,7 +13,7 @@ log's median) is a constructor argument here.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from scipy import signal
 
 from contactlog.errors import DataError, UsageError
+from contactlog.io.recording import Recording
 from contactlog.online.sample import Sample, as_vector
 from contactlog.reconstruct.base import leg_kinematics
 from contactlog.reconstruct.differentiate import Differentiator
@@ -30,6 +31,7 @@ from contactlog.reconstruct.pipeline import (
     _imu_mount,
     _rail_names,
     _set_joint_q,
+    joint_columns,
 )
 from contactlog.reconstruct.quat import (
     gravity_in_body,
@@ -41,7 +43,7 @@ from contactlog.reconstruct.quat import (
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState
 from contactlog.robot.model import RobotModel
 
-__all__ = ["CausalDerivative", "Layout", "StateStream"]
+__all__ = ["CausalDerivative", "Layout", "SampleBlock", "StateStream", "recording_blocks"]
 
 FloatArray = NDArray[np.float64]
 
@@ -102,8 +104,8 @@ class Layout:
 
 
 @dataclass(frozen=True)
-class _Block:
-    """A block of samples as arrays, checked."""
+class SampleBlock:
+    """Consecutive samples as arrays (n rows each), in `RobotModel.joint_names` order."""
 
     t: FloatArray
     qj: FloatArray
@@ -163,7 +165,7 @@ class StateStream:
 
     # -- input checks ---------------------------------------------------------------------
 
-    def _arrays(self, samples: Sequence[Sample]) -> _Block:
+    def _arrays(self, samples: Sequence[Sample]) -> SampleBlock:
         robot = self.robot
         lay = self.layout if self.layout is not None else Layout.of(samples[0])
         self._check_layout(lay)
@@ -205,7 +207,7 @@ class StateStream:
                     base[name] = np.stack([as_vector(getattr(s.base, name), size,
                                                      f"base.{name}") for s in samples])
         nb = len(self._rail)
-        block = _Block(
+        block = SampleBlock(
             t=t,
             qj=rows("q", J, "q (joint positions)"),
             vj=rows("v", J, "v (joint velocities)") if lay.v else None,
@@ -239,7 +241,17 @@ class StateStream:
         if self._count == 0 and len(samples) < 2:
             msg = "online: the first block needs two samples (see StateStream)"
             raise UsageError(msg)
-        blk = self._arrays(samples)
+        return self.process_block(self._arrays(samples))
+
+    def process_block(self, blk: SampleBlock) -> RobotState:
+        """The state of the rows of `blk`, already as arrays (e.g. `recording_blocks`); the
+        first block needs at least two rows. Its values are not checked here."""
+        if self._count == 0 and blk.t.shape[0] < 2:
+            msg = "online: the first block needs two samples (see StateStream)"
+            raise UsageError(msg)
+        if blk.t[0] <= self._last_t:
+            msg = f"online: block starts at {blk.t[0]:.9g} s, not after {self._last_t:.9g} s"
+            raise DataError(msg)
         robot = self.robot
         t, n = blk.t, blk.t.shape[0]
         q = np.zeros((n, robot.nq))
@@ -287,7 +299,7 @@ class StateStream:
         return quat
 
     def _floating(
-        self, blk: _Block, vj: FloatArray, q: FloatArray, v: FloatArray, a: FloatArray
+        self, blk: SampleBlock, vj: FloatArray, q: FloatArray, v: FloatArray, a: FloatArray
     ) -> bool:
         """The free-flyer parts of q, v, a (`reconstruct.pipeline._floating_base`); returns
         whether the base velocity is known."""
@@ -348,7 +360,7 @@ class StateStream:
 
     def _kinematic_inertial(  # noqa: PLR0917
         self, t: FloatArray, quat: FloatArray, omega: FloatArray, acc_cl: FloatArray,
-        blk: _Block, vj: FloatArray, pos: FloatArray,
+        blk: SampleBlock, vj: FloatArray, pos: FloatArray,
     ) -> tuple[FloatArray, FloatArray]:
         """`reconstruct.base.kinematic_inertial_velocity` (and, without odometry, the base
         position from it) continued across blocks; returns (lin, pos)."""
@@ -396,3 +408,39 @@ class StateStream:
             self._xy = (pos[-1, :2].copy(), vel_w[-1, :2].copy())
         return lin, pos
 
+
+
+def _usable(x: FloatArray | None) -> FloatArray | None:
+    """The batch rule: a measured velocity is used when the log has it everywhere."""
+    return x if x is not None and bool(np.isfinite(x).all()) else None
+
+
+def recording_blocks(
+    recording: Recording, robot: RobotModel, torque: str = "measured", steps: int = 4096
+) -> Iterator[SampleBlock]:
+    """`recording` in blocks of `steps` rows, with the signals the batch reconstruction
+    uses (`torque` as `reconstruction.torque`: measured, commanded or none)."""
+    rec = recording
+    cols = joint_columns(rec, robot)
+    tau = {"measured": rec.joint_torque, "commanded": rec.joint_command}.get(torque)
+    vj, bv = _usable(rec.joint_velocity), _usable(rec.base_joint_velocity)
+    imu, base = rec.imu, rec.base
+    for lo in range(0, rec.steps, max(int(steps), 1)):
+        sl = slice(lo, min(lo + max(int(steps), 1), rec.steps))
+        yield SampleBlock(
+            t=rec.t[sl],
+            qj=rec.joint_position[sl][:, cols],
+            vj=None if vj is None else vj[sl][:, cols],
+            tau=None if tau is None else tau[sl][:, cols],
+            imu=None if imu is None else (
+                imu.orientation[sl], imu.angular_velocity[sl], imu.linear_acceleration[sl]
+            ),
+            pos=None if base is None else base.position[sl],
+            orient=None if base is None else base.orientation[sl],
+            lin=None if base is None or base.linear_velocity is None
+            else base.linear_velocity[sl],
+            ang=None if base is None or base.angular_velocity is None
+            else base.angular_velocity[sl],
+            bq=None if rec.base_joint_position is None else rec.base_joint_position[sl],
+            bv=None if bv is None else bv[sl],
+        )
