@@ -54,6 +54,11 @@ def check_online_params(params: ProbParams) -> None:
         msg = ("online: impact method montecarlo draws its samples for the whole log at once, "
                "so its numbers depend on the log's length; use impact: {method: deterministic}")
         raise UsageError(msg)
+    source = getattr(params, "dynamics_source", "acceleration")
+    if source != "acceleration":
+        msg = (f"online: dynamics_source {source} is not supported step by step yet (its "
+               "residual filter runs over the whole log); use dynamics_source: acceleration")
+        raise UsageError(msg)
     for name in ("sigma_d", "sigma_qdd", "stance_duration", "terrain.sigma"):
         node: object = params
         for part in name.split("."):

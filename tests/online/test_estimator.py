@@ -183,6 +183,9 @@ def test_unsupported_choices_are_usage_errors(
         online.Estimator(robot, params.model_copy(update={
             "impact": params.impact.model_copy(update={"method": "montecarlo"})}),
             sample_rate=400.0)
+    with pytest.raises(UsageError, match="dynamics_source momentum is not supported"):
+        online.Estimator(robot, params.model_copy(update={"dynamics_source": "momentum"}),
+                         sample_rate=400.0)
     with pytest.raises(UsageError, match="sigma_d is not resolved"):
         online.Estimator(robot, ProbParams(), sample_rate=400.0)
     with pytest.raises(UsageError, match="sample_rate must be a positive rate"):
