@@ -42,13 +42,14 @@ def main() -> None:
           f"{len(chosen)} steps at {prepared.recording.rate:.0f} Hz")
     for s in chosen[:50]:  # imports, caches
         est.step(s)
-    per_step, per_block = [], []
+    per_step, per_block, cpu_step = [], [], []
     for _ in range(args.repeat):
         est.reset()
-        began = time.perf_counter()
+        began, cpu = time.perf_counter(), time.process_time()
         for s in chosen:
             est.step(s)
         per_step.append((time.perf_counter() - began) / len(chosen) * 1e6)
+        cpu_step.append((time.process_time() - cpu) / len(chosen) * 1e6)
         est.reset()
         began = time.perf_counter()
         for i in range(0, len(chosen), args.block):
@@ -69,7 +70,8 @@ def main() -> None:
         blocks.append((time.perf_counter() - began) / rec.steps * 1e6)
     load = os.getloadavg()
     print(f"step():          {statistics.median(per_step):8.0f} us/step "
-          f"(runs: {', '.join(f'{x:.0f}' for x in per_step)})")
+          f"(runs: {', '.join(f'{x:.0f}' for x in per_step)}; CPU "
+          f"{statistics.median(cpu_step):.0f} us/step)")
     print(f"run({args.block:d} samples): {statistics.median(per_block):8.0f} us/step "
           f"(runs: {', '.join(f'{x:.0f}' for x in per_block)})")
     print(f"whole log ({rec.steps} steps), reconstruct + terms + prob: "

@@ -109,8 +109,8 @@ class ProbStream:
         self._noise: ProbNoise | None = None
         self._aligned: ProbNoise | None = None
         self._carry: _Carry | None = None
-        self._tail: tuple[FloatArray, FloatArray | None, FloatArray] | None = None
-        """Recent (t, tau, h) rows for the delayed read of the dynamics term."""
+        self._tail: tuple[FloatArray, FloatArray] | None = None
+        """Recent (t, [tau | h]) rows for the delayed read of the dynamics term."""
         self.notes: tuple[str, ...] = ()
 
     def _delayed(self, state: RobotState, terms: RigidBodyTerms, delay: float) -> tuple[
@@ -119,21 +119,18 @@ class ProbStream:
         """tau and h of this block read `delay` late, with the carried rows before it."""
         if delay <= 0.0 or state.tau is None:
             return state.tau, terms.h
-        t, tau, h = state.t, state.tau, terms.h
+        J = state.tau.shape[1]
+        t, both = state.t, np.concatenate((state.tau, terms.h), axis=1)
         if self._tail is not None:
-            t0, tau0, h0 = self._tail
-            t = np.concatenate((t0, t))
-            tau = np.concatenate((tau0, tau)) if tau0 is not None else tau
-            h = np.concatenate((h0, h))
+            t0, both0 = self._tail
+            t, both = np.concatenate((t0, t)), np.concatenate((both0, both))
         n = state.steps
-        tau_d = delayed(tau, t, delay)[-n:]
-        h_d = delayed(h, t, delay)[-n:]
+        late = delayed(both, t, delay)[-n:]  # column by column: one call for tau and h
         # Keep from the last row at or before (last stamp - delay): the next rows read
         # no earlier than that.
-        keep = int(np.searchsorted(t, t[-1] - delay, side="right")) - 1
-        keep = max(keep, 0)
-        self._tail = (t[keep:].copy(), tau[keep:].copy(), h[keep:].copy())
-        return tau_d, h_d
+        keep = max(int(np.searchsorted(t, t[-1] - delay, side="right")) - 1, 0)
+        self._tail = (t[keep:].copy(), both[keep:].copy())
+        return late[:, :J], late[:, J:]
 
     def process(self, terms: RigidBodyTerms, state: RobotState) -> ProbBlock:
         """The estimates of the block's steps, continuing from the previous block."""

@@ -48,6 +48,16 @@ __all__ = ["CausalDerivative", "Layout", "SampleBlock", "StateStream", "recordin
 FloatArray = NDArray[np.float64]
 
 
+def _stack(rows: list[FloatArray]) -> FloatArray:
+    """`np.stack(rows)`, without its cost for one row."""
+    return rows[0][None] if len(rows) == 1 else np.stack(rows)
+
+
+_SHORT = 8
+"""Blocks of at most this many rows run the filter recursion in numpy (one sample at a time
+is what `Estimator.step` asks for; `lfilter` costs more to call than to run there)."""
+
+
 class CausalDerivative:
     """`reconstruct.differentiate` with a causal `Differentiator`, a block of rows at a time."""
 
@@ -71,10 +81,24 @@ class CausalDerivative:
         else:
             t0, x0 = self._last
             d[0] = (x[0] - x0) / (t[0] - t0)
-            d[1:] = np.diff(x, axis=0) / np.diff(t)[:, None]
+            if x.shape[0] > 1:
+                d[1:] = np.diff(x, axis=0) / np.diff(t)[:, None]
             assert self._z is not None  # set with _last
             z = self._z
-        y, self._z = signal.lfilter(self._b, self._a, d, axis=0, zi=z)
+        if d.shape[0] > _SHORT:
+            y, self._z = signal.lfilter(self._b, self._a, d, axis=0, zi=z)
+        else:  # lfilter's direct form II transposed, in its order, without its call cost
+            b0, b1, b2 = self._b
+            a1, a2 = self._a[1], self._a[2]
+            z0, z1 = z[0], z[1]
+            y = np.empty_like(d)
+            for k in range(d.shape[0]):
+                xk = d[k]
+                yk = z0 + b0 * xk
+                z0 = z1 + xk * b1 - yk * a1
+                z1 = xk * b2 - yk * a2
+                y[k] = yk
+            self._z = _stack([z0, z1])
         self._last = (float(t[-1]), np.array(x[-1], dtype=np.float64))
         return np.asarray(y, dtype=np.float64)
 
@@ -188,12 +212,12 @@ class StateStream:
             last = t[i]
 
         def rows(get: str, size: int, what: str) -> FloatArray:
-            return np.stack([as_vector(getattr(s, get), size, what) for s in samples])
+            return _stack([as_vector(getattr(s, get), size, what) for s in samples])
 
         imu = None
         if lay.imu:
             imu = tuple(
-                np.stack([as_vector(getattr(s.imu, name), size, f"imu.{name}")
+                _stack([as_vector(getattr(s.imu, name), size, f"imu.{name}")
                           for s in samples])
                 for name, size in (("orientation", 4), ("angular_velocity", 3),
                                    ("linear_acceleration", 3))
@@ -204,7 +228,7 @@ class StateStream:
                                       ("linear_velocity", 3, lay.base_linear_velocity),
                                       ("angular_velocity", 3, lay.base_angular_velocity)):
                 if given:
-                    base[name] = np.stack([as_vector(getattr(s.base, name), size,
+                    base[name] = _stack([as_vector(getattr(s.base, name), size,
                                                      f"base.{name}") for s in samples])
         nb = len(self._rail)
         block = SampleBlock(
