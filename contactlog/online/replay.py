@@ -21,8 +21,13 @@ __all__ = ["estimator_for_log", "samples_from_recording"]
 
 
 def _usable(x: np.ndarray | None) -> bool:
-    """The batch rule: a measured velocity is used when the log has it everywhere."""
+    """The batch rule: a measured velocity is used, and torques at all, when the log has
+    them everywhere (a partly missing velocity column is not handled online)."""
     return x is not None and bool(np.isfinite(x).all())
+
+
+def _at(x: np.ndarray | None, k: int) -> np.ndarray | None:
+    return None if x is None else x[k]
 
 
 def samples_from_recording(
@@ -35,6 +40,8 @@ def samples_from_recording(
     cols = joint_columns(recording, robot)
     rec = recording
     tau_all = {"measured": rec.joint_torque, "commanded": rec.joint_command, "none": None}[torque]
+    if not _usable(tau_all):
+        tau_all = None
     vj = rec.joint_velocity if _usable(rec.joint_velocity) else None
     bv = rec.base_joint_velocity if _usable(rec.base_joint_velocity) else None
     imu, base = rec.imu, rec.base
@@ -45,7 +52,8 @@ def samples_from_recording(
             v=None if vj is None else vj[k, cols],
             tau=None if tau_all is None else tau_all[k, cols],
             imu=None if imu is None else ImuSample(
-                imu.orientation[k], imu.angular_velocity[k], imu.linear_acceleration[k]
+                _at(imu.orientation, k), _at(imu.angular_velocity, k),
+                _at(imu.linear_acceleration, k),
             ),
             base=None if base is None else BaseSample(
                 base.position[k], base.orientation[k],

@@ -38,12 +38,14 @@ class ImuSample:
     """One IMU reading, as `sensor_msgs/Imu` gives it (frame: the IMU's, see
     `ReconstructOptions.imu_frame`)."""
 
-    orientation: ArrayLike
-    """(4,) world-from-IMU orientation, x y z w."""
-    angular_velocity: ArrayLike
-    """(3,) rad/s in the IMU frame."""
-    linear_acceleration: ArrayLike
-    """(3,) m/s^2 in the IMU frame, including the gravity reaction (+9.81 up at rest)."""
+    orientation: ArrayLike | None
+    """(4,) world-from-IMU orientation, x y z w; None if the IMU gives none (then the
+    odometry must give the pose)."""
+    angular_velocity: ArrayLike | None
+    """(3,) rad/s in the IMU frame; None without a gyroscope."""
+    linear_acceleration: ArrayLike | None
+    """(3,) m/s^2 in the IMU frame, including the gravity reaction (+9.81 up at rest);
+    None without an accelerometer (then the odometry must be given)."""
 
 
 @dataclass(frozen=True)

@@ -110,6 +110,9 @@ class Layout:
     v: bool
     tau: bool
     imu: bool
+    imu_orientation: bool
+    imu_gyro: bool
+    imu_accel: bool
     base: bool
     base_linear_velocity: bool
     base_angular_velocity: bool
@@ -120,7 +123,11 @@ class Layout:
         """The layout of sample `s`."""
         b = s.base
         return cls(
-            v=s.v is not None, tau=s.tau is not None, imu=s.imu is not None, base=b is not None,
+            v=s.v is not None, tau=s.tau is not None, imu=s.imu is not None,
+            imu_orientation=s.imu is not None and s.imu.orientation is not None,
+            imu_gyro=s.imu is not None and s.imu.angular_velocity is not None,
+            imu_accel=s.imu is not None and s.imu.linear_acceleration is not None,
+            base=b is not None,
             base_linear_velocity=b is not None and b.linear_velocity is not None,
             base_angular_velocity=b is not None and b.angular_velocity is not None,
             base_v=s.base_v is not None,
@@ -135,8 +142,9 @@ class SampleBlock:
     qj: FloatArray
     vj: FloatArray | None
     tau: FloatArray | None
-    imu: tuple[FloatArray, FloatArray, FloatArray] | None
-    """orientation (n, 4), angular velocity (n, 3), linear acceleration (n, 3)."""
+    imu: tuple[FloatArray | None, FloatArray | None, FloatArray | None] | None
+    """orientation (n, 4), angular velocity (n, 3), linear acceleration (n, 3); each None
+    when the IMU does not give it."""
     pos: FloatArray | None
     orient: FloatArray | None
     lin: FloatArray | None
@@ -218,9 +226,10 @@ class StateStream:
         if lay.imu:
             imu = tuple(
                 _stack([as_vector(getattr(s.imu, name), size, f"imu.{name}")
-                          for s in samples])
-                for name, size in (("orientation", 4), ("angular_velocity", 3),
-                                   ("linear_acceleration", 3))
+                          for s in samples]) if given else None
+                for name, size, given in (("orientation", 4, lay.imu_orientation),
+                                          ("angular_velocity", 3, lay.imu_gyro),
+                                          ("linear_acceleration", 3, lay.imu_accel))
             )
         base = {}
         if lay.base:
@@ -249,6 +258,13 @@ class StateStream:
         robot = self.robot
         if robot.base_kind == "rail" and not self._rail:  # pragma: no cover - load_robot's
             msg = f"{robot.name}: a rail base without base joints"
+            raise UsageError(msg)
+        if robot.base_kind == "floating" and not lay.base and lay.imu and not (
+            lay.imu_orientation and lay.imu_accel
+        ):
+            msg = ("online: without odometry the IMU must give its orientation and its "
+                   "accelerometer (the batch path's Mahony filter, gyro integration and "
+                   "accelerometer-free leg odometry are not step by step yet)")
             raise UsageError(msg)
         if robot.base_kind != "rail" and lay.base_v:
             msg = (f"online sample: base_v is for a rail base; {robot.name} has a "
@@ -289,9 +305,9 @@ class StateStream:
         idx = robot.joint_v_idx
         v[:, idx] = vj
         a[:, idx] = self._d("vj", t, vj)
-        has_vel, has_imu = True, blk.imu is not None
+        has_vel, has_acc, has_imu = True, True, blk.imu is not None
         if robot.base_kind == "floating":
-            has_vel = self._floating(blk, vj, q, v, a)
+            has_vel, has_acc = self._floating(blk, vj, q, v, a)
         elif robot.base_kind == "rail":
             if blk.bq is None:  # pragma: no cover - _arrays requires it
                 raise DataError("online sample: base_q missing")
@@ -309,7 +325,8 @@ class StateStream:
             causal=True, torque="online" if blk.tau is not None else "none",
         )
         return RobotState(t=t, q=q, v=v, a=a, tau=blk.tau, valid=valid, info=info,
-                          has_base_velocity=has_vel, has_imu=has_imu)
+                          has_base_velocity=has_vel, has_imu=has_imu,
+                          has_base_acceleration=has_acc)
 
     def _unflip(self, quat: FloatArray) -> FloatArray:
         """`quat.unflip` continued across blocks (the sign parity is carried)."""
@@ -324,21 +341,23 @@ class StateStream:
 
     def _floating(
         self, blk: SampleBlock, vj: FloatArray, q: FloatArray, v: FloatArray, a: FloatArray
-    ) -> bool:
+    ) -> tuple[bool, bool]:
         """The free-flyer parts of q, v, a (`reconstruct.pipeline._floating_base`); returns
-        whether the base velocity is known."""
+        whether the base velocity and the base acceleration are known."""
         t, n = blk.t, blk.t.shape[0]
         mount_q, mount_r = self._mount_q, self._mount_r
         mounted = self.options.imu_frame is not None
         gyro_b = accel_imu_b = None
         if blk.imu is not None:
             _, gyro, accel = blk.imu
-            gyro_b = rotate(mount_q[None, :], gyro) if mounted else gyro
-            accel_imu_b = rotate(mount_q[None, :], accel) if mounted else accel
+            if gyro is not None:
+                gyro_b = rotate(mount_q[None, :], gyro) if mounted else gyro
+            if accel is not None:
+                accel_imu_b = rotate(mount_q[None, :], accel) if mounted else accel
         if blk.orient is not None and blk.pos is not None:
             quat = self._unflip(normalize(blk.orient))
             pos = blk.pos
-        elif blk.imu is not None:
+        elif blk.imu is not None and blk.imu[0] is not None:
             inv_mount = mount_q * np.array([-1.0, -1.0, -1.0, 1.0])
             quat = self._unflip(normalize(quat_mul(blk.imu[0], inv_mount[None, :])))
             pos = np.zeros((n, 3))
@@ -380,7 +399,7 @@ class StateStream:
             a[:, 0:3] -= np.cross(omega, lin)
         else:
             a[:, 0:3] = self._d("lin", t, lin)
-        return has_vel
+        return has_vel, acc_cl is not None or blk.pos is not None
 
     def _kinematic_inertial(  # noqa: PLR0917
         self, t: FloatArray, quat: FloatArray, omega: FloatArray, acc_cl: FloatArray,
@@ -435,7 +454,8 @@ class StateStream:
 
 
 def _usable(x: FloatArray | None) -> FloatArray | None:
-    """The batch rule: a measured velocity is used when the log has it everywhere."""
+    """The batch rule: a measured velocity is used, and torques at all, only where the log
+    has them everywhere (a partly missing velocity column is not handled online)."""
     return x if x is not None and bool(np.isfinite(x).all()) else None
 
 
@@ -446,7 +466,7 @@ def recording_blocks(
     uses (`torque` as `reconstruction.torque`: measured, commanded or none)."""
     rec = recording
     cols = joint_columns(rec, robot)
-    tau = {"measured": rec.joint_torque, "commanded": rec.joint_command}.get(torque)
+    tau = _usable({"measured": rec.joint_torque, "commanded": rec.joint_command}.get(torque))
     vj, bv = _usable(rec.joint_velocity), _usable(rec.base_joint_velocity)
     imu, base = rec.imu, rec.base
     for lo in range(0, rec.steps, max(int(steps), 1)):
@@ -456,8 +476,9 @@ def recording_blocks(
             qj=rec.joint_position[sl][:, cols],
             vj=None if vj is None else vj[sl][:, cols],
             tau=None if tau is None else tau[sl][:, cols],
-            imu=None if imu is None else (
-                imu.orientation[sl], imu.angular_velocity[sl], imu.linear_acceleration[sl]
+            imu=None if imu is None else tuple(  # type: ignore[arg-type]
+                None if x is None else x[sl]
+                for x in (imu.orientation, imu.angular_velocity, imu.linear_acceleration)
             ),
             pos=None if base is None else base.position[sl],
             orient=None if base is None else base.orientation[sl],

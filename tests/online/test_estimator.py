@@ -70,28 +70,37 @@ def solo() -> PreparedLog:
 
 
 def _variant(rec: Recording, kind: str) -> tuple[Recording, ReconstructOptions]:
-    base = rec.base
-    assert base is not None
+    """`rec` with some signals taken away (each a different path of the reconstruction)."""
+    base, imu = rec.base, rec.imu
+    assert base is not None and imu is not None
+    pose = dataclasses.replace(base, linear_velocity=None, angular_velocity=None)
     opts = ReconstructOptions()
-    if kind == "imu only":  # the kinematic-inertial velocity filter and the position from legs
-        return dataclasses.replace(rec, base=None), opts
-    if kind == "pose without twist":  # angular rate from the gyro, velocity from the filter
-        pose = dataclasses.replace(base, linear_velocity=None, angular_velocity=None)
-        return dataclasses.replace(rec, base=pose), opts
-    if kind == "pose only":  # no IMU: everything differentiated from the pose
-        pose = dataclasses.replace(base, linear_velocity=None, angular_velocity=None)
-        return dataclasses.replace(rec, base=pose, imu=None), opts
-    if kind == "no joint velocity, no torque":
-        return dataclasses.replace(rec, joint_velocity=None, joint_torque=None), opts
-    if kind == "nothing on the base":
-        return dataclasses.replace(rec, base=None, imu=None), opts
+    replace = dataclasses.replace
+    variants = {
+        # the kinematic-inertial velocity filter and the position from the legs
+        "imu only": lambda: replace(rec, base=None),
+        # angular rate from the gyro, velocity from the filter
+        "pose without twist": lambda: replace(rec, base=pose),
+        # no IMU: everything differentiated from the pose
+        "pose only": lambda: replace(rec, base=pose, imu=None),
+        "no joint velocity, no torque": lambda: replace(rec, joint_velocity=None,
+                                                        joint_torque=None),
+        "nothing on the base": lambda: replace(rec, base=None, imu=None),
+        # the pose from odometry, gyro and accelerometer from the IMU
+        "imu without orientation": lambda: replace(rec, imu=replace(imu, orientation=None)),
+        # no accelerometer: the velocity from the pose
+        "gyro only, pose": lambda: replace(rec, base=pose, imu=replace(
+            imu, orientation=None, linear_acceleration=None)),
+        "cutoff 25 Hz": lambda: rec,
+    }
     if kind == "cutoff 25 Hz":
-        return rec, dataclasses.replace(opts, cutoff_hz=25.0, velocity_filter_hz=3.0)
-    raise AssertionError(kind)
+        opts = replace(opts, cutoff_hz=25.0, velocity_filter_hz=3.0)
+    return variants[kind](), opts
 
 
 @pytest.mark.parametrize("kind", ["imu only", "pose without twist", "pose only",
                                   "no joint velocity, no torque", "nothing on the base",
+                                  "imu without orientation", "gyro only, pose",
                                   "cutoff 25 Hz"])
 def test_every_reconstruction_path_equals_batch(solo: PreparedLog, kind: str) -> None:
     robot = solo.robot
@@ -208,3 +217,15 @@ def test_the_documented_example_runs_without_a_log() -> None:
     assert results[-1].feet == robot.feet
     assert results[-1].probability.shape == (4,) and results[-1].ready
     assert np.all((results[-1].probability >= 0.0) & (results[-1].probability <= 1.0))
+
+
+def test_an_imu_without_orientation_and_no_odometry_is_a_usage_error(solo: PreparedLog) -> None:
+    """The batch path's Mahony filter has no step-by-step form yet: say so, do not differ."""
+    imu = solo.recording.imu
+    assert imu is not None
+    rec = dataclasses.replace(solo.recording, base=None,
+                              imu=dataclasses.replace(imu, orientation=None))
+    est = online.Estimator(solo.robot, online.online_params(solo.robot, scales=solo.scales),
+                           sample_rate=rec.rate)
+    with pytest.raises(UsageError, match="must give its orientation and its accelerometer"):
+        est.step(next(online.samples_from_recording(rec, solo.robot)))

@@ -49,6 +49,10 @@ class DynamicsNoise:
     """Keep only the z row of the contact (slipping feet)."""
     base_acceleration: float
     """Spread of the unknown base acceleration without an IMU (0 with one)."""
+    unilateral: bool
+    """The contact hypothesis needs a pushing force: `L(N)` times `P(e . lambda >= 0)`."""
+    axis: FloatArray
+    """The impact axis `e` (unit), along which the ground pushes."""
     delay: float
     """s: how late the measured accelerations are (the causal differentiator's delay,
     `RobotState.info.acceleration_delay_s`); the torques and `h` are read this much later to
@@ -119,10 +123,10 @@ def availability(robot: RobotModel, state: RobotState, params: ProbParams) -> Av
             f"T(N|F) widens the foot velocity by {base_velocity:.3g} m/s"
         )
     extra_v = 0.0 if (state.has_base_velocity or not floating) else base_velocity
-    no_imu = floating and not state.has_imu
+    no_imu = floating and not state.has_base_acceleration
     if no_imu and use_dyn:
         notes.append(
-            "no IMU: base acceleration unknown, dynamics noise widened by "
+            "no base acceleration (no accelerometer, no odometry): dynamics noise widened by "
             f"{required(params.base_acceleration_sigma, 'base_acceleration_sigma'):.3g} "
             "(m/s^2, rad/s^2) on the base coordinates"
         )
@@ -159,6 +163,8 @@ def prob_noise(
                 required(params.base_acceleration_sigma, "base_acceleration_sigma")
                 if avail.no_imu else 0.0
             ),
+            unilateral=params.unilateral_contact,
+            axis=unit_axis(params.impact_axis),
             delay=state.info.acceleration_delay_s if params.align_dynamics else 0.0,
         ),
         sigma_jacobian=required(params.sigma_jacobian, "sigma_jacobian"),
