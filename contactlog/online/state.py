@@ -23,7 +23,7 @@ from scipy import signal
 from contactlog.errors import DataError, UsageError
 from contactlog.io.recording import Recording
 from contactlog.online.sample import Sample, as_vector
-from contactlog.reconstruct.base import leg_kinematics
+from contactlog.reconstruct.base import leg_kinematics, leg_odometry_velocity
 from contactlog.reconstruct.differentiate import Differentiator
 from contactlog.reconstruct.pipeline import (
     GRAVITY,
@@ -409,13 +409,7 @@ class StateStream:
         position from it) continued across blocks; returns (lin, pos)."""
         robot, opts = self.robot, self.options
         kin = leg_kinematics(robot, blk.qj, vj)
-        stance_band = 0.02
-        feet_world = rotate(quat[:, None, :], kin.position)
-        height = feet_world[..., 2]
-        stance = height <= height.min(axis=1, keepdims=True) + stance_band
-        v_each = -(np.cross(omega[:, None, :], kin.position) + kin.velocity)
-        weight = stance[..., None].astype(np.float64)
-        v_kin_b = (v_each * weight).sum(axis=1) / np.maximum(weight.sum(axis=1), 1.0)
+        v_kin_b = leg_odometry_velocity(quat, omega, kin)  # the filter's correction
         v_kin_w = rotate(quat, v_kin_b)
         a_w = rotate(quat, acc_cl)
         gain = 1.0 - np.exp(-2.0 * np.pi * opts.velocity_filter_hz * self.dt)
