@@ -78,6 +78,10 @@ def _seeds(text: str) -> list[int]:
     return list(range(int(lo), int(hi or lo) + 1))
 
 
+ROBOTS_MARK = "<!-- benchmarks/robots.py: begin -->"
+"""Where the section of benchmarks/robots.py starts in the results page; table3 keeps it."""
+
+
 def _log(work: Path, column: str, seed: int, duration: float) -> PreparedLog:
     name = column.replace(", ", "_").replace(" ", "_")
     path = work / f"{name}_seed{seed}.mcap"
@@ -187,7 +191,8 @@ def main() -> None:
         "# Results: the paper's Table III on realistic simulated logs",
         "",
         f"Produced by contactlog {__version__} in {time.perf_counter() - began:.0f} s with "
-        "the estimator defaults of round 1 (no `--set`):",
+        "the estimator defaults (scaled to the robot and calibrated from each log; no "
+        "`--set` for prob):",
         "",
         command.rstrip(),
         "",
@@ -216,7 +221,9 @@ def main() -> None:
         "",
         "## Parameters",
         "",
-        "- prob: one fixed set for all logs, the defaults: "
+        "- prob: no parameter given: the scaled defaults of docs/estimators.md, with the noise "
+        "levels calibrated from each log (calibration: auto; each log's report.json lists the "
+        "effective values and their sources). The unscaled parameter defaults: "
         f"{prob.model_dump(mode='json', exclude={'terrain', 'impact'})}",
         *tune_lines,
         f"- GM grid: {grid}; tuning objective: {OBJECTIVE}.",
@@ -231,7 +238,12 @@ def main() -> None:
         PAPER,
         "",
     ]
-    args.out.write_text("\n".join(lines), encoding="utf-8")
+    text = "\n".join(lines)
+    if args.out.is_file():  # keep the every-robot section that benchmarks/robots.py writes
+        old = args.out.read_text(encoding="utf-8")
+        if ROBOTS_MARK in old:
+            text += "\n" + old[old.index(ROBOTS_MARK):]
+    args.out.write_text(text, encoding="utf-8")
     print("\n".join(lines))
 
 
