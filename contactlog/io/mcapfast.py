@@ -23,6 +23,7 @@ from contactlog.errors import DataError
 from contactlog.io.adapters import Adapter
 from contactlog.io.bulk import Layout, Slot, probe_layout
 from contactlog.io.columns import Column, Strings
+from contactlog.io.mcaprecords import check_fields
 
 __all__ = [
     "MAX_CHUNK_RATIO",
@@ -530,8 +531,10 @@ def check_records(path: Path) -> int:
             if op == _OP_CHUNK:
                 _check_chunk_record(fh, path, pos, length, k)
                 k += 1
-            elif op == _OP_FOOTER:
-                return pos + 9 + length
+            else:
+                _check_record(path, f"byte {pos}", op, fh.read(length))
+                if op == _OP_FOOTER:
+                    return pos + 9 + length
             pos += 9 + length
     if records == 0:
         raise _corrupt(path, "not a readable MCAP file: no complete record after its magic bytes")
@@ -559,3 +562,25 @@ def _check_chunk_record(fh: BinaryIO, path: Path, pos: int, length: int, k: int)
     data = _inflate(path, where, compression, raw[off : off + rlen], usize)
     if crc and zlib.crc32(data) != crc:
         raise _corrupt(path, f"{where} fails its checksum (CRC32)")
+    if not crc:  # nothing vouches for the records inside: walk them
+        _check_chunk_records(path, where, data)
+
+
+def _check_chunk_records(path: Path, where: str, data: bytes) -> None:
+    """Each record inside a decompressed chunk fits the chunk, and its fields fit the record."""
+    pos = 0
+    while pos < len(data):
+        if pos + 9 > len(data):
+            raise _corrupt(path, f"{where} ends inside a record header")
+        op, rec = data[pos], int(struct.unpack_from("<Q", data, pos + 1)[0])
+        if pos + 9 + rec > len(data):
+            raise _corrupt(path, f"the record at byte {pos} of {where} runs past the chunk")
+        _check_record(path, f"byte {pos} of {where}", op, data[pos + 9 : pos + 9 + rec])
+        pos += 9 + rec
+
+
+def _check_record(path: Path, where: str, op: int, body: bytes) -> None:
+    """A `DataError` naming the record when one of its length-prefixed fields overruns it."""
+    wrong = check_fields(op, body)
+    if wrong is not None:
+        raise _corrupt(path, f"the record (opcode 0x{op:02x}) at {where} is damaged: {wrong}")

@@ -4,7 +4,7 @@ but a `ContactlogError` (a clean data error), and never needs more than 1.5 GB.
 Logs in the sample logs' formats (MCAP with zstd chunks, ROS 1 bag with bz2 chunks, ROS 2
 sqlite3 bag compressed as a zstd file, CSV) are written small, then hypothesis flips bytes
 (biased towards headers and indexes at both ends), zeroes runs and truncates. CI runs
-`FUZZ_EXAMPLES` (default 60) examples per format, derandomized; `benchmarks/fuzz.py` runs
+`FUZZ_EXAMPLES` (default 300) examples per format, derandomized; `benchmarks/fuzz.py` runs
 more with fresh seeds.
 """
 
@@ -33,7 +33,7 @@ from contactlog.testing import (
     write_csv,
 )
 
-EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "60"))
+EXAMPLES = int(os.environ.get("FUZZ_EXAMPLES", "300"))
 DERANDOMIZE = os.environ.get("FUZZ_SEED") is None
 HEADROOM = int(1.5 * 2**30)
 FORMATS = ("mcap", "ros1", "ros2-db3-zstd", "csv")
