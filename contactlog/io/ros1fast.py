@@ -101,8 +101,41 @@ def _record(fh: BinaryIO, end: int | None = None) -> tuple[dict[str, bytes], byt
     return header, fh.read(dlen)
 
 
+def _skip_record(fh: BinaryIO, end: int) -> dict[str, bytes]:
+    """The header fields of the record at the file position, which moves past its data."""
+    raw = fh.read(4)
+    if len(raw) != 4:
+        raise _DamagedError("a record is cut short")
+    (hlen,) = struct.unpack("<I", raw)
+    if fh.tell() + hlen + 4 > end:
+        raise _DamagedError("a record header runs past the end of the file")
+    header = _fields(fh.read(hlen))
+    (dlen,) = struct.unpack("<I", fh.read(4))
+    if fh.tell() + dlen > end:
+        raise _DamagedError("a record runs past the end of the file")
+    fh.seek(dlen, 1)
+    return header
+
+
+def _index_counts(fh: BinaryIO, info: ChunkInfo, end: int) -> dict[int, int]:
+    """Connection -> message count, from the index-data records that follow chunk `info`."""
+    fh.seek(info.pos)
+    _skip_record(fh, end)
+    counts: dict[int, int] = {}
+    for _ in range(len(info.counts)):
+        h = _skip_record(fh, end)
+        (cid,) = struct.unpack("<I", h["conn"])
+        (counts[cid],) = struct.unpack("<I", h["count"])
+    return counts
+
+
 def read_bag_index(path: Path) -> BagIndex | None:
-    """Connections and chunk infos, or None for a bag this reader does not handle."""
+    """Connections and chunk infos, or None for a bag this reader does not handle.
+
+    The chunk infos' message counts, which size the output arrays, must equal those of the
+    index-data records after each chunk (a flipped byte once claimed 5 million messages in
+    a 35 kB bag); otherwise rosbags reads the bag and checks it.
+    """
     try:
         size = path.stat().st_size
         with path.open("rb") as fh:
@@ -143,6 +176,9 @@ def read_bag_index(path: Path) -> BagIndex | None:
                     raise _DamagedError("a chunk position beyond the index")
                 pairs = np.frombuffer(data, dtype="<u4").reshape(-1, 2)
                 chunks.append(ChunkInfo(pos, {int(a): int(b) for a, b in pairs}))
+            for info in chunks:  # the counts size allocations: the chunks' own indexes agree
+                if _index_counts(fh, info, size) != info.counts:
+                    return None
     except (OSError, KeyError, struct.error, ValueError, UnicodeDecodeError):
         return None  # not an index this reader can use: rosbags reads the bag and checks it
     return BagIndex(conns, tuple(chunks), size)

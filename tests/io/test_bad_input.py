@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import resource
 import struct
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -388,3 +390,43 @@ def test_lz4_chunks_read_exactly_and_damaged_ones_are_named(tmp_path: Path) -> N
                 read_recording(damaged, cfg)
             except DataError as err:
                 assert "\n" not in str(err)
+
+
+def _bag_records(data: bytes, start: int) -> Iterator[tuple[int, dict[bytes, bytes]]]:
+    """(data offset, header fields) of each ROS 1 bag record from byte `start` to the end."""
+    pos = start
+    while pos + 4 <= len(data):
+        (hlen,) = struct.unpack_from("<I", data, pos)
+        fields: dict[bytes, bytes] = {}
+        i = pos + 4
+        while i < pos + 4 + hlen:
+            (n,) = struct.unpack_from("<I", data, i)
+            name, _, value = data[i + 4 : i + 4 + n].partition(b"=")
+            fields[name] = value
+            i += 4 + n
+        (dlen,) = struct.unpack_from("<I", data, i)
+        yield i + 4, fields
+        pos = i + 4 + dlen
+
+
+def test_a_bag_whose_chunk_info_claims_millions_of_messages_reads_within_memory(
+    tmp_path: Path,
+) -> None:
+    """The fuzzing's find: one flipped count byte sized 2 GB of output arrays for a 35 kB bag."""
+    path = _log(tmp_path, name="x.bag", fmt="ros1")
+    good = read_recording(path, synthetic_config_obj())
+    data = bytearray(path.read_bytes())
+    _, header = next(_bag_records(bytes(data), 13))
+    (index_pos,) = struct.unpack("<Q", header[b"index_pos"])
+    at = next(off for off, f in _bag_records(bytes(data), index_pos) if f[b"op"] == b"\x06")
+    struct.pack_into("<I", data, at + 4, 5_000_000)  # the first connection's message count
+    path.write_bytes(bytes(data))
+    soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    with open("/proc/self/status", encoding="ascii") as fh:
+        vm = next(int(line.split()[1]) * 1024 for line in fh if line.startswith("VmSize:"))
+    resource.setrlimit(resource.RLIMIT_AS, (vm + 2**30, hard))
+    try:
+        rec = read_recording(path, synthetic_config_obj())
+    finally:
+        resource.setrlimit(resource.RLIMIT_AS, (soft, hard))
+    np.testing.assert_array_equal(rec.joint_position, good.joint_position)
