@@ -54,6 +54,13 @@ loops = Extension(
     optional=True,
 )
 
+iir = Extension(
+    "contactlog.reconstruct._iir",
+    sources=["contactlog/reconstruct/_iir.c"],
+    extra_compile_args=["-O2", "-g0"],
+    optional=True,
+)
+
 foot_terms = Extension(
     "contactlog.estimators._foot_terms",
     sources=["contactlog/estimators/_foot_terms.cpp"],
@@ -63,4 +70,4 @@ foot_terms = Extension(
     optional=True,
 )
 
-setup(ext_modules=[rigid_body, loops, foot_terms])
+setup(ext_modules=[rigid_body, loops, iir, foot_terms])

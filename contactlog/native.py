@@ -25,6 +25,7 @@ NATIVE_MODULES: dict[str, str] = {
     "rigid-body pass": "contactlog.robot._rigid_body",
     "forward filter": "contactlog.estimators._loops",
     "foot terms": "contactlog.estimators._foot_terms",
+    "IIR filter": "contactlog.reconstruct._iir",
 }
 """What each compiled loop does, and its extension module."""
 

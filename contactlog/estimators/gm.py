@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 from contactlog.errors import DataError
 from contactlog.estimators._common import (
@@ -15,6 +14,7 @@ from contactlog.estimators._common import (
 )
 from contactlog.estimators.params import GMParams, flatten_params, required
 from contactlog.estimators.result import ContactEstimate
+from contactlog.reconstruct.filters import lfilter
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
@@ -52,7 +52,7 @@ def momentum_lag(p: FloatArray, beta: FloatArray, t: FloatArray, gain: float) ->
         (p[1:] - p[:-1]) / dt[1:, None] - 0.5 * (beta[1:] + beta[:-1])
     )
     if np.allclose(dt[1:], dt[1], rtol=1e-6, atol=0.0):
-        return np.asarray(lfilter([1.0], [1.0, -a[1]], u, axis=0), dtype=np.float64)
+        return lfilter([1.0], [1.0, -a[1]], u)[0]
     r: FloatArray = np.zeros_like(p)
     for k in range(1, T):
         r[k] = a[k] * r[k - 1] + u[k]

@@ -18,13 +18,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
 
 from contactlog.errors import DataError, UsageError
 from contactlog.io.recording import Recording
 from contactlog.online.sample import Sample, as_vector
 from contactlog.reconstruct.base import leg_kinematics, leg_odometry_velocity
 from contactlog.reconstruct.differentiate import Differentiator
+from contactlog.reconstruct.filters import butter2, lfilter, lfilter_zi
 from contactlog.reconstruct.pipeline import (
     GRAVITY,
     ReconstructOptions,
@@ -63,8 +63,8 @@ class CausalDerivative:
 
     def __init__(self, dt: float, cutoff_hz: float) -> None:
         fc = Differentiator(True, cutoff_hz).effective_cutoff(dt)
-        self._b, self._a = signal.butter(2, fc * 2.0 * dt)
-        self._zi = signal.lfilter_zi(self._b, self._a)
+        self._b, self._a = butter2(fc * 2.0 * dt)
+        self._zi = lfilter_zi(self._b, self._a)
         self._last: tuple[float, FloatArray] | None = None
         self._z: FloatArray | None = None
 
@@ -86,7 +86,7 @@ class CausalDerivative:
             assert self._z is not None  # set with _last
             z = self._z
         if d.shape[0] > _SHORT:
-            y, self._z = signal.lfilter(self._b, self._a, d, axis=0, zi=z)
+            y, self._z = lfilter(self._b, self._a, d, zi=z)
         else:  # lfilter's direct form II transposed, in its order, without its call cost
             b0, b1, b2 = self._b
             a1, a2 = self._a[1], self._a[2]
@@ -423,7 +423,7 @@ class StateStream:
         u = (1.0 - gain) * steps_dt * a_w + gain * v_kin_w
         v_w = np.empty_like(u)
         for axis in range(3):
-            y, _ = signal.lfilter([1.0], [1.0, -(1.0 - gain)], u[:, axis], zi=zi[:, axis])
+            y, _ = lfilter([1.0], [1.0, -(1.0 - gain)], u[:, axis], zi=zi[:, axis])
             v_w[:, axis] = y
         self._ki = (v_w[-1].copy(), float(t[-1]))
         lin = rotate_inverse(quat, v_w)

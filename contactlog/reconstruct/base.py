@@ -7,8 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy import signal
 
+from contactlog.reconstruct.filters import lfilter
 from contactlog.reconstruct.quat import rotate, rotate_inverse
 from contactlog.robot.model import RobotModel
 
@@ -106,6 +106,6 @@ def kinematic_inertial_velocity(
     v_w = np.empty_like(u)
     zi = (1.0 - gain) * v_kin_w[:1]
     for axis in range(3):
-        y, _ = signal.lfilter([1.0], [1.0, -(1.0 - gain)], u[:, axis], zi=zi[:, axis])
+        y, _ = lfilter([1.0], [1.0, -(1.0 - gain)], u[:, axis], zi=zi[:, axis])
         v_w[:, axis] = y
     return rotate_inverse(orientation, v_w), np.asarray(stance)

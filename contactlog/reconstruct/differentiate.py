@@ -6,7 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy import signal
+
+from contactlog.reconstruct.filters import butter2, filtfilt, lfilter, lfilter_zi
 
 __all__ = ["Differentiator", "differentiate", "lowpass"]
 
@@ -46,15 +47,15 @@ def lowpass(x: FloatArray, dt: float, cutoff_hz: float, causal: bool) -> FloatAr
     if x.shape[0] < 2:
         return np.array(x, dtype=np.float64)
     fc = min(cutoff_hz, 0.45 / dt)
-    b, a = signal.butter(2, fc * 2.0 * dt)
+    b, a = butter2(fc * 2.0 * dt)
     if not causal:
         if x.shape[0] <= 9:
             return np.array(x, dtype=np.float64)
-        return np.asarray(signal.filtfilt(b, a, x, axis=0), dtype=np.float64)
-    zi = signal.lfilter_zi(b, a)
+        return filtfilt(b, a, x)
+    zi = lfilter_zi(b, a)
     shape = (zi.shape[0],) + (1,) * (x.ndim - 1)
-    y, _ = signal.lfilter(b, a, x, axis=0, zi=zi.reshape(shape) * x[:1])
-    return np.asarray(y, dtype=np.float64)
+    y, _ = lfilter(b, a, x, zi=zi.reshape(shape) * x[:1])
+    return y
 
 
 def differentiate(

@@ -7,7 +7,8 @@ import zlib
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter
+
+from contactlog.reconstruct.filters import lfilter
 
 __all__ = [
     "Streams",
@@ -56,7 +57,7 @@ def gauss_markov(
     gain = std * float(np.sqrt(1.0 - a * a))
     x0 = rng.normal(0.0, std, size=shape[1:]) if len(shape) > 1 else rng.normal(0.0, std)
     zi = np.asarray(a * x0)[None, ...]
-    out, _ = lfilter([gain], [1.0, -a], white, axis=0, zi=zi)
+    out, _ = lfilter([gain], [1.0, -a], white, zi=zi)
     return np.asarray(out, dtype=np.float64)
 
 

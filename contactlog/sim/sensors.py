@@ -13,8 +13,8 @@ from typing import ClassVar, Literal
 import numpy as np
 from numpy.typing import NDArray
 from pydantic import ConfigDict
-from scipy.signal import lfilter
 
+from contactlog.reconstruct.filters import lfilter
 from contactlog.reconstruct.quat import quat_mul
 from contactlog.sim.noise import Streams, gauss_markov, gaussian, quantize, random_walk
 
@@ -257,7 +257,7 @@ def sense_forces(
     `ForceSensor` does), then the play of half-width `hysteresis` N at the log rate."""
     if tau > 0.0:
         alpha = 1.0 - float(np.exp(-dt / tau))
-        lagged = np.asarray(lfilter([alpha], [1.0, alpha - 1.0], fine, axis=0), np.float64)
+        lagged = lfilter([alpha], [1.0, alpha - 1.0], fine)[0]
     else:
         lagged = fine
     samples = np.ascontiguousarray(lagged[every - 1::every])
