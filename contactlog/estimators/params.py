@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from contactlog.errors import ConfigError, UsageError
 
@@ -170,10 +170,12 @@ class ProbParams(_EstimatorParams):
         description="The dynamics term's contact needs a pushing force: L(N) times "
         "P(e . lambda >= 0) (docs/estimators.md).",
     )
-    align_dynamics: bool = Field(
-        default=True,
-        description="Read the torques and nonlinear terms as late as the causal "
-        "differentiator delays the measured accelerations (docs/estimators.md).",
+    align_dynamics: Literal["filter", "delay", "none"] = Field(
+        default="delay",
+        description="Meet the differentiated accelerations in eq. 4: 'delay' reads the "
+        "torques and nonlinear terms as late as the differentiator delays the accelerations, "
+        "'filter' passes them through its low-pass, 'none' uses them as they are "
+        "(docs/estimators.md). true and false mean 'delay' and 'none'.",
     )
     use_differential: bool = Field(
         default=True, description="Use the differential-kinematics term."
@@ -222,6 +224,14 @@ class ProbParams(_EstimatorParams):
     )
     terrain: TerrainParams = Field(default_factory=TerrainParams)
     impact: ImpactParams = Field(default_factory=ImpactParams)
+
+    @field_validator("align_dynamics", mode="before")
+    @classmethod
+    def _alignment_flag(cls, value: object) -> object:
+        """true and false, the flag of earlier files, are 'delay' and 'none'."""
+        if isinstance(value, bool):
+            return "delay" if value else "none"
+        return value
 
     @model_validator(mode="after")
     def _check(self) -> ProbParams:

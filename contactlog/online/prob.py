@@ -2,11 +2,13 @@
 
 The measurement terms of a step depend on that step alone, except the dynamics term's
 alignment, which reads the torques and `h` `delay` seconds late (`_common.delayed`: a
-short history is carried). The transitions at step `t` use the measurements of step `t - 1`
-(the last row of the previous block is carried), and the forward filter and the contact
-flag are recursions whose state is `p` and the flag. Every equation is the batch path's
-own function (`probabilistic.measurements`, `transitions`, `filter`); this module only
-carries their inputs from one block to the next.
+short history is carried) or passes them through the differentiator's low-pass
+(`Differentiator.match`: its last input row and filter state are carried). The
+transitions at step `t` use the measurements of step `t - 1` (the last row of the previous
+block is carried), and the forward filter and the contact flag are recursions whose state
+is `p` and the flag. Every equation is the batch path's own function
+(`probabilistic.measurements`, `transitions`, `filter`); this module only carries their
+inputs from one block to the next.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ from contactlog.estimators.probabilistic.transitions import (
     transition_from_air,
     transition_from_contact,
 )
+from contactlog.reconstruct.differentiate import Differentiator
+from contactlog.reconstruct.filters import butter2, lfilter, lfilter_zi
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
@@ -111,6 +115,8 @@ class ProbStream:
         self._carry: _Carry | None = None
         self._tail: tuple[FloatArray, FloatArray] | None = None
         """Recent (t, [tau | h]) rows for the delayed read of the dynamics term."""
+        self._match: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
+        """(b, a, last [tau | h] row, filter state) of the low-pass alignment."""
         self.notes: tuple[str, ...] = ()
 
     def _delayed(self, state: RobotState, terms: RigidBodyTerms, delay: float) -> tuple[
@@ -132,6 +138,27 @@ class ProbStream:
         self._tail = (t[keep:].copy(), both[keep:].copy())
         return late[:, :J], late[:, J:]
 
+    def _matched(
+        self, state: RobotState, terms: RigidBodyTerms, match: Differentiator
+    ) -> tuple[FloatArray | None, FloatArray]:
+        """tau and h of this block through `match`'s causal low-pass, continuing the last."""
+        if state.tau is None:
+            return state.tau, terms.h
+        J = state.tau.shape[1]
+        both = np.concatenate((state.tau, terms.h), axis=1)
+        mid = both.copy()
+        mid[1:] = 0.5 * (both[1:] + both[:-1])
+        if self._match is None:  # as `Differentiator.match` on the whole log: at rest
+            dt = float(np.median(np.diff(state.t)))
+            b, a = butter2(min(match.cutoff_hz, 0.45 / dt) * 2.0 * dt)
+            z = lfilter_zi(b, a)[:, None] * mid[:1]
+        else:
+            b, a, last, z = self._match
+            mid[0] = 0.5 * (both[0] + last)
+        y, z = lfilter(b, a, mid, zi=z)
+        self._match = (b, a, both[-1].copy(), z)
+        return y[:, :J], y[:, J:]
+
     def process(self, terms: RigidBodyTerms, state: RobotState) -> ProbBlock:
         """The estimates of the block's steps, continuing from the previous block."""
         robot, params = self.robot, self.params
@@ -140,12 +167,16 @@ class ProbStream:
             raise UsageError(msg)
         if self._noise is None:
             self._noise = prob_noise(robot, state, params, self._switch)
-            dyn = dataclasses.replace(self._noise.dynamics, delay=0.0)
+            dyn = dataclasses.replace(self._noise.dynamics, delay=0.0, match=None)
             self._aligned = dataclasses.replace(self._noise, dynamics=dyn)
         noise, aligned = self._noise, self._aligned
         if aligned is None:  # pragma: no cover - set together with _noise
             raise RuntimeError("noise not set")
-        tau_d, h_d = self._delayed(state, terms, noise.dynamics.delay)
+        match = noise.dynamics.match
+        tau_d, h_d = (
+            self._matched(state, terms, match) if match is not None
+            else self._delayed(state, terms, noise.dynamics.delay)
+        )
         prep = prepare_measurements(
             robot, dataclasses.replace(terms, h=h_d), dataclasses.replace(state, tau=tau_d),
             params, aligned,

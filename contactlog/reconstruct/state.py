@@ -31,6 +31,9 @@ class ReconstructionInfo:
     """Which parts the IMU gave, e.g. "gyro + accelerometer (no orientation)"."""
     derived: tuple[str, ...] = ()
     """What was derived (not measured) and why, one item each, reading's items first."""
+    acceleration_filter_hz: float = 0.0
+    """The cut-off of the low-pass that smoothed the accelerations, Hz (0: none known);
+    `Differentiator.match` applies the same filter to the torques and `h`."""
 
     def derived_note(self) -> str | None:
         """The one report note on what was derived and why, or None when nothing was."""

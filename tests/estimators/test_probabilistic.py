@@ -678,12 +678,18 @@ def test_dynamics_term_reads_torques_as_late_as_the_filtered_accelerations(
     late = run_estimator("prob", anymal, terms, state, estimator_params("prob", params))
     plain = run_estimator("prob", anymal, terms, state,
                           estimator_params("prob", {**params, "align_dynamics": False}))
+    state_hz = dataclasses.replace(
+        state, info=dataclasses.replace(info, acceleration_filter_hz=diff.cutoff_hz)
+    )
+    filtered = run_estimator("prob", anymal, terms, state_hz,
+                             estimator_params("prob", {**params, "align_dynamics": "filter"}))
     says_contact = {  # the swinging foot (0); measured: 0.58 plain, 0 aligned
         name: float(np.mean(est.terms["dynamics"][20:, 0] > 0.5)) for name, est in
-        (("aligned", late), ("plain", plain))
+        (("aligned", late), ("plain", plain), ("filtered", filtered))
     }
     assert says_contact["plain"] > 0.3
     assert says_contact["aligned"] < 0.05
+    assert says_contact["filtered"] < 0.05
 
 
 def _unit_leg(tau_z: np.ndarray, unilateral: bool) -> tuple[Any, Any]:

@@ -116,6 +116,22 @@ def test_every_reconstruction_path_equals_batch(solo: PreparedLog, kind: str) ->
     assert est.notes == tuple(n for n in batch.notes if "blind" not in n)
 
 
+def test_the_low_pass_alignment_equals_batch(solo: PreparedLog) -> None:
+    """`align_dynamics: filter` carries its filter state across samples as batch filters once."""
+    robot, rec = solo.robot, solo.recording
+    state = reconstruct(rec, robot, ReconstructOptions())
+    terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
+    scales = log_scales(robot, state.q, state.t)
+    given = ProbParams(align_dynamics="filter")
+    batch = run_estimator("prob", robot, terms, state, given, scales=scales)
+    delayed = run_estimator("prob", robot, terms, state, ProbParams(), scales=scales)
+    assert np.abs(batch.terms["dynamics"] - delayed.terms["dynamics"]).max() > 1e-6  # it acts
+    params = online.online_params(robot, given, scales=scales)
+    est = online.Estimator(robot, params, sample_rate=rec.rate)
+    samples = list(online.samples_from_recording(rec, robot))
+    _check_equal(_online(est, samples), batch.probability, batch.contact, est)
+
+
 def test_simulated_go1_log_equals_batch(tmp_path: Path) -> None:
     from contactlog.sim import SimConfig, simulate, write_log
 

@@ -33,7 +33,7 @@ from contactlog.estimators.probabilistic.dynamics import dynamics_term
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio
 from contactlog.estimators.probabilistic.kinematics import differential_log_ratio
 from contactlog.estimators.probabilistic.momentum import MomentumInputs, momentum_inputs
-from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
+from contactlog.estimators.probabilistic.noise import DynamicsNoise, ProbNoise, prob_noise
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
@@ -43,6 +43,7 @@ __all__ = [
     "FootLoop",
     "LegBlocks",
     "Measurements",
+    "aligned",
     "foot_loop",
     "foot_terms_kernel",
     "leg_blocks",
@@ -132,14 +133,21 @@ class FootLoop:
     no_imu: bool
 
 
+def aligned(x: FloatArray, t: FloatArray, dyn: DynamicsNoise) -> FloatArray:
+    """Torques or `h` brought to the accelerations' instant (`align_dynamics`, method.md 2.1):
+    through the differentiator's low-pass (`filter`), or read `dyn.delay` late."""
+    if dyn.match is not None:
+        return dyn.match.match(t, x)
+    return delayed(x, t, dyn.delay)
+
+
 def foot_loop(
     robot: RobotModel, terms: RigidBodyTerms, state: RobotState, noise: ProbNoise
 ) -> FootLoop:
     """The per-log set-up of the per-foot loop (supports, torques, foot accelerations)."""
     avail = noise.avail
-    delay = noise.dynamics.delay
     tau_gen = (
-        delayed(generalized_torque(robot, state.tau), state.t, delay)
+        aligned(generalized_torque(robot, state.tau), state.t, noise.dynamics)
         if avail.use_dyn and state.tau is not None else None
     )
     # The momentum source reads no accelerations (probabilistic/momentum.py).
@@ -148,7 +156,7 @@ def foot_loop(
     base_set = set(robot.base_v_idx.tolist())
     return FootLoop(
         noise=noise,
-        h=delayed(terms.h, state.t, delay) if tau_gen is not None else terms.h,
+        h=aligned(terms.h, state.t, noise.dynamics) if tau_gen is not None else terms.h,
         # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
         # joints should a user's leg override name joints off the chain).
         supports=tuple(

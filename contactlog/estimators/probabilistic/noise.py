@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from contactlog.estimators._common import coordinate_sigmas, unit_axis
 from contactlog.estimators.params import ProbParams, required
 from contactlog.estimators.terrain import Terrain, make_terrain
+from contactlog.reconstruct.differentiate import Differentiator
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 
@@ -56,8 +57,11 @@ class DynamicsNoise:
     """The impact axis `e` (unit), along which the ground pushes."""
     delay: float
     """s: how late the measured accelerations are (the causal differentiator's delay,
-    `RobotState.info.acceleration_delay_s`); the torques and `h` are read this much later to
-    match (0: no alignment)."""
+    `RobotState.info.acceleration_delay_s`); with `match` None, the torques and `h` are read
+    this much later to match (0: no alignment)."""
+    match: Differentiator | None = None
+    """The differentiator whose low-pass the torques and `h` go through instead
+    (`align_dynamics: filter`), or None."""
 
 
 @dataclass(frozen=True)
@@ -212,7 +216,12 @@ def prob_noise(
             ),
             unilateral=params.unilateral_contact,
             axis=unit_axis(params.impact_axis),
-            delay=state.info.acceleration_delay_s if params.align_dynamics else 0.0,
+            delay=state.info.acceleration_delay_s if params.align_dynamics != "none" else 0.0,
+            match=(
+                Differentiator(state.info.causal, state.info.acceleration_filter_hz)
+                if params.align_dynamics == "filter" and state.info.acceleration_filter_hz > 0
+                else None
+            ),
         ),
         sigma_jacobian=required(params.sigma_jacobian, "sigma_jacobian"),
         joint_speed_limit=required(params.joint_speed_limit, "joint_speed_limit"),
