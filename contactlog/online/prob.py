@@ -29,7 +29,7 @@ from contactlog.estimators._common import (
     step_durations,
 )
 from contactlog.estimators.params import ConstantTransitionParams, ProbParams
-from contactlog.estimators.probabilistic.estimator import _static_kinematics
+from contactlog.estimators.probabilistic.estimator import static_kinematics
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
 from contactlog.estimators.probabilistic.measurements import prepare_measurements
 from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
@@ -212,7 +212,7 @@ class ProbStream:
                 t_leave = np.clip(prior, 0.0, 1.0)
         t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), tr.floor,
                           1.0 - tr.floor)
-        ground_e, spread, llr_kin = _static_kinematics(prep, noise.terrain, e)
+        ground_e, spread, llr_kin = static_kinematics(prep, noise.terrain, e)
         llr_total = llr_static
         if params.use_kinematics:
             llr_kin = clamp_log_ratio(llr_kin, params.clamp_kinematics)

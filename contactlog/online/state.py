@@ -28,10 +28,10 @@ from contactlog.reconstruct.filters import butter2, lfilter, lfilter_zi
 from contactlog.reconstruct.pipeline import (
     GRAVITY,
     ReconstructOptions,
-    _imu_mount,
-    _rail_names,
-    _set_joint_q,
+    imu_mount,
     joint_columns,
+    rail_names,
+    set_joint_q,
 )
 from contactlog.reconstruct.quat import (
     gravity_in_body,
@@ -171,7 +171,7 @@ class StateStream:
         self.delay = self._diff.delay_s(self.dt)
         self.warmup = int(np.ceil(4 * self.delay / self.dt))
         self.layout: Layout | None = None
-        self._rail = _rail_names(robot) if robot.base_kind == "rail" else ()
+        self._rail = rail_names(robot) if robot.base_kind == "rail" else ()
         model = robot.model
         self._revolute_only = all(
             model.joints[model.getJointId(name)].nq == 1 for name in robot.joint_names
@@ -179,7 +179,7 @@ class StateStream:
             robot.joint_q_idx,
             [model.joints[model.getJointId(name)].idx_q for name in robot.joint_names],
         )
-        self._mount_q, self._mount_r = _imu_mount(robot, options.imu_frame)
+        self._mount_q, self._mount_r = imu_mount(robot, options.imu_frame)
         self._channels: dict[str, CausalDerivative] = {}
         self._count = 0
         self._last_t = -math.inf
@@ -297,10 +297,10 @@ class StateStream:
         q = np.zeros((n, robot.nq))
         v = np.zeros((n, robot.nv))
         a = np.zeros((n, robot.nv))
-        if self._revolute_only:  # `_set_joint_q` without its per-joint look-ups
+        if self._revolute_only:  # `set_joint_q` without its per-joint look-ups
             q[:, robot.joint_q_idx] = blk.qj
         else:
-            _set_joint_q(robot, q, blk.qj, robot.joint_names)
+            set_joint_q(robot, q, blk.qj, robot.joint_names)
         vj = blk.vj if blk.vj is not None else self._d("qj", t, blk.qj)
         idx = robot.joint_v_idx
         v[:, idx] = vj
@@ -311,7 +311,7 @@ class StateStream:
         elif robot.base_kind == "rail":
             if blk.bq is None:  # pragma: no cover - _arrays requires it
                 raise DataError("online sample: base_q missing")
-            _set_joint_q(robot, q, blk.bq, self._rail)
+            set_joint_q(robot, q, blk.bq, self._rail)
             bv = blk.bv if blk.bv is not None else self._d("bq", t, blk.bq)
             v[:, robot.base_v_idx] = bv
             a[:, robot.base_v_idx] = self._d("bv", t, bv)

@@ -31,7 +31,14 @@ from contactlog.reconstruct.quat import (
 from contactlog.reconstruct.state import ReconstructionInfo, RobotState
 from contactlog.robot.model import RobotModel
 
-__all__ = ["ReconstructOptions", "joint_columns", "reconstruct"]
+__all__ = [
+    "ReconstructOptions",
+    "imu_mount",
+    "joint_columns",
+    "rail_names",
+    "reconstruct",
+    "set_joint_q",
+]
 
 log = logging.getLogger("contactlog")
 
@@ -87,7 +94,7 @@ def joint_columns(recording: Recording, robot: RobotModel) -> NDArray[np.intp]:
     return np.array([index[n] for n in robot.joint_names], dtype=np.intp)
 
 
-def _imu_mount(robot: RobotModel, frame: str | None) -> tuple[FloatArray, FloatArray]:
+def imu_mount(robot: RobotModel, frame: str | None) -> tuple[FloatArray, FloatArray]:
     """Rotation (quaternion x y z w) and offset of the IMU frame in the base frame."""
     if frame is None:
         return np.array([0.0, 0.0, 0.0, 1.0]), np.zeros(3)
@@ -104,7 +111,7 @@ def _imu_mount(robot: RobotModel, frame: str | None) -> tuple[FloatArray, FloatA
     return np.array([quat.x, quat.y, quat.z, quat.w]), np.array(fr.placement.translation)
 
 
-def _set_joint_q(
+def set_joint_q(
     robot: RobotModel, q: FloatArray, values: FloatArray, names: tuple[str, ...]
 ) -> None:
     """Write joint positions into q; continuous joints (nq = 2) get cos, sin."""
@@ -205,7 +212,7 @@ def reconstruct(
     q = np.zeros((steps, robot.nq))
     v = np.zeros((steps, robot.nv))
     a = np.zeros((steps, robot.nv))
-    _set_joint_q(robot, q, qj, robot.joint_names)
+    set_joint_q(robot, q, qj, robot.joint_names)
     v[:, robot.joint_v_idx] = vj
     idx = robot.joint_v_idx
     if idx.size and np.array_equal(idx, np.arange(idx[0], idx[0] + idx.size)):
@@ -221,14 +228,14 @@ def reconstruct(
         has_vel, has_acc, imu_info = base.velocity != "none", base.has_acceleration, base.imu
         derived.extend(base.derived)
     elif robot.base_kind == "rail":
-        names = _rail_names(robot)
+        names = rail_names(robot)
         if recording.base_joint_position is None:
             raise DataError(
                 f"{recording.path}: the rail base joints {', '.join(names)} are not "
                 "in the log; add them to the joint states"
             )
         bq = recording.base_joint_position
-        _set_joint_q(robot, q, bq, names)
+        set_joint_q(robot, q, bq, names)
         if (
             recording.base_joint_velocity is not None
             and np.isfinite(recording.base_joint_velocity).all()
@@ -274,7 +281,8 @@ def reconstruct(
     )
 
 
-def _rail_names(robot: RobotModel) -> tuple[str, ...]:
+def rail_names(robot: RobotModel) -> tuple[str, ...]:
+    """The joints whose velocities are the rail base's, in model order."""
     model = robot.model
     names = []
     for jid in range(1, model.njoints):
@@ -350,7 +358,7 @@ def _floating_base(
     t = rec.t
     steps = t.shape[0]
     dt = float(np.median(np.diff(t)))
-    mount_q, mount_r = _imu_mount(robot, opts.imu_frame)
+    mount_q, mount_r = imu_mount(robot, opts.imu_frame)
     imu = rec.imu
     derived: list[str] = []
     mounted = opts.imu_frame is not None

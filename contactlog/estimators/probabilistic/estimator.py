@@ -44,14 +44,14 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["estimate_prob", "footholds_filter", "momentum_alone"]
+__all__ = ["estimate_prob", "footholds_filter", "momentum_alone", "static_kinematics"]
 
 FloatArray = NDArray[np.float64]
 
 _FOOTHOLD_BLOCK = 64
 
 
-def _static_kinematics(
+def static_kinematics(
     prep: Measurements, terrain: Terrain, e: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Ground height along e under each foot, its spread, and the kinematics log ratio."""
@@ -106,7 +106,7 @@ def estimate_prob(
         if n_bad:
             notes.append(f"{n_bad} foot-steps with non-finite inputs treated as no data")
     else:
-        ground_e, spread, llr_kin = _static_kinematics(prep, noise.terrain, e)
+        ground_e, spread, llr_kin = static_kinematics(prep, noise.terrain, e)
         llr_total = llr_static
         if params.use_kinematics:
             llr_kin = clamp_log_ratio(llr_kin, params.clamp_kinematics)
@@ -138,7 +138,7 @@ def estimate_prob(
     if prep.momentum is not None:
         terms_out = {"dynamics": momentum_alone(prep.momentum, prior, params), **terms_out}
     contact = schmitt_trigger(p, params.threshold_on, params.threshold_off)
-    plane_e, plane_s, _ = _static_kinematics(prep, noise.terrain, e)
+    plane_e, plane_s, _ = static_kinematics(prep, noise.terrain, e)
     blind = blind_terms(
         terms_out, robot, terms, state, noise, prep,
         gap=along_axis(prep.contact_point, e) - plane_e,
