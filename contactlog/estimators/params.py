@@ -171,7 +171,7 @@ class ProbParams(_EstimatorParams):
         "P(e . lambda >= 0) (docs/estimators.md).",
     )
     align_dynamics: Literal["filter", "delay", "none"] = Field(
-        default="delay",
+        default="filter",
         description="Meet the differentiated accelerations in eq. 4: 'delay' reads the "
         "torques and nonlinear terms as late as the differentiator delays the accelerations, "
         "'filter' passes them through its low-pass, 'none' uses them as they are "

@@ -149,7 +149,8 @@ class ProbStream:
         mid = both.copy()
         mid[1:] = 0.5 * (both[1:] + both[:-1])
         if self._match is None:  # as `Differentiator.match` on the whole log: at rest
-            dt = float(np.median(np.diff(state.t)))
+            dt = self._noise.dynamics.match_dt if self._noise is not None else 0.0
+            dt = dt or float(np.median(np.diff(state.t)))
             b, a = butter2(min(match.cutoff_hz, 0.45 / dt) * 2.0 * dt)
             z = lfilter_zi(b, a)[:, None] * mid[:1]
         else:

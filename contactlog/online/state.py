@@ -323,7 +323,7 @@ class StateStream:
             joint_velocity="measured" if blk.vj is not None else "differentiated from positions",
             joint_acceleration=self._diff.describe(self.dt), acceleration_delay_s=self.delay,
             causal=True, torque="online" if blk.tau is not None else "none",
-            acceleration_filter_hz=self._diff.effective_cutoff(self.dt),
+            acceleration_filter_hz=self._diff.effective_cutoff(self.dt), sample_period_s=self.dt,
         )
         return RobotState(t=t, q=q, v=v, a=a, tau=blk.tau, valid=valid, info=info,
                           has_base_velocity=has_vel, has_imu=has_imu,

@@ -31,17 +31,19 @@ class Differentiator:
         """The cut-off, clipped below Nyquist."""
         return float(min(self.cutoff_hz, 0.45 / dt))
 
-    def match(self, t: FloatArray, x: FloatArray) -> FloatArray:
+    def match(self, t: FloatArray, x: FloatArray, dt: float | None = None) -> FloatArray:
         """`x (T, ...)` as late and as smooth as `differentiate` makes a derivative.
 
         Causal: the mean of consecutive samples (the instant a backward difference stands
         for), then the same low-pass, started at rest; zero-phase: the same zero-phase
         low-pass. Torques and `h` so filtered meet the accelerations at one instant and one
-        bandwidth in eq. 4 (docs/estimators.md, "Alignment with the differentiator").
+        bandwidth in eq. 4 (docs/estimators.md, "Alignment with the differentiator"). `dt`
+        is the period the accelerations' filter was designed for (default: the median step).
         """
         if x.shape[0] < 2:
             return np.array(x, dtype=np.float64)
-        dt = float(np.median(np.diff(t)))
+        if dt is None:
+            dt = float(np.median(np.diff(t)))
         if not self.causal:
             return lowpass(x, dt, self.cutoff_hz, causal=False)
         mid = np.array(x, dtype=np.float64)

@@ -262,6 +262,7 @@ def reconstruct(
         joint_acceleration=diff.describe(dt),
         acceleration_delay_s=diff.delay_s(dt),
         acceleration_filter_hz=diff.effective_cutoff(dt),
+        sample_period_s=dt,
         causal=opts.causal,
         torque=torque_info,
         imu=imu_info,

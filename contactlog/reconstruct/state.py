@@ -34,6 +34,8 @@ class ReconstructionInfo:
     acceleration_filter_hz: float = 0.0
     """The cut-off of the low-pass that smoothed the accelerations, Hz (0: none known);
     `Differentiator.match` applies the same filter to the torques and `h`."""
+    sample_period_s: float = 0.0
+    """The sample period that filter was designed for, s (0: none known)."""
 
     def derived_note(self) -> str | None:
         """The one report note on what was derived and why, or None when nothing was."""

@@ -208,8 +208,8 @@ def test_estimator_unavailable_names_the_missing_torques(
 
 
 def test_align_dynamics_takes_a_mode_or_the_old_flag() -> None:
-    assert estimator_params("prob").align_dynamics == "delay"
-    assert estimator_params("prob", {"align_dynamics": "filter"}).align_dynamics == "filter"
+    assert estimator_params("prob").align_dynamics == "filter"
+    assert estimator_params("prob", {"align_dynamics": "delay"}).align_dynamics == "delay"
     assert estimator_params("prob", {"align_dynamics": True}).align_dynamics == "delay"
     assert estimator_params("prob", {"align_dynamics": False}).align_dynamics == "none"
     with pytest.raises(ConfigError, match="align_dynamics"):

@@ -124,7 +124,8 @@ def test_the_low_pass_alignment_equals_batch(solo: PreparedLog) -> None:
     scales = log_scales(robot, state.q, state.t)
     given = ProbParams(align_dynamics="filter")
     batch = run_estimator("prob", robot, terms, state, given, scales=scales)
-    delayed = run_estimator("prob", robot, terms, state, ProbParams(), scales=scales)
+    delayed = run_estimator("prob", robot, terms, state, ProbParams(align_dynamics="delay"),
+                            scales=scales)
     assert np.abs(batch.terms["dynamics"] - delayed.terms["dynamics"]).max() > 1e-6  # it acts
     params = online.online_params(robot, given, scales=scales)
     est = online.Estimator(robot, params, sample_rate=rec.rate)

@@ -137,7 +137,7 @@ def aligned(x: FloatArray, t: FloatArray, dyn: DynamicsNoise) -> FloatArray:
     """Torques or `h` brought to the accelerations' instant (`align_dynamics`, method.md 2.1):
     through the differentiator's low-pass (`filter`), or read `dyn.delay` late."""
     if dyn.match is not None:
-        return dyn.match.match(t, x)
+        return dyn.match.match(t, x, dyn.match_dt or None)
     return delayed(x, t, dyn.delay)
 
 

@@ -62,6 +62,8 @@ class DynamicsNoise:
     match: Differentiator | None = None
     """The differentiator whose low-pass the torques and `h` go through instead
     (`align_dynamics: filter`), or None."""
+    match_dt: float = 0.0
+    """The sample period that low-pass was designed for, s (0: the log's median step)."""
 
 
 @dataclass(frozen=True)
@@ -222,6 +224,7 @@ def prob_noise(
                 if params.align_dynamics == "filter" and state.info.acceleration_filter_hz > 0
                 else None
             ),
+            match_dt=state.info.sample_period_s,
         ),
         sigma_jacobian=required(params.sigma_jacobian, "sigma_jacobian"),
         joint_speed_limit=required(params.joint_speed_limit, "joint_speed_limit"),
