@@ -56,8 +56,10 @@ loops = Extension(
 
 iir = Extension(
     "contactlog.reconstruct._iir",
-    sources=["contactlog/reconstruct/_iir.c"],
-    extra_compile_args=["-O2", "-g0"],
+    sources=["contactlog/reconstruct/_iir.cpp"],
+    depends=["contactlog/_buffer.hpp"],
+    extra_compile_args=["-std=c++17", "-O2", "-g0"],
+    language="c++",
     optional=True,
 )
 

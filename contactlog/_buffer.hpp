@@ -1,4 +1,4 @@
-// A checked buffer argument for the compiled loops (_rigid_body.cpp, _foot_terms.cpp).
+// A checked buffer argument for the compiled loops (_rigid_body.cpp, _foot_terms.cpp, _iir.cpp).
 #pragma once
 
 #define PY_SSIZE_T_CLEAN

@@ -3,7 +3,7 @@
 scipy.signal costs 2.5 s to import (it pulls in scipy.stats), paid by every `contactlog` run
 and every fleet worker for a 2nd-order filter. These are its formulas: `butter2` is
 `scipy.signal.butter(2, wn)` in closed form, `lfilter` the same direct form II transposed
-(compiled in `_iir.c`; scipy.signal's own when that is not built), `filtfilt` scipy's default
+(compiled in `_iir.cpp`; scipy.signal's own when that is not built), `filtfilt` scipy's default
 odd padding of 3 (n + 1) samples. tests/reconstruct/test_filters.py checks all four against
 scipy.signal.
 """
