@@ -54,22 +54,20 @@ loops = Extension(
     optional=True,
 )
 
-iir = Extension(
-    "contactlog.reconstruct._iir",
-    sources=["contactlog/reconstruct/_iir.cpp"],
-    depends=["contactlog/_buffer.hpp"],
-    extra_compile_args=["-std=c++17", "-O2", "-g0"],
-    language="c++",
-    optional=True,
-)
 
-foot_terms = Extension(
-    "contactlog.estimators._foot_terms",
-    sources=["contactlog/estimators/_foot_terms.cpp"],
-    depends=["contactlog/_buffer.hpp"],
-    extra_compile_args=["-std=c++17", "-O2", "-g0"],
-    language="c++",
-    optional=True,
-)
+def _plain_cpp(module: str) -> Extension:
+    """An optional C++ extension on `_buffer.hpp` alone: `contactlog.x._y` from x/_y.cpp."""
+    return Extension(
+        module,
+        sources=[module.replace(".", "/") + ".cpp"],
+        depends=["contactlog/_buffer.hpp"],
+        extra_compile_args=["-std=c++17", "-O2", "-g0"],
+        language="c++",
+        optional=True,
+    )
+
+
+iir = _plain_cpp("contactlog.reconstruct._iir")
+foot_terms = _plain_cpp("contactlog.estimators._foot_terms")
 
 setup(ext_modules=[rigid_body, loops, iir, foot_terms])
