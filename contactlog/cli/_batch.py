@@ -158,6 +158,10 @@ def analyze_batch(
     force: bool,
 ) -> None:
     """Analyse every log into `out/<name>/`, write the fleet summary; exit 1 if a log failed."""
+    if engine == "local":  # the workers' imports overlap the driver's from here on
+        from contactlog.fleet.engines import start_worker_server
+
+        start_worker_server(figures)
     from contactlog.config import load_config
     from contactlog.fleet.batch import DEFAULT_ROOT, FleetOptions, plan_batch, run_batch
 

@@ -20,7 +20,7 @@ from contactlog.errors import UsageError
 from contactlog.fleet.model import LogEntry
 from contactlog.fleet.task import LogTask, failed_entry, run_task
 
-__all__ = ["RAY_MISSING", "default_jobs", "run_local", "run_ray"]
+__all__ = ["RAY_MISSING", "default_jobs", "run_local", "run_ray", "start_worker_server"]
 
 log = logging.getLogger("contactlog")
 
@@ -75,13 +75,42 @@ def _stop(pool: ProcessPoolExecutor) -> None:
         proc.terminate()
 
 
-def _context() -> multiprocessing.context.BaseContext:
+WORKER_MODULES = ("contactlog.fleet.task", "contactlog.pipeline", "contactlog.report.outputs")
+"""What every worker imports to analyse a log: the forkserver imports it once for all."""
+FIGURE_MODULES = ("contactlog.report.plots", "matplotlib.figure",
+                  "matplotlib.backends.backend_agg", "PIL.Image")
+"""... and, when the batch draws figures, what drawing them imports (1.4 s of matplotlib)."""
+
+
+def _context(figures: bool = True) -> multiprocessing.context.BaseContext:
     """forkserver where there is one (workers start without re-importing), else spawn."""
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["contactlog.fleet.task"])
+        ctx.set_forkserver_preload([*WORKER_MODULES, *(FIGURE_MODULES if figures else ())])
         return ctx
     return multiprocessing.get_context("spawn")
+
+
+def start_worker_server(figures: bool) -> None:
+    """Start the forkserver now, so that its imports (WORKER_MODULES, and FIGURE_MODULES if
+    `figures`: 3-5 s) run while the driver plans the batch; every worker is then forked with
+    them loaded. Does nothing where there is no forkserver (spawned workers import)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    _context(figures)
+    from multiprocessing import forkserver
+
+    forkserver.ensure_running()
+
+
+def _log_bytes(task: LogTask) -> int:
+    """The size of a log (a bag folder's files summed), its analysis time's best cheap guess."""
+    try:
+        if task.log.is_dir():
+            return sum(f.stat().st_size for f in task.log.iterdir() if f.is_file())
+        return task.log.stat().st_size
+    except OSError:  # gone or unreadable: the worker reports it
+        return 0
 
 
 def run_local(
@@ -96,7 +125,7 @@ def run_local(
     standard library's pool: the logs it did not finish go to a new pool, and a log that
     was running in a dying worker `CRASH_LIMIT` times is reported as failed.
     """
-    pending = list(tasks)
+    pending = sorted(tasks, key=_log_bytes, reverse=True)  # longest first: a short tail
     crashes: dict[str, int] = {}
     ctx = _context()
     while pending:
