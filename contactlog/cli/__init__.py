@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from typing import Annotated
 
 import typer
@@ -19,6 +20,12 @@ from contactlog.cli.tune import tune_command
 from contactlog.cli.view import view
 
 __all__ = ["app", "main"]
+
+# Arrow buffers (Parquet, rerun) from the system allocator in the command's process:
+# pyarrow's default mimalloc pool reserves about 1 GB of address space up front, so a run
+# that needs 300 MB failed under an address-space limit (`ulimit -v`, the 1.5 GB of the
+# bad-input corpus). A user's own ARROW_DEFAULT_MEMORY_POOL wins; the library is untouched.
+os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
 
 app = typer.Typer(
     name="contactlog",
