@@ -38,7 +38,7 @@ from contactlog.estimators.probabilistic.transitions import (
     transition_from_contact,
 )
 from contactlog.reconstruct.differentiate import Differentiator
-from contactlog.reconstruct.filters import butter2, lfilter, lfilter_zi
+from contactlog.reconstruct.filters import lfilter, lfilter_zi
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
@@ -151,7 +151,7 @@ class ProbStream:
         if self._match is None:  # as `Differentiator.match` on the whole log: at rest
             dt = self._noise.dynamics.match_dt if self._noise is not None else 0.0
             dt = dt or float(np.median(np.diff(state.t)))
-            b, a = butter2(min(match.cutoff_hz, 0.45 / dt) * 2.0 * dt)
+            b, a = match.coefficients(dt)
             z = lfilter_zi(b, a)[:, None] * mid[:1]
         else:
             b, a, last, z = self._match

@@ -24,7 +24,7 @@ from contactlog.io.recording import Recording
 from contactlog.online.sample import Sample, as_vector
 from contactlog.reconstruct.base import leg_kinematics, leg_odometry_velocity
 from contactlog.reconstruct.differentiate import Differentiator
-from contactlog.reconstruct.filters import butter2, lfilter, lfilter_zi
+from contactlog.reconstruct.filters import lfilter, lfilter_zi
 from contactlog.reconstruct.pipeline import (
     GRAVITY,
     ReconstructOptions,
@@ -62,8 +62,7 @@ class CausalDerivative:
     """`reconstruct.differentiate` with a causal `Differentiator`, a block of rows at a time."""
 
     def __init__(self, dt: float, cutoff_hz: float) -> None:
-        fc = Differentiator(True, cutoff_hz).effective_cutoff(dt)
-        self._b, self._a = butter2(fc * 2.0 * dt)
+        self._b, self._a = Differentiator(True, cutoff_hz).coefficients(dt)
         self._zi = lfilter_zi(self._b, self._a)
         self._last: tuple[float, FloatArray] | None = None
         self._z: FloatArray | None = None

@@ -31,6 +31,11 @@ class Differentiator:
         """The cut-off, clipped below Nyquist."""
         return float(min(self.cutoff_hz, 0.45 / dt))
 
+    def coefficients(self, dt: float) -> tuple[FloatArray, FloatArray]:
+        """(b, a) of the low-pass at sample period `dt`: what `lowpass`, `match` and the
+        online recursions all filter with."""
+        return butter2(self.effective_cutoff(dt) * 2.0 * dt)
+
     def match(self, t: FloatArray, x: FloatArray, dt: float | None = None) -> FloatArray:
         """`x (T, ...)` as late and as smooth as `differentiate` makes a derivative.
 
@@ -65,8 +70,7 @@ def lowpass(x: FloatArray, dt: float, cutoff_hz: float, causal: bool) -> FloatAr
     """2nd-order Butterworth along axis 0, started at rest on the first sample."""
     if x.shape[0] < 2:
         return np.array(x, dtype=np.float64)
-    fc = min(cutoff_hz, 0.45 / dt)
-    b, a = butter2(fc * 2.0 * dt)
+    b, a = Differentiator(causal, cutoff_hz).coefficients(dt)
     if not causal:
         if x.shape[0] <= 9:
             return np.array(x, dtype=np.float64)
