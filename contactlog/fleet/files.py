@@ -21,6 +21,7 @@ from contactlog.fleet.model import (
 )
 from contactlog.fleet.summary import flat_calibration
 from contactlog.report.atomic import atomic_write_text
+from contactlog.report.cells import event_cells, number_cell
 from contactlog.report.model import EventBlock
 
 __all__ = [
@@ -165,20 +166,12 @@ _SCORE_FIELDS = CSV_COLUMNS.index("error") - CSV_COLUMNS.index("touchdown_count"
 """Columns from touchdown_count to brier, as `_scores` gives them."""
 
 
-def _v(x: float | int | None) -> str:
-    return "" if x is None else (str(x) if isinstance(x, int) else f"{x:.10g}")
+def _v(x: float | None) -> str:
+    return number_cell(x, 10)
 
 
 def _events(e: EventBlock | None) -> list[str]:
-    if e is None:
-        return [""] * 7
-    d = e.delay_ms
-    return [
-        str(e.count),
-        str(e.labelled),
-        str(e.unmatched),
-        *map(_v, (d.mean, d.std, d.min, d.max)),
-    ]
+    return event_cells(e, ("count", "labelled", "unmatched"), ("mean", "std", "min", "max"), 10)
 
 
 def _scores(est: LogEstimator | PooledEstimator | None, per_min: float | None = None) -> list[str]:

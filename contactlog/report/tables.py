@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Literal
 
 from contactlog.errors import DataError, UsageError
+from contactlog.report.cells import event_cells, number_cell
 from contactlog.report.model import EventBlock, Report
 
 __all__ = [
@@ -203,19 +204,12 @@ CSV_COLUMNS = (
 )
 
 
-def _v(x: float | int | None) -> str:
-    return "" if x is None else (str(x) if isinstance(x, int) else f"{x:.6g}")
+def _v(x: float | None) -> str:
+    return number_cell(x, 6)
 
 
 def _event_fields(e: EventBlock | None) -> list[str]:
-    if e is None:
-        return [""] * 7
-    d = e.delay_ms
-    return [
-        str(e.count),
-        str(e.labelled),
-        *(_v(x) for x in (d.mean, d.std, d.median, d.p95, d.max)),
-    ]
+    return event_cells(e, ("count", "labelled"), ("mean", "std", "median", "p95", "max"), 6)
 
 
 def to_csv(table: ComparisonTable) -> str:
