@@ -4,6 +4,10 @@ Per actuated joint and physics step (`dt`):
 
 - the motor follows the command with a first-order lag (torque-tracking bandwidth):
   `tau_m += (1 - exp(-dt / lag)) (tau_cmd - tau_m)`;
+- the motor's torque-speed curve bounds what it can drive: in the direction of motion
+  `|tau_m| <= tau_max clip(2 - |qd| / v_r, 0, 1)`, full torque up to the rated speed `v_r`
+  and none at twice it (the no-load speed); braking keeps `tau_max`. A joint cannot whip
+  faster than `2 v_r`, as a real drive cannot;
 - joint friction opposes the motion: `tau_f = coulomb tanh(qd / v_s) + viscous qd`, a
   smoothed Coulomb term plus a viscous one (`v_s` is at least `coulomb_speed`, and larger
   where needed for the explicit step to stay stable: `coulomb dt / v_s <= I / 2`, `I` the
@@ -33,9 +37,11 @@ __all__ = [
     "Actuators",
     "DrawnActuators",
     "TorqueSensorParams",
+    "available_torque",
     "draw_actuators",
     "joint_apparent_inertia",
     "measure_torque",
+    "rated_speeds",
     "resolve_actuators",
 ]
 
@@ -60,6 +66,12 @@ class ActuatorParams:
     """N m: std of white torque noise added at every physics step; None: `0.005 torque`."""
     spread: float = 0.3
     """Per seed and joint, lag, Coulomb and viscous friction are drawn within `x (1 +- spread)`."""
+    torque_speed: bool = True
+    """Limit the motor torque by its torque-speed curve (off: any torque at any speed)."""
+    rated_speed: float | None = None
+    """rad/s: speed up to which a joint has its full torque; None: the URDF's velocity limit
+    per joint, or `4 sqrt(g / leg_length)` where the URDF gives none (0, or a placeholder of
+    100 rad/s or more, as Solo12's 1000)."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +101,10 @@ class DrawnActuators:
     speed: FloatArray
     """(J,) rad/s: the smoothing speed `v_s` of each joint's Coulomb term."""
     ripple: float
+    torque_max: FloatArray | None = None
+    """(J,) N m: the torque a joint's motor gives at rest; None: no torque-speed curve."""
+    rated_speed: FloatArray | None = None
+    """(J,) rad/s: full torque up to this speed, none at twice it (with `torque_max`)."""
 
 
 def joint_apparent_inertia(robot: RobotModel, q: FloatArray) -> FloatArray:
@@ -102,8 +118,13 @@ def joint_apparent_inertia(robot: RobotModel, q: FloatArray) -> FloatArray:
     return np.asarray(1.0 / np.diag(M_inv)[robot.joint_v_idx], dtype=np.float64)
 
 
+PLACEHOLDER_SPEED = 100.0
+"""rad/s: a URDF velocity limit at or above this is a placeholder, not a drive's speed."""
+
+
 def resolve_actuators(params: ActuatorParams, scales: RobotScales) -> ActuatorParams:
-    """`params` with the scaled defaults filled in (N m, N m s/rad)."""
+    """`params` with the scaled defaults filled in (N m, N m s/rad); `rated_speed` stays None
+    when the URDF's limits give it (`rated_speeds`)."""
     omega = float(np.sqrt(scales.gravity / scales.leg_length))
     return ActuatorParams(
         lag=params.lag,
@@ -112,14 +133,29 @@ def resolve_actuators(params: ActuatorParams, scales: RobotScales) -> ActuatorPa
         coulomb_speed=params.coulomb_speed,
         ripple=0.005 * scales.torque if params.ripple is None else params.ripple,
         spread=params.spread,
+        torque_speed=params.torque_speed,
+        rated_speed=params.rated_speed,
     )
 
 
-def draw_actuators(
-    params: ActuatorParams, inertia: FloatArray, dt: float, rng: np.random.Generator
+def rated_speeds(params: ActuatorParams, urdf_limit: FloatArray, scales: RobotScales) -> FloatArray:
+    """(J,) rad/s: `params.rated_speed`, else the URDF's velocity limit where it is a real one,
+    else `4 sqrt(g / leg_length)`."""
+    if params.rated_speed is not None:
+        return np.full(urdf_limit.shape, float(params.rated_speed))
+    fallback = 4.0 * float(np.sqrt(scales.gravity / scales.leg_length))
+    real = (urdf_limit > 0.0) & (urdf_limit < PLACEHOLDER_SPEED)
+    return np.asarray(np.where(real, urdf_limit, fallback), dtype=np.float64)
+
+
+def draw_actuators(  # noqa: PLR0917
+    params: ActuatorParams, inertia: FloatArray, dt: float, rng: np.random.Generator,
+    torque_max: FloatArray | None = None, rated_speed: FloatArray | None = None,
 ) -> DrawnActuators:
     """Per-joint values of resolved `params` (each within `x (1 +- spread)`), with the
-    Coulomb smoothing speed made large enough for a stable explicit step of `dt` s."""
+    Coulomb smoothing speed made large enough for a stable explicit step of `dt` s;
+    `torque_max` and `rated_speed` (J,) give the torque-speed curve when
+    `params.torque_speed` (not drawn: the drive's rating)."""
     if params.coulomb is None or params.viscous is None or params.ripple is None:
         msg = "draw_actuators needs resolved parameters (resolve_actuators first)"
         raise ValueError(msg)
@@ -134,7 +170,18 @@ def draw_actuators(
         viscous=np.asarray(viscous, dtype=np.float64),
         speed=np.asarray(speed, dtype=np.float64),
         ripple=float(params.ripple),
+        torque_max=(np.asarray(torque_max, dtype=np.float64)
+                    if params.torque_speed and torque_max is not None else None),
+        rated_speed=(np.asarray(rated_speed, dtype=np.float64)
+                     if params.torque_speed and rated_speed is not None else None),
     )
+
+
+def available_torque(torque_max: FloatArray, rated_speed: FloatArray, qd: FloatArray) -> FloatArray:
+    """(J,) N m: the most torque a drive gives in the direction of its motion at speed `qd`:
+    `torque_max` up to `rated_speed`, falling linearly to 0 at twice it."""
+    return np.asarray(torque_max * np.clip(2.0 - np.abs(qd) / rated_speed, 0.0, 1.0),
+                      dtype=np.float64)
 
 
 class Actuators:
@@ -167,6 +214,10 @@ class Actuators:
         if self._next >= self._ripple.shape[0]:
             self.draw(1)
         self.motor += self.alpha * (command - self.motor)
+        if d.torque_max is not None and d.rated_speed is not None:
+            cap = np.where(self.motor * qd > 0.0, available_torque(d.torque_max, d.rated_speed,
+                                                                    qd), d.torque_max)
+            self.motor = np.clip(self.motor, -cap, cap)
         friction = d.coulomb * np.tanh(qd / d.speed) + d.viscous * qd
         self.applied = self.motor - friction + self._ripple[self._next]
         self._next += 1

@@ -14,7 +14,9 @@ from contactlog.robot import RobotModel
 from contactlog.sim.gait import Gait
 from contactlog.sim.world import Terrain
 
-__all__ = ["QUADRUPED_TUNING", "QuadrupedController", "QuadrupedTuning", "standing_pose"]
+__all__ = [
+    "QUADRUPED_TUNING", "QuadrupedController", "QuadrupedTuning", "standing_pose", "torque_limits",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -168,6 +170,14 @@ def standing_pose(robot: RobotModel, tuning: QuadrupedTuning, ground: float = 0.
     return q
 
 
+def torque_limits(robot: RobotModel, tuning: QuadrupedTuning) -> FloatArray:
+    """(J,) N m: the most torque each actuated joint gives, the tuning's where the URDF's
+    effort limits are placeholders, else the URDF's."""
+    if tuning.torque_limit:
+        return np.full(len(robot.joint_names), tuning.torque_limit)
+    return np.asarray(robot.model.effortLimit, dtype=np.float64)[robot.joint_v_idx]
+
+
 class QuadrupedController:
     """Stance legs: `tau = h_l - J_fl^T f`, with `f` a friction-clipped least-squares split of
     a PD base wrench; swing legs: Cartesian PD on a cycloid to a Raibert foothold, plus `h_l`.
@@ -209,10 +219,7 @@ class QuadrupedController:
         # Horizontal force the feet can push without tipping the base about the support's
         # edge (half the ratio of the support's half size to the CoM height), base frame.
         self.push_limit = np.array([0.5 * half_length, 0.5 * half_width]) / tuning.height
-        self.limit = (
-            np.full(len(robot.joint_names), tuning.torque_limit) if tuning.torque_limit
-            else np.asarray(robot.model.effortLimit)[robot.joint_v_idx]
-        )
+        self.limit = torque_limits(robot, tuning)
         self.tau_idx = [np.searchsorted(robot.joint_v_idx, leg.v_idx) for leg in robot.legs]
         self.lift = [np.zeros(3) for _ in robot.legs]
         self.foothold = [np.zeros(3) for _ in robot.legs]

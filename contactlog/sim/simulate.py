@@ -20,9 +20,15 @@ from contactlog.sim.actuators import (
     draw_actuators,
     joint_apparent_inertia,
     measure_torque,
+    rated_speeds,
 )
 from contactlog.sim.contact import FootContact, draw_contact, foot_apparent_mass
-from contactlog.sim.controller import QUADRUPED_TUNING, QuadrupedController, standing_pose
+from contactlog.sim.controller import (
+    QUADRUPED_TUNING,
+    QuadrupedController,
+    standing_pose,
+    torque_limits,
+)
 from contactlog.sim.estimator import estimate_odometry
 from contactlog.sim.gait import GAITS
 from contactlog.sim.hopper import HopController, rail_leg_pose
@@ -211,8 +217,14 @@ def simulate(config: SimConfig) -> SimResult:
     start = ctl.start + float(streams("start").uniform(-1.0, 1.0)) * ctl.start_spread
     drawn = DrawnPhysics(
         feet=draw_contact(resolved.contact, scales, len(robot.legs), streams("contact")),
-        actuators=draw_actuators(resolved.actuators, joint_apparent_inertia(robot, q0), dt,
-                                 streams("actuators")),
+        actuators=draw_actuators(
+            resolved.actuators, joint_apparent_inertia(robot, q0), dt, streams("actuators"),
+            torque_max=(torque_limits(robot, QUADRUPED_TUNING[robot.name]) if quadruped
+                        else np.asarray(robot.model.effortLimit)[robot.joint_v_idx]),
+            rated_speed=rated_speeds(
+                resolved.actuators, np.asarray(robot.model.velocityLimit)[robot.joint_v_idx],
+                scales),
+        ),
         start=start, heading=heading,
         pushes=_pushes(resolved, scales, streams("pushes")) if floating else np.zeros((0, 4)),
     )

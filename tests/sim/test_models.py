@@ -15,8 +15,10 @@ from contactlog.sim.actuators import (
     Actuators,
     DrawnActuators,
     TorqueSensorParams,
+    available_torque,
     draw_actuators,
     measure_torque,
+    rated_speeds,
     resolve_actuators,
 )
 from contactlog.sim.contact import (
@@ -161,6 +163,51 @@ def test_actuator_defaults_scale_with_the_torque_and_stay_stable() -> None:
     drawn = draw_actuators(params, inertia, 1e-3, np.random.default_rng(0))
     assert np.all(drawn.coulomb * 1e-3 / drawn.speed <= 0.5 * inertia + 1e-15)
     assert np.all(drawn.viscous * 1e-3 <= 0.25 * inertia + 1e-15)
+
+
+def test_torque_speed_curve_full_to_rated_speed_none_at_twice_it() -> None:
+    cap = available_torque(np.full(5, 80.0), np.full(5, 7.5),
+                           np.array([0.0, 7.5, -11.25, 15.0, 30.0]))
+    np.testing.assert_allclose(cap, [80.0, 80.0, 40.0, 0.0, 0.0])
+
+
+def test_a_saturated_joint_cannot_whip_past_twice_its_rated_speed() -> None:
+    # One joint of inertia I driven at its torque limit, no friction: without the curve it
+    # accelerates for ever; with it, the speed settles at the no-load speed 2 v_r (from
+    # below: above it the drive gives no torque, and nothing here would slow it).
+    I, dt, v_r, tau = 0.1, 1e-3, 7.5, 80.0
+    speeds = []
+    for curve in (True, False):
+        drawn = dataclasses.replace(_drawn(1), torque_max=np.array([tau]) if curve else None,
+                                    rated_speed=np.array([v_r]) if curve else None)
+        act, qd = Actuators(drawn, dt, np.random.default_rng(0)), np.zeros(1)
+        for _ in range(2000):
+            qd = qd + act.step(np.array([tau]), qd) / I * dt
+        speeds.append(float(qd[0]))
+    assert 0.99 * 2.0 * v_r < speeds[0] <= 2.0 * v_r
+    assert speeds[1] == pytest.approx(tau / I * 2.0, rel=1e-9)  # 2 s at tau / I
+
+
+def test_braking_keeps_the_full_torque() -> None:
+    drawn = dataclasses.replace(_drawn(1), torque_max=np.array([80.0]),
+                                rated_speed=np.array([7.5]))
+    act = Actuators(drawn, 1e-3, np.random.default_rng(0))
+    assert act.step(np.array([-80.0]), np.array([20.0]))[0] == -80.0  # against the motion
+    assert act.step(np.array([80.0]), np.array([20.0]))[0] == 0.0  # with it, past 2 v_r
+
+
+def test_rated_speed_is_the_urdf_limit_unless_a_placeholder() -> None:
+    scales = robot_scales(load_robot(RobotSpec(preset="solo12")))
+    fallback = 4.0 * np.sqrt(scales.gravity / scales.leg_length)
+    got = rated_speeds(ActuatorParams(), np.array([7.5, 1000.0, 0.0]), scales)
+    np.testing.assert_allclose(got, [7.5, fallback, fallback])
+    given = rated_speeds(ActuatorParams(rated_speed=12.0), np.array([7.5, 1000.0]), scales)
+    np.testing.assert_allclose(given, [12.0, 12.0])
+    drawn = draw_actuators(dataclasses.replace(resolve_actuators(ActuatorParams(), scales),
+                                               torque_speed=False),
+                           np.full(2, 0.01), 1e-3, np.random.default_rng(0),
+                           np.full(2, 2.7), got[:2])
+    assert drawn.torque_max is None  # switched off on its own
 
 
 def test_measured_torque_bias_noise_and_resolution() -> None:
