@@ -29,14 +29,14 @@ from contactlog.estimators._common import (
     step_durations,
 )
 from contactlog.estimators.params import ConstantTransitionParams, ProbParams
-from contactlog.estimators.probabilistic.estimator import static_kinematics
+from contactlog.estimators.probabilistic.estimator import (
+    landing_transitions,
+    leaving_transitions,
+    static_kinematics,
+)
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
 from contactlog.estimators.probabilistic.measurements import prepare_measurements
 from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
-from contactlog.estimators.probabilistic.transitions import (
-    transition_from_air,
-    transition_from_contact,
-)
 from contactlog.reconstruct.differentiate import Differentiator
 from contactlog.reconstruct.filters import lfilter, lfilter_zi
 from contactlog.reconstruct.state import RobotState
@@ -199,20 +199,12 @@ class ProbStream:
             return np.concatenate((last[None], x[:-1]), axis=0)
 
         dt = dt1[:, None] * np.ones((1, F))
-        prior = dt / tr.stance_duration
         llr_static = sum(prep.llr.values(), np.zeros((n, F)))
         terms_out: dict[str, FloatArray] = {k: expit(v) for k, v in prep.llr.items()}
-        if tr.switch is not None:
-            t_leave = np.full((n, F), tr.switch)
-        else:
-            t_leave = transition_from_contact(
-                prev(prep.v_e, "v_e"), prev(prep.sigma_v, "sigma_v"), dt,
-                tr.takeoff_acceleration, tr.stance_duration,
-            )
-            if not (state.has_base_velocity or robot.base_kind != "floating"):
-                t_leave = np.clip(prior, 0.0, 1.0)
-        t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), tr.floor,
-                          1.0 - tr.floor)
+        t_leave = leaving_transitions(
+            tr, prev(prep.v_e, "v_e"), prev(prep.sigma_v, "sigma_v"), dt,
+            blind=not (state.has_base_velocity or robot.base_kind != "floating"),
+        )
         ground_e, spread, llr_kin = static_kinematics(prep, noise.terrain, e)
         llr_total = llr_static
         if params.use_kinematics:
@@ -220,16 +212,11 @@ class ProbStream:
             terms_out["kinematics"] = expit(llr_kin)
             llr_total = llr_static + llr_kin
         height_e = along_axis(prep.contact_point, e)
-        if tr.switch is not None:
-            t_land = np.full((n, F), tr.switch)
-        else:
-            t_land = transition_from_air(
-                prev(height_e, "height_e"), prev(prep.sigma_pf, "sigma_pf"),
-                prev(ground_e, "ground_e"), prev(spread, "spread"),
-                prev(prep.v_e, "v_e"), prev(prep.sigma_v, "sigma_v"), dt,
-                params.impact,
-            )
-        t_land = np.clip(np.where(np.isfinite(t_land), t_land, prior), tr.floor, 1.0 - tr.floor)
+        t_land = landing_transitions(
+            tr, params.impact, prev(height_e, "height_e"), prev(prep.sigma_pf, "sigma_pf"),
+            prev(ground_e, "ground_e"), prev(spread, "spread"), prev(prep.v_e, "v_e"),
+            prev(prep.sigma_v, "sigma_v"), dt,
+        )
         bad = ~np.isfinite(llr_total)
         if np.any(bad):
             llr_total = np.where(bad, 0.0, llr_total)

@@ -18,7 +18,12 @@ from contactlog.estimators._common import (
     schmitt_trigger,
     step_durations,
 )
-from contactlog.estimators.params import ConstantTransitionParams, ProbParams, flatten_params
+from contactlog.estimators.params import (
+    ConstantTransitionParams,
+    ImpactParams,
+    ProbParams,
+    flatten_params,
+)
 from contactlog.estimators.probabilistic.diagnostics import blind_terms
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
 from contactlog.estimators.probabilistic.kinematics import gap_function, kinematics_log_ratio
@@ -33,7 +38,7 @@ from contactlog.estimators.probabilistic.momentum import (
     input_rows,
     momentum_filter,
 )
-from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
+from contactlog.estimators.probabilistic.noise import ProbNoise, TransitionNoise, prob_noise
 from contactlog.estimators.probabilistic.transitions import (
     transition_from_air,
     transition_from_contact,
@@ -44,11 +49,62 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["estimate_prob", "footholds_filter", "momentum_alone", "static_kinematics"]
+__all__ = [
+    "estimate_prob",
+    "footholds_filter",
+    "landing_transitions",
+    "leaving_transitions",
+    "momentum_alone",
+    "static_kinematics",
+]
 
 FloatArray = NDArray[np.float64]
 
 _FOOTHOLD_BLOCK = 64
+
+
+def _settled(raw: FloatArray, prior: FloatArray, floor: float) -> FloatArray:
+    """Transition probabilities: the prior where `raw` is not finite, kept in the floor."""
+    return np.clip(np.where(np.isfinite(raw), raw, prior), floor, 1.0 - floor)
+
+
+def leaving_transitions(
+    tr: TransitionNoise, v_e: FloatArray, sigma_v: FloatArray, dt: FloatArray, *,
+    blind: bool,
+) -> FloatArray:
+    """T(F | N) per step and foot (method.md 3.1) from the previous step's foot velocity
+    `v_e` and its spread; `blind` (no base velocity on a floating base): the prior
+    `dt / T_s`. The batch and online estimators' one set-up of it."""
+    prior = dt / tr.stance_duration
+    if tr.switch is not None:
+        raw = np.full(dt.shape, tr.switch)
+    elif blind:
+        raw = np.clip(prior, 0.0, 1.0)
+    else:
+        raw = rowwise(
+            lambda v, s, d: transition_from_contact(
+                v, s, d, tr.takeoff_acceleration, tr.stance_duration
+            ),
+            v_e, sigma_v, dt,
+        )
+    return _settled(raw, prior, tr.floor)
+
+
+def landing_transitions(  # noqa: PLR0917
+    tr: TransitionNoise, impact: ImpactParams, height_e: FloatArray, sigma_pf: FloatArray,
+    ground_e: FloatArray, spread: FloatArray, v_e: FloatArray, sigma_v: FloatArray,
+    dt: FloatArray,
+) -> FloatArray:
+    """T(N | F) per step and foot (method.md 3.2): the impact probability from the previous
+    step's foot height and velocity along e and the ground's, with their spreads."""
+    if tr.switch is not None:
+        raw = np.full(dt.shape, tr.switch)
+    else:
+        raw = rowwise(
+            lambda m, sp, g, sg, v, sv, d: transition_from_air(m, sp, g, sg, v, sv, d, impact),
+            height_e, sigma_pf, ground_e, spread, v_e, sigma_v, dt,
+        )
+    return _settled(raw, dt / tr.stance_duration, tr.floor)
 
 
 def static_kinematics(
@@ -85,18 +141,10 @@ def estimate_prob(
     prior = dt / tr.stance_duration
     llr_static = sum(prep.llr.values(), np.zeros((T, F)))
     terms_out: dict[str, FloatArray] = {k: expit(v) for k, v in prep.llr.items()}
-    if tr.switch is not None:
-        t_leave = np.full((T, F), tr.switch)
-    else:
-        t_leave = rowwise(
-            lambda v, s, d: transition_from_contact(
-                v, s, d, tr.takeoff_acceleration, tr.stance_duration
-            ),
-            previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
-        )
-        if not (state.has_base_velocity or robot.base_kind != "floating"):
-            t_leave = np.clip(prior, 0.0, 1.0)
-    t_leave = np.clip(np.where(np.isfinite(t_leave), t_leave, prior), tr.floor, 1.0 - tr.floor)
+    t_leave = leaving_transitions(
+        tr, previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
+        blind=not (state.has_base_velocity or robot.base_kind != "floating"),
+    )
     llr_mom = np.zeros((T, F)) if prep.momentum is not None else None
     if params.use_kinematics and params.terrain.model == "footholds":
         p, llr_kin, t_land, n_bad = footholds_filter(
@@ -112,18 +160,11 @@ def estimate_prob(
             llr_kin = clamp_log_ratio(llr_kin, params.clamp_kinematics)
             terms_out["kinematics"] = expit(llr_kin)
             llr_total = llr_static + llr_kin
-        if tr.switch is not None:
-            t_land = np.full((T, F), tr.switch)
-        else:
-            t_land = rowwise(
-                lambda m, sp, g, sg, v, sv, d: transition_from_air(
-                    m, sp, g, sg, v, sv, d, params.impact
-                ),
-                previous_step(along_axis(prep.contact_point, e)), previous_step(prep.sigma_pf),
-                previous_step(ground_e), previous_step(spread), previous_step(prep.v_e),
-                previous_step(prep.sigma_v), dt,
-            )
-        t_land = np.clip(np.where(np.isfinite(t_land), t_land, prior), tr.floor, 1.0 - tr.floor)
+        t_land = landing_transitions(
+            tr, params.impact, previous_step(along_axis(prep.contact_point, e)),
+            previous_step(prep.sigma_pf), previous_step(ground_e), previous_step(spread),
+            previous_step(prep.v_e), previous_step(prep.sigma_v), dt,
+        )
         bad = ~np.isfinite(llr_total)
         if np.any(bad):
             notes.append(f"{int(bad.sum())} foot-steps with non-finite inputs treated as no data")
