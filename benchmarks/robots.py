@@ -1,6 +1,6 @@
 """The every-robot acceptance benchmark of issue 12: defaults only, realistic simulated logs.
 
-Run (the held-out seeds 25-29, every robot; logs are simulated once into --work and reused,
+Run (the held-out seeds 30-34, every robot; logs are simulated once into --work and reused,
 so a re-run only re-analyses):
 
     nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs \
@@ -79,10 +79,13 @@ LOGS: tuple[LogSpec, ...] = (
 
 TUNING_SEEDS = (0, 1, 2, 3, 4)
 """The seeds the defaults and the calibration were checked and chosen on (every robot)."""
-REPORT_SEEDS = (25, 26, 27, 28, 29)
-"""The seeds of the reported table: never looked at while choosing the defaults. (20-24 were
-the held-out seeds until the take-off false contacts found on 20-21 were diagnosed there;
-`align_dynamics: filter` was then chosen on the tuning seeds, and 25-29 simulated after.)"""
+REPORT_SEEDS = (30, 31, 32, 33, 34)
+"""The seeds of the reported table: never looked at while choosing the defaults or changing
+the simulator. (20-24 were the held-out seeds until the take-off false contacts found on
+20-21 were diagnosed there; `align_dynamics: filter` was then chosen on the tuning seeds,
+and 25-29 simulated after. 25-29 were retired in turn when seed 26's false contacts were
+traced to a simulator defect, a joint whipping at 50 rad/s, and the torque-speed curve
+was added; 30-34 were first simulated with it.)"""
 
 TRUTH = "simulator"
 FORCES = "forces"

@@ -62,6 +62,8 @@ simulation:
     coulomb_speed: 0.05
     ripple: 0.06062579999999999
     spread: 0.3
+    torque_speed: true
+    rated_speed: null
   pushes:
     rate: 0.1
     force: 0.1

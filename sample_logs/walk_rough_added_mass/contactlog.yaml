@@ -70,6 +70,8 @@ simulation:
     coulomb_speed: 0.05
     ripple: 0.07123543680806832
     spread: 0.3
+    torque_speed: true
+    rated_speed: null
   pushes:
     rate: 0.1
     force: 0.1
