@@ -202,8 +202,10 @@ class ReconstructionConfig(_Section):
     """How the robot state is reconstructed from the recording."""
 
     differentiator: Literal["causal", "zero_phase"] = "causal"
-    cutoff_hz: float = Field(
-        50.0, gt=0.0, description="Differentiator low-pass cut-off (docs/estimators.md)."
+    cutoff_hz: float | None = Field(
+        None, gt=0.0,
+        description="Differentiator low-pass cut-off, Hz; null: an eighth of the log's sample "
+        "rate (50 Hz at 400 Hz; docs/estimators.md).",
     )
     velocity_filter_hz: float = Field(
         2.0, gt=0.0, description="Kinematic-inertial base-velocity filter crossover."

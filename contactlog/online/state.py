@@ -166,7 +166,7 @@ class StateStream:
         self.robot = robot
         self.options = options
         self.dt = float(sample_period)
-        self._diff = Differentiator(True, options.cutoff_hz)
+        self._diff = Differentiator(True, options.cutoff_for(self.dt))
         self.delay = self._diff.delay_s(self.dt)
         self.warmup = int(np.ceil(4 * self.delay / self.dt))
         self.layout: Layout | None = None
@@ -191,7 +191,7 @@ class StateStream:
     def _d(self, name: str, t: FloatArray, x: FloatArray) -> FloatArray:
         chan = self._channels.get(name)
         if chan is None:
-            chan = self._channels[name] = CausalDerivative(self.dt, self.options.cutoff_hz)
+            chan = self._channels[name] = CausalDerivative(self.dt, self._diff.cutoff_hz)
         return chan(t, x)
 
     # -- input checks ---------------------------------------------------------------------

@@ -44,6 +44,10 @@ log = logging.getLogger("contactlog")
 
 FloatArray = NDArray[np.float64]
 GRAVITY = np.array([0.0, 0.0, 9.81])
+CUTOFF_PER_RATE = 0.125
+"""The differentiator's default cut-off as a fraction of the log's sample rate: 50 Hz at
+400 Hz, where it was chosen (docs/estimators.md, "Touch-down latency"); a faster log gets a
+proportionally shorter delay (2.3 ms at 1 kHz instead of 5.75 ms)."""
 
 
 @dataclass(frozen=True)
@@ -51,7 +55,8 @@ class ReconstructOptions:
     """Reconstruction choices (see docs/ingest.md)."""
 
     causal: bool = True
-    cutoff_hz: float = 50.0
+    cutoff_hz: float | None = None
+    """Differentiator low-pass cut-off, Hz; None: `CUTOFF_PER_RATE` times the sample rate."""
     velocity_filter_hz: float = 2.0
     imu_frame: str | None = None
     """URDF frame the IMU is mounted at (rigidly on the base); None: the base frame itself."""
@@ -59,6 +64,11 @@ class ReconstructOptions:
     """Mahony filter crossover, for an IMU without orientation."""
     torque: Literal["measured", "commanded", "none"] = "measured"
     """Joint torques for the estimators: the measured efforts, the commanded ones, or none."""
+
+    def cutoff_for(self, dt: float) -> float:
+        """Hz: the differentiator's cut-off for samples `dt` s apart (the given one, else an
+        eighth of the sample rate: 50 Hz at 400 Hz)."""
+        return float(self.cutoff_hz) if self.cutoff_hz is not None else CUTOFF_PER_RATE / dt
 
     @classmethod
     def from_config(cls, cfg: ReconstructionConfig) -> ReconstructOptions:
@@ -198,7 +208,8 @@ def reconstruct(
     if steps < 3:
         raise DataError(f"{recording.path}: only {steps} joint-state samples; need at least 3")
     dt = float(np.median(np.diff(t)))
-    diff = Differentiator(opts.causal, opts.cutoff_hz)
+    cutoff = opts.cutoff_for(dt)
+    diff = Differentiator(opts.causal, cutoff)
     index = joint_columns(recording, robot)
     cols: NDArray[np.intp] | slice = (
         slice(None) if np.array_equal(index, np.arange(len(recording.joint_names))) else index
@@ -425,8 +436,9 @@ def _floating_base(
         has_acc = True
     elif imu is not None:
         kin = leg_kinematics(robot, qj, vj)
-        lin = lowpass(leg_odometry_velocity(quat, omega, kin), dt, opts.cutoff_hz, opts.causal)
-        vel_info = f"leg odometry, low-passed at {opts.cutoff_hz:g} Hz (no accelerometer)"
+        lin = lowpass(leg_odometry_velocity(quat, omega, kin), dt, diff.cutoff_hz,
+                      opts.causal)
+        vel_info = f"leg odometry, low-passed at {diff.cutoff_hz:g} Hz (no accelerometer)"
         derived.append(
             "base velocity: leg odometry of the lowest feet (no odometry, no accelerometer for "
             "the kinematic-inertial filter); base acceleration unknown"

@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 from contactlog.config import parse_config
+from contactlog.errors import ConfigError
 from contactlog.io import read_recording
 from contactlog.io.recording import ImuSamples, Recording
 from contactlog.reconstruct import ReconstructOptions, reconstruct
@@ -241,3 +242,22 @@ def test_a_joint_without_torque_switches_the_torques_off_and_says_why(
     st = reconstruct(dataclasses.replace(recording, joint_torque=tau), ROBOT)
     assert st.tau is None
     assert "robot.passive_joints" in (st.info.derived_note() or "")
+
+
+def test_default_cutoff_is_an_eighth_of_the_sample_rate(recording: Recording) -> None:
+    at_400 = reconstruct(recording, ROBOT)
+    assert at_400.info.acceleration_filter_hz == pytest.approx(50.0)
+    faster = dataclasses.replace(recording, t=recording.t[0] + (recording.t - recording.t[0]) * 0.4)
+    at_1k = reconstruct(faster, ROBOT)  # the same samples, 1 kHz apart
+    assert at_1k.info.acceleration_filter_hz == pytest.approx(125.0)
+    assert at_1k.info.acceleration_delay_s < at_400.info.acceleration_delay_s / 2.0
+    given = reconstruct(faster, ROBOT, ReconstructOptions(cutoff_hz=50.0))
+    assert given.info.acceleration_filter_hz == pytest.approx(50.0)  # a given value wins
+
+
+def test_cutoff_from_the_configuration() -> None:
+    cfg = synthetic_config()
+    parsed = parse_config(cfg, "test").reconstruction
+    assert ReconstructOptions.from_config(parsed).cutoff_hz is None
+    with pytest.raises(ConfigError, match="cutoff_hz"):
+        parse_config({**cfg, "reconstruction": {"cutoff_hz": 0}}, "test")
