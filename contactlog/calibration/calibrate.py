@@ -178,12 +178,9 @@ def _fits(  # noqa: PLR0917
         [(terms.oMf_translation[phases.contact[k], k] - robot.foot_radius * e) @ e
          for k in range(F)] + [np.zeros(0)]
     )
-    var_q = np.concatenate([  # sigma_pf^2 = e^T J_f S_q J_f^T e (method.md 2.3)
-        np.tensordot(terms.J_f[phases.contact[k], k], e, axes=([1], [0])) ** 2 @ noise.sig_q**2
-        for k in range(F)
-    ] + [np.zeros(0)])
+    var_all = foot_height_variance(terms.J_f, e, noise.sig_q**2)
+    var_q = np.concatenate([var_all[phases.contact[k], k] for k in range(F)] + [np.zeros(0)])
     # sigma_pf over the whole log, to keep the ground's spread at least the foot's.
-    var_all = np.tensordot(terms.J_f, e, axes=([2], [0])) ** 2 @ noise.sig_q**2
     sigma_pf_max = float(np.sqrt(np.nanpercentile(var_all, 99.9)))
     ground = fit_ground(heights, np.sqrt(var_q), sigma_pf_max, 0.02 * scales.leg_length)
     if ground is not None:
@@ -194,6 +191,19 @@ def _fits(  # noqa: PLR0917
             int(phases.stance_durations.size), "duration-weighted median",
         )
     return out, notes
+
+
+def foot_height_variance(
+    J_f: FloatArray, e: FloatArray, var_q: FloatArray, chunk: int = 8192
+) -> FloatArray:
+    """(T, F): `sigma_pf^2 = e^T J_f S_q J_f^T e` per step and foot (method.md 2.3), for the
+    diagonal `S_q = diag(var_q)` and `J_f (T, F, 3, nv)`. Chunk by chunk: a whole-log
+    `tensordot` over J_f's third axis copied all of J_f first (415 MB on a 10-minute log)."""
+    out = np.empty(J_f.shape[:2])
+    for start in range(0, J_f.shape[0], chunk):
+        rows = slice(start, start + chunk)
+        out[rows] = np.einsum("tfrn,r->tfn", J_f[rows], e) ** 2 @ var_q
+    return out
 
 
 def _weighted_median(durations: FloatArray) -> float:

@@ -77,3 +77,16 @@ def test_momentum_residual_noise_is_recovered_without_accelerations(
     nan_terms = compute_terms(anymal, poisoned.q, poisoned.v, poisoned.a, t=poisoned.t)
     again = calibrate(anymal, nan_terms, poisoned, params)
     assert {k: v.value for k, v in again.values.items()} == got
+
+
+def test_foot_height_variance_is_e_J_S_J_e_whatever_the_chunks() -> None:
+    from contactlog.calibration.calibrate import foot_height_variance
+
+    rng = np.random.default_rng(4)
+    J_f = rng.normal(size=(10, 2, 3, 5))
+    e = np.array([0.0, 0.6, 0.8])
+    var_q = rng.uniform(0.1, 1.0, 5)
+    want = np.array([[e @ J_f[t, k] @ np.diag(var_q) @ J_f[t, k].T @ e for k in range(2)]
+                     for t in range(10)])
+    np.testing.assert_allclose(foot_height_variance(J_f, e, var_q), want, rtol=1e-12)
+    np.testing.assert_allclose(foot_height_variance(J_f, e, var_q, chunk=3), want, rtol=1e-12)
