@@ -175,17 +175,17 @@ def test_a_saturated_joint_cannot_whip_past_twice_its_rated_speed() -> None:
     # One joint of inertia I driven at its torque limit, no friction: without the curve it
     # accelerates for ever; with it, the speed settles at the no-load speed 2 v_r (from
     # below: above it the drive gives no torque, and nothing here would slow it).
-    I, dt, v_r, tau = 0.1, 1e-3, 7.5, 80.0
+    inertia, dt, v_r, tau = 0.1, 1e-3, 7.5, 80.0
     speeds = []
     for curve in (True, False):
         drawn = dataclasses.replace(_drawn(1), torque_max=np.array([tau]) if curve else None,
                                     rated_speed=np.array([v_r]) if curve else None)
         act, qd = Actuators(drawn, dt, np.random.default_rng(0)), np.zeros(1)
         for _ in range(2000):
-            qd = qd + act.step(np.array([tau]), qd) / I * dt
+            qd = qd + act.step(np.array([tau]), qd) / inertia * dt
         speeds.append(float(qd[0]))
     assert 0.99 * 2.0 * v_r < speeds[0] <= 2.0 * v_r
-    assert speeds[1] == pytest.approx(tau / I * 2.0, rel=1e-9)  # 2 s at tau / I
+    assert speeds[1] == pytest.approx(tau / inertia * 2.0, rel=1e-9)  # 2 s at tau / I
 
 
 def test_braking_keeps_the_full_torque() -> None:
