@@ -55,8 +55,10 @@ def _env() -> dict[str, str]:
     return env
 
 
-_SIGNALLED = (
+_SIGNALLED = (  # default SIGINT/SIGHUP even when pytest runs under nohup or in the background
     "import faulthandler, resource, signal; "
+    "signal.signal(signal.SIGINT, signal.default_int_handler); "
+    "signal.signal(signal.SIGHUP, signal.SIG_DFL); "
     "resource.setrlimit(resource.RLIMIT_AS, ({0}, {0})); "
     "faulthandler.register(signal.SIGUSR1, all_threads=True); "
     "from contactlog.cli import main; main()"

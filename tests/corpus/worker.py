@@ -107,6 +107,12 @@ def main() -> None:
     from contactlog.cli import app
     from contactlog.cli._common import Terminated, install_signal_handlers
 
+    # The cases are about a terminal's defaults; a worker started under `nohup` or from a
+    # script's background job (`&`) inherits SIGHUP and SIGINT ignored, which Python and
+    # contactlog then rightly keep ignoring.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     install_signal_handlers()
     reply.write(json.dumps({"ready": True, "pid": os.getpid()}) + "\n")
     while True:

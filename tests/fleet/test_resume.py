@@ -13,6 +13,9 @@ from pathlib import Path
 from .conftest import BATCH_ARGS
 
 CLI = "from contactlog.cli import main; main()"
+DEFAULT_SIGINT_CLI = (  # Ctrl-C as a terminal gives it, even when pytest runs under nohup or `&`
+    "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); " + CLI
+)
 
 
 def _done(out: Path) -> dict[str, tuple[int, int]]:
@@ -31,7 +34,7 @@ def test_a_killed_batch_restarts_without_computing_a_log_twice(
     args = [
         sys.executable,
         "-c",
-        CLI,
+        DEFAULT_SIGINT_CLI,
         "analyze",
         str(fleet_logs),
         "--out",
@@ -72,7 +75,7 @@ def test_ctrl_c_drops_the_queued_logs(fleet_logs: Path, tmp_path: Path) -> None:
     args = [
         sys.executable,
         "-c",
-        CLI,
+        DEFAULT_SIGINT_CLI,
         "analyze",
         str(fleet_logs),
         "--out",
