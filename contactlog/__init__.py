@@ -15,8 +15,9 @@ contactlog` stays cheap):
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
+
+from contactlog._lazy import lazy_attribute
 
 __version__ = "0.1.0"
 
@@ -27,7 +28,7 @@ _LAZY = {
     "read_recording": "contactlog.io.read",
     "reconstruct": "contactlog.reconstruct.pipeline",
     "load_robot": "contactlog.robot.model",
-    "RobotSpec": "contactlog.robot.model",
+    "RobotSpec": "contactlog.robot.spec",
     "compute_terms": "contactlog.robot.terms",
     "run_estimator": "contactlog.estimators.registry",
 }
@@ -48,8 +49,4 @@ __all__ = [
 
 def __getattr__(name: str) -> Any:
     """Import the public API on first use."""
-    module = _LAZY.get(name)
-    if module is None:
-        msg = f"module 'contactlog' has no attribute {name!r}"
-        raise AttributeError(msg)
-    return getattr(importlib.import_module(module), name)
+    return lazy_attribute(__name__, _LAZY, name)

@@ -10,8 +10,8 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from contactlog.errors import ConfigError
-from contactlog.robot.model import RobotSpec
 from contactlog.robot.presets import BaseKind, get_preset
+from contactlog.robot.spec import RobotSpec
 
 __all__ = [
     "AlignmentConfig",

@@ -28,6 +28,7 @@ from contactlog.errors import DataError
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evalparams import EvaluationParams
 from contactlog.groundtruth import ContactLabels, GroundTruth, phases
+from contactlog.scores import SampleScores, confusion_scores
 
 __all__ = [
     "MATCHING_RULE",
@@ -94,24 +95,6 @@ class EventScores:
     def count(self) -> int:
         """Number of matched events."""
         return self.delay_ms.count
-
-
-@dataclass(frozen=True)
-class SampleScores:
-    """Per-sample classification scores over valid samples."""
-
-    count: int
-    tp: int
-    fp: int
-    tn: int
-    fn: int
-    accuracy: float | None
-    precision: float | None
-    recall: float | None
-    f1: float | None
-    brier: float | None
-    log_loss: float | None
-    """None for deterministic (0/1) estimates."""
 
 
 @dataclass(frozen=True)
@@ -284,10 +267,6 @@ def delay_stats(delays_ms: Sequence[float] | FloatArray) -> DelayStats:
     )
 
 
-def _ratio(num: float, den: float) -> float | None:
-    return float(num / den) if den > 0 else None
-
-
 def sample_scores(
     truth: BoolArray, contact: BoolArray, probability: FloatArray | None, eps: float = 1e-9
 ) -> SampleScores:
@@ -308,26 +287,7 @@ def sample_scores(
         if bool(np.any((p > 0.0) & (p < 1.0))):
             pc = np.clip(p, eps, 1.0 - eps)
             log_loss = float(-np.mean(yf * np.log(pc) + (1.0 - yf) * np.log1p(-pc)))
-    return _scores(tp, fp, tn, fn, brier=brier, log_loss=log_loss)
-
-
-def _scores(
-    tp: int, fp: int, tn: int, fn: int, *, brier: float | None, log_loss: float | None
-) -> SampleScores:
-    """`SampleScores` from the confusion counts: accuracy, precision, recall and F1 follow."""
-    return SampleScores(
-        count=tp + fp + tn + fn,
-        tp=tp,
-        fp=fp,
-        tn=tn,
-        fn=fn,
-        accuracy=_ratio(tp + tn, tp + fp + tn + fn),
-        precision=_ratio(tp, tp + fp),
-        recall=_ratio(tp, tp + fn),
-        f1=_ratio(2 * tp, 2 * tp + fp + fn),
-        brier=brier,
-        log_loss=log_loss,
-    )
+    return confusion_scores(tp, fp, tn, fn, brier=brier, log_loss=log_loss)
 
 
 def _edges(c: BoolArray) -> tuple[IntArray, IntArray]:
@@ -466,7 +426,7 @@ def _pool_samples(
     fn = sum(s.fn for s in parts)
     n = tp + fp + tn + fn
     has_brier = any(s.brier is not None for s in parts)
-    return _scores(
+    return confusion_scores(
         tp, fp, tn, fn,
         brier=(brier_sum / n) if has_brier and n > 0 else None,
         log_loss=(ll_sum / n) if ll_sum is not None and n > 0 else None,

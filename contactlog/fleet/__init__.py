@@ -12,8 +12,9 @@ imported on first use, so that `contactlog.fleet.discover` stays cheap to import
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
+
+from contactlog._lazy import lazy_attribute
 
 __all__ = [
     "DEFAULT_ROOT",
@@ -50,8 +51,4 @@ _LAZY = {
 
 def __getattr__(name: str) -> Any:
     """Import the public API on first use."""
-    module = _LAZY.get(name)
-    if module is None:
-        msg = f"module 'contactlog.fleet' has no attribute {name!r}"
-        raise AttributeError(msg)
-    return getattr(importlib.import_module(module), name)
+    return lazy_attribute(__name__, _LAZY, name)

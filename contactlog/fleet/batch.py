@@ -10,7 +10,7 @@ from typing import Literal
 
 from contactlog.config import Config, apply_overrides
 from contactlog.errors import UsageError
-from contactlog.estimators.registry import ESTIMATORS
+from contactlog.estimators.params import ESTIMATOR_NAMES
 from contactlog.fleet.discover import find_logs
 from contactlog.fleet.engines import default_jobs, run_local, run_ray
 from contactlog.fleet.files import FLEET_FILES, is_fleet_file, write_fleet
@@ -57,8 +57,9 @@ def check_root(root: Path) -> None:
 def plan_batch(inputs: Sequence[Path], root: Path, options: FleetOptions) -> list[LogTask]:
     """One task per log found; usage errors (names, overrides, paths) before any work."""
     for name in options.estimators:
-        if name not in ESTIMATORS:
-            raise UsageError(f"--estimator {name!r}: unknown; valid names: {', '.join(ESTIMATORS)}")
+        if name not in ESTIMATOR_NAMES:
+            valid = ", ".join(ESTIMATOR_NAMES)
+            raise UsageError(f"--estimator {name!r}: unknown; valid names: {valid}")
     if options.config is not None and options.overrides:
         apply_overrides(options.config, list(options.overrides))  # a bad --set fails here
     check_root(root)

@@ -8,7 +8,6 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 from contactlog import __version__
-from contactlog.evaluate import _scores as sample_scores
 from contactlog.fleet.model import (
     FLEET_FORMAT,
     FLEET_FORMAT_VERSION,
@@ -21,9 +20,9 @@ from contactlog.fleet.model import (
     PooledEstimator,
     empty_delay,
 )
-from contactlog.report.json import _num
-from contactlog.report.json import _samples as samples_block
+from contactlog.report.blocks import samples_block, stable_number
 from contactlog.report.model import DelayBlock, EventBlock, SamplesBlock
+from contactlog.scores import confusion_scores
 
 __all__ = [
     "build_summary",
@@ -58,12 +57,12 @@ def pool_delays(blocks: Sequence[tuple[int, DelayBlock]]) -> DelayBlock:
     lows = [d.min for _, d in used if d.min is not None]
     highs = [d.max for _, d in used if d.max is not None]
     return DelayBlock(
-        mean=_num(mean),
-        std=_num(std),
+        mean=stable_number(mean),
+        std=stable_number(std),
         median=None,
         p95=None,
-        max=_num(max(highs)) if highs else None,
-        min=_num(min(lows)) if lows else None,
+        max=stable_number(max(highs)) if highs else None,
+        min=stable_number(min(lows)) if lows else None,
     )
 
 
@@ -79,13 +78,13 @@ def pool_events(blocks: Iterable[EventBlock | None]) -> EventBlock:
 
 
 def _ratio(num: float, den: float) -> float | None:
-    return _num(num / den) if den > 0 else None
+    return stable_number(num / den) if den > 0 else None
 
 
 def _weighted(pairs: Sequence[tuple[int, float | None]]) -> float | None:
     used = [(n, v) for n, v in pairs if v is not None and n > 0]
     total = sum(n for n, _ in used)
-    return _num(sum(n * v for n, v in used) / total) if total else None
+    return stable_number(sum(n * v for n, v in used) / total) if total else None
 
 
 def pool_samples(blocks: Iterable[SamplesBlock | None]) -> SamplesBlock:
@@ -93,7 +92,7 @@ def pool_samples(blocks: Iterable[SamplesBlock | None]) -> SamplesBlock:
     given = [b for b in blocks if b is not None]
     tp, fp = sum(b.tp for b in given), sum(b.fp for b in given)
     tn, fn = sum(b.tn for b in given), sum(b.fn for b in given)
-    scores = sample_scores(  # the same accuracy, precision, recall and F1 as each log's
+    scores = confusion_scores(  # the same accuracy, precision, recall and F1 as each log's
         tp,
         fp,
         tn,
@@ -115,7 +114,7 @@ def pool_estimator(entries: Sequence[LogEntry], name: str) -> PooledEstimator:
     failures = sum(int(est.failures or 0) for _, est in evaluated)
     return PooledEstimator(
         logs=len(evaluated),
-        duration_s=_num(duration) or 0.0,
+        duration_s=stable_number(duration) or 0.0,
         touchdown=pool_events(est.touchdown for _, est in evaluated),
         takeoff=pool_events(est.takeoff for _, est in evaluated),
         failures=failures,
@@ -149,9 +148,9 @@ def _spreads(entries: Sequence[LogEntry]) -> dict[str, CalibrationSpread]:
     return {
         key: CalibrationSpread(
             logs=len(vs),
-            min=_num(min(vs)) or 0.0,
-            median=_num(statistics.median(vs)) or 0.0,
-            max=_num(max(vs)) or 0.0,
+            min=stable_number(min(vs)) or 0.0,
+            median=stable_number(statistics.median(vs)) or 0.0,
+            max=stable_number(max(vs)) or 0.0,
         )
         for key, vs in sorted(values.items())
     }
@@ -163,7 +162,7 @@ def pool_group(entries: Sequence[LogEntry], estimators: Sequence[str]) -> Pooled
     return PooledBlock(
         logs=len(entries),
         failed=len(entries) - len(ran),
-        duration_s=_num(sum(float(e.duration_s or 0.0) for e in ran)) or 0.0,
+        duration_s=stable_number(sum(float(e.duration_s or 0.0) for e in ran)) or 0.0,
         steps=sum(int(e.steps or 0) for e in ran),
         estimators={name: pool_estimator(ran, name) for name in estimators},
         calibration=_spreads(ran),
@@ -215,7 +214,7 @@ def build_summary(
         estimators=list(estimators),
         rank_by=_rank_rule(first),
         timing=FleetTiming(
-            wall_s=_num(wall_s) or 0.0,
+            wall_s=stable_number(wall_s) or 0.0,
             engine=engine,  # type: ignore[arg-type]
             jobs=jobs,
             analysed=sum(e.status == "analysed" for e in entries),

@@ -204,7 +204,7 @@ def _run(task: LogTask, warnings: list[str], known: dict[str, str]) -> LogEntry:
         run_stamp,
         stamp_bytes,
     )
-    from contactlog.report.json import load_report
+    from contactlog.report.model import load_report
 
     if task.driver_version != __version__:
         return failed_entry(

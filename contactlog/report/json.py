@@ -3,13 +3,11 @@
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import ValidationError
 
 from contactlog import __version__
 from contactlog.calibration import Calibration
@@ -22,10 +20,10 @@ from contactlog.evaluate import (
     EvaluationParams,
     EventScores,
     FootEvaluation,
-    SampleScores,
 )
 from contactlog.groundtruth import GroundTruth, GroundTruthParams
 from contactlog.report.atomic import atomic_write_bytes
+from contactlog.report.blocks import samples_block, stable_number
 from contactlog.report.model import (
     REPORT_FORMAT,
     REPORT_FORMAT_VERSION,
@@ -41,9 +39,9 @@ from contactlog.report.model import (
     LogBlock,
     ParameterSourceBlock,
     Report,
-    SamplesBlock,
     ScoresBlock,
     TimingBlock,
+    load_report,
 )
 
 __all__ = [
@@ -60,43 +58,20 @@ NO_EVALUATION_MESSAGE = (
 )
 
 
-def _num(x: float | None) -> float | None:
-    """A finite float rounded to 10 significant digits (stable bytes), or None."""
-    if x is None or not math.isfinite(float(x)):
-        return None
-    return float(f"{float(x):.10g}")
-
-
 def _delay(d: DelayStats) -> DelayBlock:
     return DelayBlock(
-        mean=_num(d.mean),
-        std=_num(d.std),
-        median=_num(d.median),
-        p95=_num(d.p95),
-        max=_num(d.max),
-        min=_num(d.min),
+        mean=stable_number(d.mean),
+        std=stable_number(d.std),
+        median=stable_number(d.median),
+        p95=stable_number(d.p95),
+        max=stable_number(d.max),
+        min=stable_number(d.min),
     )
 
 
 def _event(e: EventScores) -> EventBlock:
     return EventBlock(
         count=e.count, labelled=e.labelled, unmatched=e.unmatched, delay_ms=_delay(e.delay_ms)
-    )
-
-
-def _samples(s: SampleScores) -> SamplesBlock:
-    return SamplesBlock(
-        count=s.count,
-        tp=s.tp,
-        fp=s.fp,
-        tn=s.tn,
-        fn=s.fn,
-        accuracy=_num(s.accuracy),
-        precision=_num(s.precision),
-        recall=_num(s.recall),
-        f1=_num(s.f1),
-        brier=_num(s.brier),
-        log_loss=_num(s.log_loss),
     )
 
 
@@ -107,7 +82,7 @@ def _foot(f: FootEvaluation) -> FootBlock:
         failures=f.failures,
         missed=f.missed,
         stance_phases=f.stance_phases,
-        samples=_samples(f.samples),
+        samples=samples_block(f.samples),
     )
 
 
@@ -120,7 +95,7 @@ def _scores(ev: Evaluation) -> ScoresBlock:
         failures=ev.failures,
         missed=ev.missed,
         stance_phases=ev.stance_phases,
-        samples=_samples(ev.samples),
+        samples=samples_block(ev.samples),
         per_foot={f.foot: _foot(f) for f in ev.per_foot},
     )
 
@@ -131,7 +106,7 @@ def _param(v: object) -> float | int | str | bool:
     if isinstance(v, int | np.integer):
         return int(v)
     if isinstance(v, float | np.floating):
-        num = _num(float(v))
+        num = stable_number(float(v))
         return str(v) if num is None else num
     return str(v)
 
@@ -143,7 +118,7 @@ def _plain(value: Any) -> Any:
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]
     if isinstance(value, float | np.floating):
-        return _num(float(value))
+        return stable_number(float(value))
     if isinstance(value, bool | int | str | np.bool_ | np.integer) or value is None:
         return _param(value) if value is not None else None
     return str(value)
@@ -156,7 +131,7 @@ def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBl
         str(k): ParameterSourceBlock(source=v.kind, detail=v.detail)
         for k, v in est.sources.items()
     }
-    blind = [BlindTermBlock(term=b.term, fraction=_num(b.fraction) or 0.0, reason=b.reason)
+    blind = [BlindTermBlock(term=b.term, fraction=stable_number(b.fraction) or 0.0, reason=b.reason)
              for b in est.blind_terms]
     if not evals:
         return EstimatorBlock(
@@ -186,7 +161,7 @@ def _estimator(est: ContactEstimate, evals: Sequence[Evaluation]) -> EstimatorBl
         takeoff=_event(main.takeoff),
         failures=main.failures,
         missed=main.missed,
-        samples=_samples(main.samples),
+        samples=samples_block(main.samples),
         per_foot={f.foot: _foot(f) for f in main.per_foot},
         against={ev.truth_source: _scores(ev) for ev in others},
         parameters=params,
@@ -246,15 +221,15 @@ def build_report(
         label=label,
         log=LogBlock(
             path=str(log_path),
-            duration_s=_num(duration_s) or 0.0,
-            rate_hz=_num(rate_hz) or 0.0,
+            duration_s=stable_number(duration_s) or 0.0,
+            rate_hz=stable_number(rate_hz) or 0.0,
             steps=int(steps),
         ),
         timing=TimingBlock(
-            wall_s=_num(wall_s) or 0.0,
-            realtime_factor=_num(duration_s / wall_s) if wall_s > 0 else None,
+            wall_s=stable_number(wall_s) or 0.0,
+            realtime_factor=stable_number(duration_s / wall_s) if wall_s > 0 else None,
             calibration_s=(None if calibration is None or calibration.source is not None
-                           else _num(calibration.seconds)),
+                           else stable_number(calibration.seconds)),
         ),
         ground_truth=GroundTruthBlock(
             available=truth is not None and truth.primary is not None,
@@ -289,11 +264,11 @@ def _calibration(cal: Calibration | None, mode: str) -> CalibrationBlock:
     return CalibrationBlock(
         mode="file" if cal.source is not None else "auto",
         source=cal.source,
-        until_s=_num(cal.until_s),
-        seconds_used=_num(cal.seconds_used) or 0.0,
+        until_s=stable_number(cal.until_s),
+        seconds_used=stable_number(cal.seconds_used) or 0.0,
         confident_steps={"contact": cal.counts[0], "air": cal.counts[1]},
         passes=cal.passes,
-        values={k: CalibratedBlock(value=_num(v.value) or 0.0, detail=v.detail)
+        values={k: CalibratedBlock(value=stable_number(v.value) or 0.0, detail=v.detail)
                 for k, v in cal.values.items()},
         notes=list(cal.notes),
     )
@@ -309,40 +284,3 @@ def report_bytes(report: Report) -> bytes:
 def write_report(path: str | Path, report: Report) -> Path:
     """Write report.json atomically; returns the path."""
     return atomic_write_bytes(path, report_bytes(report))
-
-
-def load_report(path: str | Path) -> Report:
-    """Read a report.json; DataError (one line, naming the file) if corrupt or foreign."""
-    p = Path(path)
-    hint = "give a report.json written by `contactlog analyze`"
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise DataError(f"{p}: no such report file; {hint}") from None
-    except OSError as err:
-        raise DataError(f"{p}: cannot read ({err.strerror}); {hint}") from None
-    try:
-        data = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise DataError(f"{p}: not a text file, so not a contactlog report; {hint}") from None
-    except json.JSONDecodeError as err:
-        raise DataError(
-            f"{p}: corrupt JSON at line {err.lineno} column {err.colno} ({err.msg}); {hint}"
-        ) from None
-    if not isinstance(data, dict) or data.get("format") != REPORT_FORMAT:
-        raise DataError(f'{p}: not a contactlog report (no "format": "{REPORT_FORMAT}"); {hint}')
-    version = data.get("format_version")
-    if version != REPORT_FORMAT_VERSION:
-        raise DataError(
-            f"{p}: report format version {version!r}, this contactlog "
-            f"({__version__}) reads version {REPORT_FORMAT_VERSION}; re-run `contactlog analyze`"
-        )
-    try:
-        return Report.model_validate(data)
-    except ValidationError as err:
-        first = err.errors()[0]
-        where = ".".join(str(x) for x in first["loc"])
-        raise DataError(
-            f"{p}: invalid contactlog report at {where}: {first['msg']} "
-            f"({err.error_count()} problem(s)); {hint}"
-        ) from None

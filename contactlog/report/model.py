@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any, Final, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from contactlog import __version__
+from contactlog.errors import DataError
 
 __all__ = [
     "REPORT_FORMAT",
@@ -24,6 +29,7 @@ __all__ = [
     "SamplesBlock",
     "ScoresBlock",
     "TimingBlock",
+    "load_report",
 ]
 
 REPORT_FORMAT: Final = "contactlog-report"
@@ -231,3 +237,40 @@ class Report(_Block):
         description="the robot's scales on this log, which the scaled defaults multiply "
         "(contactlog.robot.scales.RobotScales.as_dict)",
     )
+
+
+def load_report(path: str | Path) -> Report:
+    """Read a report.json; DataError (one line, naming the file) if corrupt or foreign."""
+    p = Path(path)
+    hint = "give a report.json written by `contactlog analyze`"
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise DataError(f"{p}: no such report file; {hint}") from None
+    except OSError as err:
+        raise DataError(f"{p}: cannot read ({err.strerror}); {hint}") from None
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise DataError(f"{p}: not a text file, so not a contactlog report; {hint}") from None
+    except json.JSONDecodeError as err:
+        raise DataError(
+            f"{p}: corrupt JSON at line {err.lineno} column {err.colno} ({err.msg}); {hint}"
+        ) from None
+    if not isinstance(data, dict) or data.get("format") != REPORT_FORMAT:
+        raise DataError(f'{p}: not a contactlog report (no "format": "{REPORT_FORMAT}"); {hint}')
+    version = data.get("format_version")
+    if version != REPORT_FORMAT_VERSION:
+        raise DataError(
+            f"{p}: report format version {version!r}, this contactlog "
+            f"({__version__}) reads version {REPORT_FORMAT_VERSION}; re-run `contactlog analyze`"
+        )
+    try:
+        return Report.model_validate(data)
+    except ValidationError as err:
+        first = err.errors()[0]
+        where = ".".join(str(x) for x in first["loc"])
+        raise DataError(
+            f"{p}: invalid contactlog report at {where}: {first['msg']} "
+            f"({err.error_count()} problem(s)); {hint}"
+        ) from None

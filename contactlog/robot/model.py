@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -12,25 +12,11 @@ from numpy.typing import NDArray
 
 from contactlog.errors import RobotModelError
 from contactlog.robot.presets import BaseKind, get_preset
+from contactlog.robot.spec import RobotSpec
 
 __all__ = ["Leg", "RobotModel", "RobotSpec", "load_robot"]
 
 IntArray = NDArray[np.intp]
-
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """What the user asked for: a preset, or a URDF with its feet and base kind."""
-
-    preset: str | None = "anymal_b"
-    urdf: Path | None = None
-    feet: tuple[str, ...] | None = None
-    base: BaseKind | None = None
-    base_joints: tuple[str, ...] | None = None
-    package_dirs: tuple[Path, ...] = ()
-    legs: Mapping[str, Sequence[str]] | None = None
-    """Override of the leg partition: foot frame -> joint names of its leg."""
-    foot_radius: float | None = None
 
 
 @dataclass(frozen=True)

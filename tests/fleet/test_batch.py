@@ -196,3 +196,44 @@ def test_compare_does_not_mix_fleets_and_reports(local_batch: Batch) -> None:
     result = runner.invoke(app, ["compare", str(local_batch.out), str(report)])
     assert result.exit_code == 2
     assert "not a fleet summary" in result.output
+
+
+ANALYSIS_LIBRARIES = frozenset({"matplotlib", "pandas", "pinocchio", "pyarrow", "scipy"})
+"""What analysing a log imports; the driver and a skipped log need none of it."""
+
+_DRIVER_PROBE = """
+import json, sys
+from pathlib import Path
+from contactlog.fleet.batch import FleetOptions, plan_batch
+from contactlog.fleet.files import write_fleet
+from contactlog.fleet.summary import build_summary
+from contactlog.fleet.task import run_task
+logs, out, fleet = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[4])
+options = FleetOptions(end=float(sys.argv[3]), figures=False)
+tasks = [t for t in plan_batch([logs], out, options) if t.name != "u_broken"]
+entries = [run_task(t) for t in tasks]
+summary = build_summary(entries, options.estimators, label=None, wall_s=1.0, engine="local", jobs=1)
+write_fleet(fleet, summary)  # the driver's last step, beside the shared batch's own
+print(json.dumps({"status": sorted({e.status for e in entries}),
+                  "modules": sorted({m.split(".")[0] for m in sys.modules})}))
+"""
+
+
+def test_the_driver_and_a_skipped_log_import_no_analysis_library(
+    local_batch: Batch, tmp_path: Path
+) -> None:
+    import subprocess
+    import sys
+
+    from .conftest import END_S
+
+    proc = subprocess.run(
+        [sys.executable, "-c", _DRIVER_PROBE, str(local_batch.logs), str(local_batch.out), END_S,
+         str(tmp_path)],
+        capture_output=True, text=True, check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    found = json.loads(proc.stdout.splitlines()[-1])
+    assert found["status"] == ["skipped"]  # every log up to date: nothing was analysed
+    assert set(found["modules"]) & ANALYSIS_LIBRARIES == set()
+    assert (tmp_path / "fleet.json").is_file()
