@@ -14,7 +14,12 @@ from contactlog.calibration import calibrate as find_noise_levels
 from contactlog.config import Config, apply_overrides
 from contactlog.errors import DataError, UsageError
 from contactlog.estimators.defaults import CalibratedValue
-from contactlog.estimators.params import EstimatorParams, ProbParams, params_from_config
+from contactlog.estimators.params import (
+    DEFAULT_ESTIMATORS,
+    EstimatorParams,
+    ProbParams,
+    params_from_config,
+)
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
 from contactlog.estimators.result import ContactEstimate
 from contactlog.evaluate import Evaluation, EvaluationParams, evaluate_all
@@ -41,8 +46,6 @@ __all__ = [
 ]
 
 log = logging.getLogger("contactlog")
-
-DEFAULT_ESTIMATORS = ("prob", "gm")
 
 Progress = Callable[[str], None]
 

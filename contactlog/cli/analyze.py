@@ -112,8 +112,7 @@ def analyze(
     With several logs or a folder of logs (a batch), each log gets its folder under --out
     (default ./contactlog-out/), beside fleet.json, fleet.md and fleet.csv; see docs/fleet.md.
     """
-    from contactlog.config import load_config
-    from contactlog.pipeline import DEFAULT_ESTIMATORS, analyze_log
+    from contactlog.estimators.params import DEFAULT_ESTIMATORS
 
     if params is not None and calibrate_until is not None:
         msg = "--params and --calibrate-until: give one (a params file is already calibrated)"
@@ -149,6 +148,8 @@ def analyze(
         )
         return
     log_path = logs[0]
+    from contactlog.config import load_config
+    from contactlog.pipeline import analyze_log
     from contactlog.report.markdown import (
         blind_term_warnings,
         calibration_summary,

@@ -16,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from contactlog.errors import ConfigError, UsageError
 
 __all__ = [
+    "DEFAULT_ESTIMATORS",
     "ESTIMATOR_NAMES",
     "PROFILES",
     "ConstantTransitionParams",
@@ -307,6 +308,10 @@ _CLASSES: dict[str, type[BaseModel]] = {
 ESTIMATOR_NAMES: tuple[str, ...] = tuple(_CLASSES)
 """The registered estimators' names (`registry.ESTIMATORS` has the same keys), importable
 without the estimators themselves: for a driver that only checks names."""
+
+DEFAULT_ESTIMATORS: tuple[str, ...] = ("prob", "gm")
+"""What `contactlog analyze` runs when no --estimator is given."""
+
 
 def deep_merge(base: Mapping[str, Any], top: Mapping[str, Any]) -> dict[str, Any]:
     """`top` over `base`, recursing into nested mappings."""

@@ -214,3 +214,11 @@ def test_align_dynamics_takes_a_mode_or_the_old_flag() -> None:
     assert estimator_params("prob", {"align_dynamics": False}).align_dynamics == "none"
     with pytest.raises(ConfigError, match="align_dynamics"):
         estimator_params("prob", {"align_dynamics": "late"})
+
+
+def test_the_light_name_list_is_the_registry() -> None:
+    from contactlog.estimators.params import DEFAULT_ESTIMATORS, ESTIMATOR_NAMES
+    from contactlog.estimators.registry import ESTIMATORS
+
+    assert tuple(ESTIMATORS) == ESTIMATOR_NAMES
+    assert set(DEFAULT_ESTIMATORS) <= set(ESTIMATOR_NAMES)
