@@ -208,8 +208,7 @@ def reconstruct(
     if steps < 3:
         raise DataError(f"{recording.path}: only {steps} joint-state samples; need at least 3")
     dt = float(np.median(np.diff(t)))
-    cutoff = opts.cutoff_for(dt)
-    diff = Differentiator(opts.causal, cutoff)
+    diff = Differentiator(opts.causal, opts.cutoff_for(dt))
     index = joint_columns(recording, robot)
     cols: NDArray[np.intp] | slice = (
         slice(None) if np.array_equal(index, np.arange(len(recording.joint_names))) else index

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from contactlog.errors import RobotModelError
 from contactlog.robot import RobotModel
 
-__all__ = ["HopController", "leg_segments", "rail_leg_pose"]
+__all__ = ["HopController", "effort_limits", "leg_segments", "rail_leg_pose"]
 
 FloatArray = NDArray[np.float64]
 
@@ -63,6 +63,11 @@ def rail_leg_pose(robot: RobotModel) -> FloatArray:
     return q
 
 
+def effort_limits(robot: RobotModel) -> FloatArray:
+    """The URDF's effort limits of the actuated joints, N m: the rail leg's torque bound."""
+    return np.asarray(robot.model.effortLimit, dtype=np.float64)[robot.joint_v_idx]
+
+
 class HopController:
     """A three-phase hopper. Compression: leg spring `f_z = k (L0 - l) - d dl/dt`;
     push (base rising): the spring's rest length becomes the push length (more when the last
@@ -93,7 +98,7 @@ class HopController:
         self.kp_flight = w_flight**2 * m_leg
         self.kd_flight = 2.0 * 0.31 * w_flight * m_leg
         self.min_flight = 0.22 * float(np.sqrt(L / g))
-        self.limit = np.asarray(robot.model.effortLimit)[robot.joint_v_idx]
+        self.limit = effort_limits(robot)
         self.leg = robot.legs[0]
         iv = int(robot.base_v_idx[0])
         self.rail_q = next(

@@ -31,7 +31,7 @@ from contactlog.sim.controller import (
 )
 from contactlog.sim.estimator import estimate_odometry
 from contactlog.sim.gait import GAITS
-from contactlog.sim.hopper import HopController, rail_leg_pose
+from contactlog.sim.hopper import HopController, effort_limits, rail_leg_pose
 from contactlog.sim.noise import Streams, poisson_times, quantize
 from contactlog.sim.scenario import PROFILES, SCENARIOS, SimConfig, pow2, resolve_scenario
 from contactlog.sim.sensors import measure_forces, measure_imu, measure_joints, sense_forces
@@ -220,7 +220,7 @@ def simulate(config: SimConfig) -> SimResult:
         actuators=draw_actuators(
             resolved.actuators, joint_apparent_inertia(robot, q0), dt, streams("actuators"),
             torque_max=(torque_limits(robot, QUADRUPED_TUNING[robot.name]) if quadruped
-                        else np.asarray(robot.model.effortLimit)[robot.joint_v_idx]),
+                        else effort_limits(robot)),
             rated_speed=rated_speeds(
                 resolved.actuators, np.asarray(robot.model.velocityLimit)[robot.joint_v_idx],
                 scales),
