@@ -10,12 +10,15 @@ from __future__ import annotations
 import codecs
 import re
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from contactlog.errors import DataError
 from contactlog.io.discover import LogFormat, detect_format
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["check_log_structure", "check_text_file", "numeric_table", "recognise_log"]
 
@@ -100,6 +103,8 @@ def numeric_table(df: pd.DataFrame, path: Path) -> pd.DataFrame:
     The error names the first offending cell: its column, its row (1-based, header not
     counted) and its file line (assuming no blank lines), and the text found.
     """
+    import pandas as pd  # CSV logs only: an MCAP or bag analysis never loads pandas
+
     for col in df.columns:
         name = str(col)
         if not _CANONICAL.match(name) or pd.api.types.is_numeric_dtype(df[col].dtype):

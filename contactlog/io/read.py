@@ -13,7 +13,6 @@ from contactlog.config import Config, config_from_log
 from contactlog.errors import ConfigError, DataError, UsageError
 from contactlog.io.adapters import Adapter, Series, adapter_for, short_type
 from contactlog.io.checks import check_log_structure, recognise_log
-from contactlog.io.csvlog import csv_time_note, read_csv_series
 from contactlog.io.discover import detect_format
 from contactlog.io.recording import (
     BaseOdometry,
@@ -167,6 +166,8 @@ def read_series(path: Path, config: Config) -> tuple[list[Series], list[str]]:
     mocap, truth) with `names == (foot,)`, one foot per series (ContactState: all feet)."""
     fmt = detect_format(path)
     if fmt == "csv":
+        from contactlog.io.csvlog import read_csv_series  # pandas: for CSV logs only
+
         series, _notes = read_csv_series(path, config.csv)
         return series, []
     source = open_log(path)
@@ -600,6 +601,8 @@ def read_recording(
             f"base are not in {joints.topic}; the log must carry them"
         )
     if joints.msgtype == "csv":
+        from contactlog.io.csvlog import csv_time_note
+
         src = f"{joints.topic} columns"
         sources["time"] = csv_time_note(path, config.csv)
     else:

@@ -20,9 +20,40 @@ __all__ = ["estimates_table", "write_estimates_parquet"]
 TERMS = ("dynamics", "differential", "kinematics")
 
 
-def _column(values: NDArray[np.generic], present: NDArray[np.bool_]) -> pa.Array:
-    """An arrow column; rows where `present` is False are null."""
-    return pa.array(values, mask=~present)
+_ARROW_TYPES = {np.dtype(np.float64): pa.float64(), np.dtype(np.int64): pa.int64()}
+
+
+def _bits(flags: NDArray[np.generic]) -> pa.Buffer:
+    """Arrow's bitmap of `flags` (least significant bit first)."""
+    return pa.py_buffer(np.packbits(np.asarray(flags, dtype=np.bool_), bitorder="little"))
+
+
+def _column(values: NDArray[np.generic], present: NDArray[np.bool_] | None = None) -> pa.Array:
+    """An arrow column of float64, int64 or bool `values`; rows where `present` is False are
+    null. Built from the numpy buffers: `pa.array` would import pandas (0.5 s) to look for
+    pandas types."""
+    n = int(values.size)
+    nulls = 0 if present is None else n - int(np.count_nonzero(present))
+    validity = None if present is None or nulls == 0 else _bits(present)
+    if values.dtype == np.bool_:
+        return pa.Array.from_buffers(pa.bool_(), n, [validity, _bits(values)], null_count=nulls)
+    data = np.ascontiguousarray(values)
+    kind = _ARROW_TYPES[data.dtype]
+    return pa.Array.from_buffers(kind, n, [validity, pa.py_buffer(data)], null_count=nulls)
+
+
+def _repeated_strings(words: Sequence[str], times: int) -> pa.Array:
+    """The strings `words` repeated `times` times, as an arrow string column."""
+    encoded = [w.encode("utf-8") for w in words]
+    lengths = np.tile(np.array([len(b) for b in encoded], dtype=np.int32), times)
+    offsets = np.concatenate(([0], np.cumsum(lengths, dtype=np.int64)))
+    if offsets[-1] >= 2**31:
+        msg = f"estimates table: {offsets[-1]} bytes of foot names do not fit a string column"
+        raise DataError(msg)
+    data = pa.py_buffer(b"".join(encoded) * times)
+    return pa.Array.from_buffers(
+        pa.string(), len(words) * times, [None, pa.py_buffer(offsets.astype(np.int32)), data]
+    )
 
 
 def estimates_table(
@@ -48,14 +79,14 @@ def estimates_table(
     nf = len(feet)
     rows = n * nf
     cols: dict[str, pa.Array] = {
-        "step": pa.array(np.repeat(np.arange(n, dtype=np.int64), nf)),
-        "t": pa.array(np.repeat(t, nf)),
-        "foot": pa.array(np.tile(np.asarray(feet, dtype=object), n), type=pa.string()),
+        "step": _column(np.repeat(np.arange(n, dtype=np.int64), nf)),
+        "t": _column(np.repeat(t, nf)),
+        "foot": _repeated_strings(feet, n),
     }
     v = np.ones(n, dtype=np.bool_) if valid is None else np.asarray(valid, dtype=np.bool_)
     if v.shape != (n,):
         raise DataError(f"valid mask has shape {v.shape}, expected ({n},)")
-    cols["valid"] = pa.array(np.repeat(v, nf))
+    cols["valid"] = _column(np.repeat(v, nf))
 
     def spread(
         own_feet: tuple[str, ...], arr: NDArray[np.generic], dtype: type[np.generic]

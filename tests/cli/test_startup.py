@@ -82,14 +82,14 @@ def test_command_help_loads_no_heavy_library(tmp_path: Path, command: str) -> No
     assert "Usage" in stdout
 
 
-def test_analyze_without_figures_or_recording_loads_neither_matplotlib_nor_rerun(
+def test_analyze_without_figures_or_recording_loads_no_matplotlib_rerun_or_pandas(
     tmp_path: Path,
 ) -> None:
     modules, stdout = imported(
         tmp_path, "--quiet", "analyze", str(SAMPLE), "--no-figures", "--out", str(tmp_path / "o")
     )
     assert {"pinocchio", "numpy"} <= modules  # it did run the analysis
-    assert modules & {"matplotlib", "rerun", "pybullet"} == set()
+    assert modules & {"matplotlib", "pandas", "rerun", "pybullet"} == set()  # pandas: CSV only
     # the time printed is the whole run's, imports and writing included
     found = re.search(r"analysed in ([0-9.]+) s \(reading to evaluation ([0-9.]+) s\)", stdout)
     assert found is not None, stdout

@@ -78,3 +78,34 @@ def test_mismatched_lengths_and_empty_input_raise(case: Any) -> None:
         estimates_table([prob, short])
     with pytest.raises(DataError, match="no estimates"):
         estimates_table([])
+
+
+@pytest.mark.parametrize(
+    "values",
+    [
+        np.array([0.5, -1.0, np.nan, 3.0, 7.25, 0.0, 1e-300, -2.0, 9.0]),
+        np.array([3, -1, 0, 2**40, 5, 6, 7, 8, 9], dtype=np.int64),
+        np.array([True, False, True, True, False, False, True, False, True]),
+    ],
+)
+def test_columns_from_buffers_equal_pyarrow_arrays(values: np.ndarray) -> None:
+    import pyarrow as pa
+
+    from contactlog.report.estimates import _column
+
+    present = np.array([True, True, False, True, True, True, True, False, True])
+    assert _column(values, present).equals(pa.array(values, mask=~present))
+    whole = _column(values)
+    assert whole.type == pa.array(values).type and whole.null_count == 0
+    np.testing.assert_array_equal(whole.to_numpy(zero_copy_only=False), values)  # NaN stays
+    assert _column(values, np.ones(values.size, dtype=bool)).null_count == 0
+
+
+def test_repeated_strings_equal_a_tiled_string_column() -> None:
+    import pyarrow as pa
+
+    from contactlog.report.estimates import _repeated_strings
+
+    feet = ["LF", "RF", "LH_FOOT", "rh", "é"]
+    got = _repeated_strings(feet, 3)
+    assert got.equals(pa.array(feet * 3, type=pa.string()))
