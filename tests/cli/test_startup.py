@@ -6,11 +6,11 @@ everything already) and lists the top-level packages it imported.
 
 from __future__ import annotations
 
-import json
 import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -25,42 +25,27 @@ HEAVY = frozenset(
 )
 """Libraries that take tenths of a second or more to import."""
 
-_PROBE = """
-import atexit, json, sys
-_OUT = sys.argv[1]
-def _dump():
-    with open(_OUT, "w") as fh:
-        json.dump(sorted({name.split(".")[0] for name in sys.modules}), fh)
-atexit.register(_dump)
-sys.argv = ["contactlog", *sys.argv[2:]]
-from contactlog.cli import main
-main()
-"""
+@pytest.fixture
+def imported(cli_modules: Any) -> Any:
+    """`imported(*args)`: the top-level packages `contactlog ARGS` imported, and its stdout."""
 
+    def run(*args: str) -> tuple[set[str], str]:
+        modules, proc = cli_modules(*args)
+        assert proc.returncode == 0, proc.stderr
+        return modules, proc.stdout
 
-def imported(tmp_path: Path, *args: str) -> tuple[set[str], str]:
-    """Top-level packages imported by `contactlog ARGS` in a fresh interpreter, and stdout."""
-    out = tmp_path / "modules.json"
-    proc = subprocess.run(
-        [sys.executable, "-c", _PROBE, str(out), *args],
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        check=False,
-    )
-    assert proc.returncode == 0, proc.stderr
-    return set(json.loads(out.read_text())), proc.stdout
+    return run
 
 
 @pytest.mark.parametrize("args", [("--version",), ("--help",)])
-def test_version_and_help_load_no_heavy_library(tmp_path: Path, args: tuple[str, ...]) -> None:
-    modules, stdout = imported(tmp_path, *args)
+def test_version_and_help_load_no_heavy_library(imported: Any, args: tuple[str, ...]) -> None:
+    modules, stdout = imported(*args)
     assert modules & HEAVY == set()
     assert stdout.startswith("contactlog ") or "Usage" in stdout
 
 
-def test_version_still_reports_the_compiled_loops(tmp_path: Path) -> None:
-    _, stdout = imported(tmp_path, "--version")
+def test_version_still_reports_the_compiled_loops(imported: Any) -> None:
+    _, stdout = imported("--version")
     assert "(compiled: " in stdout
 
 
@@ -74,8 +59,8 @@ def _commands() -> list[str]:
 
 
 @pytest.mark.parametrize("command", _commands())
-def test_command_help_loads_no_heavy_library(tmp_path: Path, command: str) -> None:
-    modules, stdout = imported(tmp_path, command, "--help")
+def test_command_help_loads_no_heavy_library(imported: Any, command: str) -> None:
+    modules, stdout = imported(command, "--help")
     # typer itself validates parameter values with pydantic (TypeAdapters) once a command's
     # parameters are built; everything else waits until the command runs
     assert modules & HEAVY <= {"pydantic"}
@@ -83,10 +68,10 @@ def test_command_help_loads_no_heavy_library(tmp_path: Path, command: str) -> No
 
 
 def test_analyze_without_figures_or_recording_loads_no_matplotlib_rerun_or_pandas(
-    tmp_path: Path,
+    imported: Any, tmp_path: Path
 ) -> None:
     modules, stdout = imported(
-        tmp_path, "--quiet", "analyze", str(SAMPLE), "--no-figures", "--out", str(tmp_path / "o")
+        "--quiet", "analyze", str(SAMPLE), "--no-figures", "--out", str(tmp_path / "o")
     )
     assert {"pinocchio", "numpy"} <= modules  # it did run the analysis
     assert modules & {"matplotlib", "pandas", "rerun", "pybullet"} == set()  # pandas: CSV only

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import jsonschema
 import numpy as np
@@ -239,36 +240,17 @@ def test_the_driver_and_a_skipped_log_import_no_analysis_library(
     assert (tmp_path / "fleet.json").is_file()
 
 
-_CLI_PROBE = """
-import atexit, json, sys
-_OUT = sys.argv[1]
-def _dump():
-    with open(_OUT, "w") as fh:
-        json.dump(sorted({name.split(".")[0] for name in sys.modules}), fh)
-atexit.register(_dump)
-sys.argv = ["contactlog", *sys.argv[2:]]
-from contactlog.cli import main
-main()
-"""
-
-
 def test_the_batch_command_imports_no_analysis_library_in_the_driver(
-    local_batch: Batch, tmp_path: Path
+    local_batch: Batch, tmp_path: Path, cli_modules: Any
 ) -> None:
     """The driver starts the workers' server before anything slow, and needs none of the
     analysis itself (the workers import it)."""
-    import subprocess
-    import sys
-
     from .conftest import BATCH_ARGS
 
-    modules = tmp_path / "modules.json"
     out = tmp_path / "out"
-    args = ["analyze", str(local_batch.logs), "--out", str(out), *BATCH_ARGS, "-e", "gm"]
-    proc = subprocess.run(
-        [sys.executable, "-c", _CLI_PROBE, str(modules), *args],
-        capture_output=True, text=True, check=False,
+    modules, proc = cli_modules(
+        "analyze", str(local_batch.logs), "--out", str(out), *BATCH_ARGS, "-e", "gm"
     )
     assert proc.returncode == 1, proc.stderr  # the broken log fails; the others are analysed
     assert "1 of 5 logs failed" in proc.stdout + proc.stderr
-    assert set(json.loads(modules.read_text())) & ANALYSIS_LIBRARIES == set()
+    assert modules & ANALYSIS_LIBRARIES == set()
