@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import time
 from pathlib import Path
 
@@ -40,6 +41,10 @@ def _seeds(text: str) -> list[int]:
         lo, _, hi = part.partition("-")
         out.extend(range(int(lo), int(hi or lo) + 1))
     return out
+
+
+def _finite(x: object) -> bool:
+    return isinstance(x, float) and math.isfinite(x)
 
 
 def _run(robot: str, gait: str, seed: int, duration: float) -> dict[str, object]:
@@ -101,16 +106,17 @@ def main() -> None:
 
 def _summary(rows: list[dict[str, object]], duration: float) -> None:
     print(f"robot           gait      seeds  fell  touch-downs/foot  rise ms (median of "
-          f"medians, worst p90)  bounces  wall s/run   ({duration:g} s each)")
+          f"medians, worst p90)  bounces  median wall s/run   ({duration:g} s each)")
     keys = sorted({(str(r["robot"]), str(r["gait"])) for r in rows})
     for robot, gait in keys:
         mine = [r for r in rows if r["robot"] == robot and r["gait"] == gait]
         fell = [r["seed"] for r in mine if r["fell_at"] is not None]
         td = [min(r["touchdowns"]) for r in mine]  # type: ignore[type-var]
-        rises = [r["rise_ms_median"] for r in mine if r["rise_ms_median"] is not None]
-        p90 = [r["rise_ms_p90"] for r in mine if r["rise_ms_p90"] is not None]
+        # a NaN came from runs before rise_times skipped unmeasurable touch-downs
+        rises = [r["rise_ms_median"] for r in mine if _finite(r["rise_ms_median"])]
+        p90 = [r["rise_ms_p90"] for r in mine if _finite(r["rise_ms_p90"])]
         bounces = sum(int(r["bounces"]) for r in mine)  # type: ignore[call-overload]
-        wall = float(np.mean([float(r["wall_s"]) for r in mine]))  # type: ignore[arg-type]
+        wall = float(np.median([float(r["wall_s"]) for r in mine]))  # type: ignore[arg-type]
         print(f"{robot:15s} {gait:9s} {len(mine):5d}  {len(fell):4d}  {min(td):6d} min        "
               f"{np.median(rises):6.1f}, {max(p90):6.1f}{'':22s} {bounces:5d}  {wall:8.1f}"
               + (f"   fell: seeds {fell}" if fell else ""))

@@ -180,8 +180,8 @@ def rise_times(
     of the approach when the rise per sample shrinks geometrically (as a first-order lag's
     does, which would otherwise end the transient short of its level). The rise time
     is from the first crossing of 10 % to the first crossing of 90 % of `level`, linearly
-    interpolated between samples. Touch-downs whose transient does not end within `window` s
-    are skipped.
+    interpolated between samples. Touch-downs whose transient does not end within `window` s,
+    or does not reach 90 % of its level in it, are skipped.
     """
     feet, times, rises, levels, overs, bounces = [], [], [], [], [], []
     for k in range(force.shape[1]):
@@ -198,11 +198,13 @@ def rise_times(
             if end_level is None:
                 continue
             level = end_level[1]
+            rise = _crossing(seg_t, seg_f, 0.9 * level) - _crossing(seg_t, seg_f, 0.1 * level)
+            if not np.isfinite(rise):  # the level is extrapolated past what the window reaches
+                continue
             feet.append(k)
             times.append(t[i])
             levels.append(level)
-            rises.append(_crossing(seg_t, seg_f, 0.9 * level)
-                         - _crossing(seg_t, seg_f, 0.1 * level))
+            rises.append(rise)
             overs.append(float(seg_f.max()) / level - 1.0)
             bounces.append(bool((~c[i:end]).any()))
     return RiseTimes(

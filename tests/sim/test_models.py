@@ -111,6 +111,16 @@ def test_rise_time_of_a_first_order_rise_is_2_2_tau() -> None:
     assert not found.bounced[0]
 
 
+def test_a_rise_that_does_not_reach_90_percent_in_the_window_is_skipped() -> None:
+    # tau 28 ms: the knee (slope < 0.15 x steepest) comes at 53 ms and the extrapolated level
+    # is the asymptote, whose 90 % comes at 64 ms, after the 60 ms window
+    t, f, c = _first_order_trace(0.028, 2.5e-3)
+    found = rise_times(t, f, c, window=0.06)
+    assert found.rise.size == 0
+    longer = rise_times(t, f, c, window=0.1)
+    assert longer.rise[0] == pytest.approx(np.log(9.0) * 0.028, rel=0.05)
+
+
 def test_rise_time_stops_at_the_knee_of_a_slow_ramp() -> None:
     # A 4 ms rise to 50 N, then the controller moves 50 N more onto the foot over 100 ms.
     t = np.arange(0.0, 0.4, 1e-4)
