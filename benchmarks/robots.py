@@ -86,6 +86,9 @@ the simulator. (20-24 were the held-out seeds until the take-off false contacts 
 and 25-29 simulated after. 25-29 were retired in turn when seed 26's false contacts were
 traced to a simulator defect, a joint whipping at 50 rad/s, and the torque-speed curve
 was added; 30-34 were first simulated with it.)"""
+HELD_OUT_SEEDS = (*REPORT_SEEDS, 35, 36, 37, 38, 39)
+"""Every seed never looked at while choosing: REPORT_SEEDS and 35-39, a second held-out set
+first simulated on 2026-12-17 with the same simulator and defaults as 30-34."""
 
 TRUTH = "simulator"
 FORCES = "forces"
@@ -354,7 +357,7 @@ def update_docs(path: Path, text: str) -> None:
 
 def seed_set(seeds: Sequence[int]) -> str:
     """Which seed set `seeds` are: "held-out", "tuning", or "mixed" (never reported)."""
-    if set(seeds) <= set(REPORT_SEEDS):
+    if set(seeds) <= set(HELD_OUT_SEEDS):
         return "held-out"
     if set(seeds) <= set(TUNING_SEEDS):
         return "tuning"
@@ -400,7 +403,7 @@ def main() -> None:
                          "defaults only")
     print(f"seeds {', '.join(map(str, seeds))}: {which} "
           f"(tuning seeds: {', '.join(map(str, TUNING_SEEDS))}; held-out seeds: "
-          f"{', '.join(map(str, REPORT_SEEDS))})", file=sys.stderr)
+          f"{', '.join(map(str, HELD_OUT_SEEDS))})", file=sys.stderr)
     began = time.perf_counter()
     rows = []
     done: list[tuple[LogSpec, list[dict[str, Score]]]] = []
@@ -427,7 +430,7 @@ def main() -> None:
     text = table(rows, seeds) + (
         f" Seed set: {which} (the defaults were chosen on seeds "
         f"{', '.join(map(str, TUNING_SEEDS))}; held-out seeds: "
-        f"{', '.join(map(str, REPORT_SEEDS))}).")
+        f"{', '.join(map(str, HELD_OUT_SEEDS))}).")
     (args.json or args.work / f"{which}.json").write_text(
         json.dumps({"seeds": list(seeds), "set": which, "overrides": args.overrides,
                     "rows": rows, "logs": results}, indent=1))
