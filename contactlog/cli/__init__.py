@@ -26,6 +26,11 @@ __all__ = ["app", "main"]
 # that needs 300 MB failed under an address-space limit (`ulimit -v`, the 1.5 GB of the
 # bad-input corpus). A user's own ARROW_DEFAULT_MEMORY_POOL wins; the library is untouched.
 os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
+# The same for mimalloc inside rerun's bindings (read when rerun loads, after this line): it
+# reserves a 1 GiB arena of address space at its first large allocation, and under a 1.5 GB
+# limit `inspect` of a truncated MCAP then could not start rerun's reader threads (tokio:
+# "OS can't spawn worker thread"); with 256 MiB arenas the same run peaks at 1.2 GB.
+os.environ.setdefault("MIMALLOC_ARENA_RESERVE", "256MiB")
 
 app = typer.Typer(
     name="contactlog",
