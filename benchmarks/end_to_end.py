@@ -299,8 +299,11 @@ def _held(analysis: Any) -> list[tuple[str, int]]:
     prepared = analysis.prepared
     for name in ("recording", "state", "terms"):
         obj = getattr(prepared, name)
+        if obj is None:  # the terms of a log analysed in blocks are not kept
+            continue
         for f in dataclasses.fields(obj):
             parts.append((f"{name}.{f.name}", _buffers(getattr(obj, f.name), seen)))
+    parts.append(("foot positions (for the .rrd)", _buffers(analysis.foot_world, seen)))
     for est in analysis.estimates:
         parts.append((f"estimate {est.name}", _buffers(est, seen)))
     parts.append(("ground truth labels", _buffers(analysis.truth, seen)))

@@ -261,11 +261,26 @@ class Config(_Section):
     ground_truth: dict[str, Any] = Field(
         default_factory=dict, description="Ground-truth labelling parameters."
     )
+    block_steps: Literal["auto"] | int = Field(
+        "auto",
+        description="auto: the rigid-body terms of the whole log at once when they fit in "
+        "256 MB, else blocks of 4096 steps (docs/performance.md); 0: always the whole log; "
+        "N >= 2: blocks of N steps (prob, constant-transition and gm only).",
+    )
     simulation: dict[str, Any] | None = Field(
         None,
         description="The scenario that made a simulated log (written by `contactlog simulate`, "
         "read by `contactlog simulate --config`); the analysis ignores it.",
     )
+
+    @field_validator("block_steps")
+    @classmethod
+    def _block_steps(cls, value: Any) -> Any:
+        """auto, 0 or at least two steps."""
+        if value != "auto" and (isinstance(value, bool) or value < 0 or value == 1):
+            msg = f"{value!r}: give auto, 0 (the whole log at once) or at least 2 steps"
+            raise ValueError(msg)
+        return value
 
     @field_validator("calibration", mode="before")
     @classmethod

@@ -9,15 +9,19 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+from numpy.typing import NDArray
+
 from contactlog.calibration import Calibration
 from contactlog.calibration import calibrate as find_noise_levels
 from contactlog.config import Config, apply_overrides
 from contactlog.errors import DataError, UsageError
-from contactlog.estimators.defaults import CalibratedValue
+from contactlog.estimators.defaults import CalibratedValue, resolve_params
 from contactlog.estimators.params import (
     DEFAULT_ESTIMATORS,
     EstimatorParams,
     ProbParams,
+    flatten_params,
     params_from_config,
 )
 from contactlog.estimators.registry import ESTIMATORS, estimator_unavailable, run_estimator
@@ -37,6 +41,7 @@ __all__ = [
     "PreparedLog",
     "analyze_log",
     "analyze_prepared",
+    "block_size",
     "calibrated_values",
     "evaluate_estimates",
     "given_prob_params",
@@ -48,6 +53,7 @@ __all__ = [
 log = logging.getLogger("contactlog")
 
 Progress = Callable[[str], None]
+FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -59,7 +65,9 @@ class PreparedLog:
     robot: RobotModel
     recording: Recording
     state: RobotState
-    terms: RigidBodyTerms
+    terms: RigidBodyTerms | None
+    """The whole log's rigid-body terms; None when the log is analysed in blocks
+    (`block_steps`): the estimators then compute them a block at a time."""
     prepare_s: float
     scales: RobotScales
     """The robot's scales on this log (nominal stance = the log's median joint angles, the
@@ -67,6 +75,18 @@ class PreparedLog:
     calibration: Calibration | None = None
     """The noise levels found in the log (`calibration: auto`) or read from a params file;
     None with `calibration: off`."""
+    block_steps: int | None = None
+    """Steps per block of the block-wise analysis (`contactlog.online.analysis`); None: the
+    whole log at once."""
+
+    def whole_terms(self) -> RigidBodyTerms:
+        """The whole log's rigid-body terms; UsageError when it was prepared in blocks."""
+        if self.terms is None:
+            msg = (f"{self.path}: prepared in blocks of {self.block_steps} steps, so the "
+                   "rigid-body terms of the whole log are not kept; prepare it with "
+                   "block_steps: 0")
+            raise UsageError(msg)
+        return self.terms
 
 
 @dataclass(frozen=True)
@@ -81,6 +101,8 @@ class Analysis:
     evaluations: Mapping[str, tuple[Evaluation, ...]]
     notes: tuple[str, ...]
     wall_s: float
+    foot_world: FloatArray
+    """(T, F, 3) the foot frames' origins in the world, for the recordings."""
 
 
 def reconstruction_notes(state: RobotState) -> tuple[str, ...]:
@@ -123,13 +145,17 @@ def prepare_log(
     calibrate_until: float | None = None,
     params: Path | None = None,
     calibrate: bool = True,
+    estimators: Sequence[str] | None = None,
 ) -> PreparedLog:
     """Read, reconstruct and run the rigid-body pass once for `path`, and calibrate.
 
     The calibration (`contactlog.calibration`) runs when the configuration says
     `calibration: auto` (the default), on the first `calibrate_until` seconds if given;
     `params` (a file of `contactlog calibrate --out`) replaces it by the values stored there;
-    `calibrate=False` skips it whatever the configuration says.
+    `calibrate=False` skips it whatever the configuration says. Given the `estimators` that
+    will run, a long log may be prepared for the block-wise analysis (`block_steps`, see
+    `block_size`): no rigid-body terms are kept then. Without them the terms of the whole
+    log are always computed (`compare` and `tune` run variants on them).
     """
     began = time.perf_counter()
     path = Path(path)
@@ -149,21 +175,63 @@ def prepare_log(
     progress(f"reconstructing the state of {robot.name}")
     state = reconstruct(recording, robot, ReconstructOptions.from_config(cfg.reconstruction))
     _check_long_enough(path, state)
-    progress(f"rigid-body pass over {state.steps} steps")
-    terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
-    log.info("rigid-body pass: %s loop", terms.backend)
+    steps = None if estimators is None else block_size(cfg, estimators, robot, state.steps)
+    terms = None
+    if steps is None:
+        progress(f"rigid-body pass over {state.steps} steps")
+        terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
+        log.info("rigid-body pass: %s loop", terms.backend)
+    else:
+        log.info("block-wise analysis: %d steps in blocks of %d", state.steps, steps)
     scales = log_scales(robot, state.q, state.t)
     if calibration is None and calibrate and cfg.calibration == "auto":
         progress("calibrating the noise levels")
-        calibration = find_noise_levels(
-            robot, terms, state, given_prob_params(cfg), until_s=calibrate_until
-        )
+        if terms is not None:
+            calibration = find_noise_levels(
+                robot, terms, state, given_prob_params(cfg), until_s=calibrate_until
+            )
+        else:
+            from contactlog.online.analysis import calibrate_in_blocks
+
+            calibration = calibrate_in_blocks(robot, state, given_prob_params(cfg),
+                                              steps=steps or 0, until_s=calibrate_until)
         log.info("calibration: %d values in %.3f s", len(calibration.values),
                  calibration.seconds)
     return PreparedLog(
         path, cfg, robot, recording, state, terms, time.perf_counter() - began, scales,
-        calibration,
+        calibration, steps,
     )
+
+
+AUTO_BLOCK_BYTES = 256 * 2**20
+"""`block_steps: auto` analyses in blocks when the whole log's rigid-body terms would take
+more than this."""
+
+
+def block_size(
+    cfg: Config, estimators: Sequence[str], robot: RobotModel, steps: int
+) -> int | None:
+    """Steps per block for a log of `steps` steps analysed by `estimators`, None for the
+    whole log at once (`block_steps`: auto takes blocks when the terms would exceed
+    `AUTO_BLOCK_BYTES` and the estimators allow them; a number asks for them)."""
+    from contactlog.online.analysis import BLOCK_STEPS, blocks_unsupported, terms_bytes_per_step
+
+    setting = cfg.block_steps
+    if setting == 0:
+        return None
+    given = {name: params_from_config(name, cfg.estimators) for name in estimators}
+    why = blocks_unsupported(estimators, given)
+    if setting == "auto":
+        if steps * terms_bytes_per_step(robot) <= AUTO_BLOCK_BYTES:
+            return None
+        if why is not None:
+            log.info("whole-log analysis (block_steps auto): %s", why)
+            return None
+        return BLOCK_STEPS
+    if why is not None:
+        msg = f"block_steps {setting}: {why}; set block_steps: 0 for the whole log at once"
+        raise UsageError(msg)
+    return int(setting)
 
 
 def given_prob_params(cfg: Config) -> ProbParams:
@@ -192,24 +260,53 @@ def run_estimators(
     progress: Progress = _noop,
 ) -> tuple[tuple[ContactEstimate, ...], tuple[str, ...]]:
     """Run each named estimator that the log supports; notes say which were skipped and why."""
+    estimates, notes, _ = _run_estimators(prepared, names, params, progress)
+    return estimates, notes
+
+
+def _run_estimators(
+    prepared: PreparedLog,
+    names: Sequence[str],
+    params: Mapping[str, EstimatorParams] | None,
+    progress: Progress,
+) -> tuple[tuple[ContactEstimate, ...], tuple[str, ...], FloatArray]:
+    """`run_estimators`, and the foot frames' origins (T, F, 3) of the rigid-body pass."""
     cfg = prepared.config
     estimates: list[ContactEstimate] = []
     notes: list[str] = []
+    chosen: dict[str, EstimatorParams] = {}
     for name in names:
-        chosen = (params or {}).get(name)
-        if chosen is None:
-            chosen = params_from_config(name, cfg.estimators)
+        given = (params or {}).get(name)
         why = estimator_unavailable(name, prepared.state)
         if why is not None:
             notes.append(f"{name} skipped: {why}")
             log.warning("%s skipped: %s", name, why)
             continue
-        progress(f"estimator {name}")
-        estimates.append(
-            run_estimator(name, prepared.robot, prepared.terms, prepared.state, chosen,
-                          scales=prepared.scales, calibrated=calibrated_values(prepared, name))
-        )
-    return tuple(estimates), tuple(notes)
+        chosen[name] = given if given is not None else params_from_config(name, cfg.estimators)
+    if prepared.terms is not None:
+        for name, given in chosen.items():
+            progress(f"estimator {name}")
+            estimates.append(
+                run_estimator(name, prepared.robot, prepared.terms, prepared.state, given,
+                              scales=prepared.scales,
+                              calibrated=calibrated_values(prepared, name))
+            )
+        return tuple(estimates), tuple(notes), prepared.terms.oMf_translation
+    from contactlog.online.analysis import estimate_in_blocks
+
+    resolved = {name: resolve_params(given, prepared.scales,
+                                     calibrated_values(prepared, name), name)
+                for name, given in chosen.items()}
+    progress(f"estimators {', '.join(chosen)} in blocks of {prepared.block_steps} steps")
+    run = estimate_in_blocks(prepared.robot, prepared.state,
+                             [(name, p) for name, (p, _) in resolved.items()],
+                             steps=prepared.block_steps or 0)
+    estimates = [
+        dataclasses.replace(est, parameters=flatten_params(resolved[est.name][0]),
+                            sources=resolved[est.name][1])
+        for est in run.estimates
+    ]
+    return tuple(estimates), tuple(notes), run.foot_world
 
 
 def evaluate_estimates(
@@ -265,9 +362,12 @@ def analyze_prepared(
         prepared = dataclasses.replace(
             prepared, config=apply_overrides(prepared.config, list(overrides))
         )
-    estimates, notes = run_estimators(prepared, estimators, progress=progress)
+    estimates, notes, foot_world = _run_estimators(prepared, estimators, None, progress)
     progress("evaluating")
     truth, truth_params, eval_params, evaluations = evaluate_estimates(prepared, estimates)
+    if prepared.block_steps is not None:
+        notes = (*notes, f"rigid-body terms computed in blocks of {prepared.block_steps} "
+                 f"steps (block_steps: {prepared.config.block_steps})")
     return Analysis(
         prepared=prepared,
         estimates=estimates,
@@ -277,6 +377,7 @@ def analyze_prepared(
         evaluations=evaluations,
         notes=(*notes, *reconstruction_notes(prepared.state)),
         wall_s=prepared.prepare_s + time.perf_counter() - began,
+        foot_world=foot_world,
     )
 
 
@@ -301,5 +402,6 @@ def analyze_log(
         params_from_config(name, cfg.estimators)
     GroundTruthParams.from_config(cfg.ground_truth)
     prepared = prepare_log(path, cfg, start=start, end=end, progress=progress,
-                           calibrate_until=calibrate_until, params=params)
+                           calibrate_until=calibrate_until, params=params,
+                           estimators=estimators)
     return analyze_prepared(prepared, estimators, progress=progress)

@@ -163,7 +163,7 @@ def tune(
             section[estimator] = deep_merge(section.get(estimator) or {}, _nested(values))
             params = params_from_config(estimator, section)
             estimate = run_estimator(
-                estimator, prepared.robot, prepared.terms, prepared.state, params,
+                estimator, prepared.robot, prepared.whole_terms(), prepared.state, params,
                 scales=prepared.scales, calibrated=calibrated_values(prepared, estimator),
             )
             evaluations.append(

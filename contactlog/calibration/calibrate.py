@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,15 +46,27 @@ from contactlog.errors import DataError
 from contactlog.estimators.defaults import CalibratedValue, resolve_params, scaled_default
 from contactlog.estimators.params import ProbParams
 from contactlog.estimators.probabilistic.estimator import estimate_prob
-from contactlog.estimators.probabilistic.measurements import foot_loop, leg_blocks
-from contactlog.estimators.probabilistic.momentum import momentum_inputs
-from contactlog.estimators.probabilistic.noise import prob_noise
+from contactlog.estimators.probabilistic.measurements import LegBlocks, foot_loop, leg_blocks
+from contactlog.estimators.probabilistic.momentum import MomentumInputs, momentum_inputs
+from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.scales import RobotScales, log_scales
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["CALIBRATED_KEYS", "PROB_FAMILY", "Calibration", "calibrate"]
+__all__ = [
+    "CALIBRATED_KEYS",
+    "PROB_FAMILY",
+    "Calibration",
+    "FitData",
+    "OnePass",
+    "calibrate",
+    "calibrate_with",
+    "contact_heights",
+    "fit_data",
+    "fits",
+    "foot_height_variance",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -128,23 +140,71 @@ def _bounded(key: str, value: float, scales: RobotScales) -> float:
     return float(np.clip(value, ref / BOUND, ref * BOUND))
 
 
-def _fits(  # noqa: PLR0917
+@dataclass(frozen=True)
+class FitData:
+    """What the fits of one pass read: per foot the term inputs on its confident steps, the
+    contact points' heights and spreads there, and the largest spread over the log."""
+
+    contact: list[LegBlocks]
+    air: list[LegBlocks]
+    heights: FloatArray
+    """The contact points' heights along e on the confident contact steps, all feet."""
+    sigma_pf: FloatArray
+    """Their spreads `sigma_pf` (method.md 2.3), in the same order."""
+    sigma_pf_max: float
+    """The 99.9th percentile of `sigma_pf` over every step and foot of the log."""
+    momentum: MomentumInputs | None = None
+    """`dynamics_source: momentum`: the residual's inputs over the log."""
+
+
+def fit_data(
     robot: RobotModel,
     terms: RigidBodyTerms,
     state: RobotState,
-    params: ProbParams,
+    noise: ProbNoise,
+    phases: ConfidentPhases,
+) -> FitData:
+    """The fits' inputs from the whole log's rigid-body terms."""
+    loop = foot_loop(robot, terms, state, noise)
+    F = len(robot.legs)
+    e = noise.e
+    var_all = foot_height_variance(terms.J_f, e, noise.sig_q**2)
+    return FitData(
+        contact=[leg_blocks(robot, terms, state, loop, k=k, rows=phases.contact[k])
+                 for k in range(F)],
+        air=[leg_blocks(robot, terms, state, loop, k=k, rows=phases.air[k]) for k in range(F)],
+        heights=contact_heights(robot, terms.oMf_translation, e, phases),
+        sigma_pf=np.sqrt(np.concatenate(
+            [var_all[phases.contact[k], k] for k in range(F)] + [np.zeros(0)])),
+        sigma_pf_max=float(np.sqrt(np.nanpercentile(var_all, 99.9))),
+        momentum=(momentum_inputs(robot, terms, state, noise, loop.supports)
+                  if noise.avail.use_dyn and noise.momentum is not None else None),
+    )
+
+
+def contact_heights(
+    robot: RobotModel, foot_world: FloatArray, e: FloatArray, phases: ConfidentPhases
+) -> FloatArray:
+    """The contact points' heights along `e` on the confident contact steps, foot by foot
+    (`foot_world` (T, F, 3) the foot frames' origins)."""
+    return np.concatenate(
+        [(foot_world[phases.contact[k], k] - robot.foot_radius * e) @ e
+         for k in range(len(robot.legs))] + [np.zeros(0)]
+    )
+
+
+def fits(  # noqa: PLR0917
+    robot: RobotModel,
+    data: FitData,
+    noise: ProbNoise,
     phases: ConfidentPhases,
     scales: RobotScales,
     prior: ProbParams,
 ) -> tuple[dict[str, Fitted], list[str]]:
-    """Every fit on the confident phases of one pass (the terms evaluated with `params`),
+    """Every fit on the confident phases of one pass (`data` evaluated with its `noise`),
     started from and weakly pulled towards `prior` (the uncalibrated parameters: the same
     in every pass, so that repeated passes cannot drift where the data say nothing)."""
-    noise = prob_noise(robot, state, params)
-    loop = foot_loop(robot, terms, state, noise)
-    F = len(robot.legs)
-    contact = [leg_blocks(robot, terms, state, loop, k=k, rows=phases.contact[k]) for k in range(F)]
-    air = [leg_blocks(robot, terms, state, loop, k=k, rows=phases.air[k]) for k in range(F)]
+    contact, air = data.contact, data.air
     start = {key: float(value) for key, value in prior.model_dump().items()
              if isinstance(value, float)}
     groups = velocity_groups(robot)
@@ -161,8 +221,10 @@ def _fits(  # noqa: PLR0917
         else:
             notes.append("too few confident contact steps for the foot-velocity noise")
     if noise.avail.use_dyn and noise.momentum is not None:  # reads no accelerations
-        inputs = momentum_inputs(robot, terms, state, noise, loop.supports)
-        mom = fit_momentum(inputs, phases.air, noise.momentum.sigma_model)
+        if data.momentum is None:  # pragma: no cover - fit_data's contract
+            msg = "the momentum source's fit needs its residual's inputs"
+            raise DataError(msg)
+        mom = fit_momentum(data.momentum, phases.air, noise.momentum.sigma_model)
         if mom is None:
             notes.append("too few confident air steps for the momentum residual's noise")
         else:
@@ -173,16 +235,9 @@ def _fits(  # noqa: PLR0917
             notes.append("too few confident air steps for the dynamics noise")
         else:
             out["dynamics"] = dyn
-    e = noise.e
-    heights = np.concatenate(
-        [(terms.oMf_translation[phases.contact[k], k] - robot.foot_radius * e) @ e
-         for k in range(F)] + [np.zeros(0)]
-    )
-    var_all = foot_height_variance(terms.J_f, e, noise.sig_q**2)
-    var_q = np.concatenate([var_all[phases.contact[k], k] for k in range(F)] + [np.zeros(0)])
     # sigma_pf over the whole log, to keep the ground's spread at least the foot's.
-    sigma_pf_max = float(np.sqrt(np.nanpercentile(var_all, 99.9)))
-    ground = fit_ground(heights, np.sqrt(var_q), sigma_pf_max, 0.02 * scales.leg_length)
+    ground = fit_ground(data.heights, data.sigma_pf, data.sigma_pf_max,
+                        0.02 * scales.leg_length)
     if ground is not None:
         out["ground"] = ground
     if phases.stance_durations.size >= 3:
@@ -224,6 +279,12 @@ _HOW = {
 }
 
 
+OnePass = Callable[[RobotState, ProbParams, ProbNoise], tuple[ConfidentPhases, FitData]]
+"""One pass of the calibration on (the used part of) a log: the first estimator pass with
+the given parameters (the unilateral factor off), its confident phases, and the fits'
+inputs evaluated with the given noise levels."""
+
+
 def calibrate(
     robot: RobotModel,
     terms: RigidBodyTerms,
@@ -234,6 +295,29 @@ def calibrate(
     passes: int = 1,
 ) -> Calibration:
     """The noise levels of this log (see the module docstring); `params` as configured."""
+
+    def one_pass(
+        used: RobotState, first_params: ProbParams, noise: ProbNoise
+    ) -> tuple[ConfidentPhases, FitData]:
+        head = _head_terms(terms, used.steps)
+        first = estimate_prob(robot, head, used, first_params)
+        phases = confident_phases(first.probability, first.contact, used.t, used.valid)
+        return phases, fit_data(robot, head, used, noise, phases)
+
+    return calibrate_with(robot, state, one_pass, params, until_s=until_s, passes=passes)
+
+
+def calibrate_with(
+    robot: RobotModel,
+    state: RobotState,
+    one_pass: OnePass,
+    params: ProbParams | None = None,
+    *,
+    until_s: float | None = None,
+    passes: int = 1,
+) -> Calibration:
+    """`calibrate` with its passes run by `one_pass` (the whole-log terms, or blocks of them:
+    `contactlog.online.analysis.calibrate_in_blocks`)."""
     began = time.perf_counter()
     given = params if params is not None else ProbParams()
     if until_s is not None:
@@ -241,7 +325,7 @@ def calibrate(
             msg = f"--calibrate-until {until_s}: give a positive number of seconds"
             raise DataError(msg)
         n = int(np.searchsorted(state.t, state.t[0] + until_s, side="right"))
-        state, terms = _head_state(state, n), _head_terms(terms, n)
+        state = _head_state(state, n)
     if state.steps < 2:
         msg = "the calibration needs at least two samples; give a longer --calibrate-until"
         raise DataError(msg)
@@ -254,11 +338,11 @@ def calibrate(
         resolved, _ = resolve_params(given, scales, found)
         # The phases come from the paper's terms: the unilateral factor makes more of the
         # noisiest air steps confident and biases the air fits (docs/estimators.md).
-        first = estimate_prob(robot, terms, state,
-                              resolved.model_copy(update={"unilateral_contact": False}))
-        phases = confident_phases(first.probability, first.contact, state.t, state.valid)
-        fits, notes = _fits(robot, terms, state, resolved, phases, scales, prior)
-        for name, fit in fits.items():
+        noise = prob_noise(robot, state, resolved)
+        phases, data = one_pass(
+            state, resolved.model_copy(update={"unilateral_contact": False}), noise)
+        found_now, notes = fits(robot, data, noise, phases, scales, prior)
+        for name, fit in found_now.items():
             for key, value in fit.values.items():
                 detail = (f"{fit.method} of {fit.samples} {_HOW[name]} in "
                           f"{state.t[-1] - state.t[0]:.3g} s of log"

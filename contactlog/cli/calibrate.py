@@ -60,7 +60,7 @@ def calibrate_command(
         raise UsageError(msg)
     cfg = load_config(config) if config is not None else None
     prepared = prepare_log(log_path, cfg, set_ or (), calibrate_until=None, calibrate=False)
-    found = calibrate(prepared.robot, prepared.terms, prepared.state,
+    found = calibrate(prepared.robot, prepared.whole_terms(), prepared.state,
                       given_prob_params(prepared.config), until_s=calibrate_until)
     write_params(out, found, str(log_path), prepared.robot.name)
     part = "the whole log" if calibrate_until is None else f"its first {calibrate_until:g} s"

@@ -17,7 +17,8 @@ from numpy.typing import NDArray
 
 from contactlog.errors import UsageError
 from contactlog.estimators.params import ProbParams, flatten_params
-from contactlog.estimators.result import ContactEstimate
+from contactlog.estimators.probabilistic.diagnostics import BlindSignals, blind_terms
+from contactlog.estimators.result import BlindTerm, ContactEstimate
 from contactlog.io.recording import Recording
 from contactlog.online.prob import ProbBlock, ProbStream
 from contactlog.online.state import StateStream, recording_blocks
@@ -26,12 +27,18 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms, compute_terms
 
-__all__ = ["prob_from_recording", "prob_over_blocks", "state_rows", "terms_rows"]
+__all__ = [
+    "prob_estimate",
+    "prob_from_recording",
+    "prob_over_blocks",
+    "state_rows",
+    "terms_rows",
+]
 
 FloatArray = NDArray[np.float64]
 
 
-def state_rows(state: RobotState, rows: slice) -> RobotState:
+def state_rows(state: RobotState, rows: slice | NDArray[np.intp]) -> RobotState:
     """The steps `rows` of `state`."""
     return dataclasses.replace(
         state, t=state.t[rows], q=state.q[rows], v=state.v[rows], a=state.a[rows],
@@ -57,24 +64,35 @@ def _check_steps(steps: int) -> int:
     return int(steps)
 
 
-def _estimate(
-    robot: RobotModel, params: ProbParams, t: FloatArray, parts: Iterable[ProbBlock], *,
-    notes: tuple[str, ...], name: str,
+def prob_estimate(  # noqa: PLR0917
+    robot: RobotModel, params: ProbParams, t: FloatArray, parts: Iterable[ProbBlock],
+    stream: ProbStream, valid: NDArray[np.bool_], tau: FloatArray | None, name: str,
 ) -> ContactEstimate:
-    """The blocks' outputs as one `ContactEstimate` (as `estimate_prob` returns it, without
-    the whole-log diagnostics: `blind_terms` is empty)."""
+    """The blocks' outputs as one `ContactEstimate`, as `estimate_prob` returns it (its notes
+    and blind terms too); `valid`, `tau` (T, ...) are the whole log's."""
     blocks = list(parts)
     keys = blocks[0].terms.keys()
     force = None if blocks[0].force is None else np.concatenate(
         [b.force for b in blocks if b.force is not None])
+    terms = {k: np.concatenate([b.terms[k] for b in blocks]) for k in keys}
+    notes = list(stream.notes)
+    non_finite = sum(b.non_finite for b in blocks)
+    if non_finite:
+        notes.append(f"{non_finite} foot-steps with non-finite inputs treated as no data")
+    blind: tuple[BlindTerm, ...] = ()
+    if stream.noise is not None:
+        signals = BlindSignals.concatenate([b.signals for b in blocks])
+        blind = blind_terms(terms, valid, tau, stream.noise, signals)
+        notes.extend(f"{b.term} term blind on {100 * b.fraction:.0f} % of the log: {b.reason}"
+                     for b in blind)
     return ContactEstimate(
         name=name, feet=robot.feet, t=t,
         probability=np.concatenate([b.probability for b in blocks]),
         contact=np.concatenate([b.contact for b in blocks]),
-        terms={k: np.concatenate([b.terms[k] for b in blocks]) for k in keys},
+        terms=terms,
         transition_from_contact=np.concatenate([b.transition_from_contact for b in blocks]),
         transition_from_air=np.concatenate([b.transition_from_air for b in blocks]),
-        force=force, notes=notes, parameters=flatten_params(params),
+        force=force, notes=tuple(notes), parameters=flatten_params(params), blind_terms=blind,
     )
 
 
@@ -96,7 +114,7 @@ def prob_over_blocks(
                        state_rows(state, slice(lo, lo + steps)))
         for lo in range(0, state.steps, steps)
     ]
-    return _estimate(robot, params, state.t, parts, notes=stream.notes, name=name)
+    return prob_estimate(robot, params, state.t, parts, stream, state.valid, state.tau, name)
 
 
 def prob_from_recording(
@@ -115,9 +133,13 @@ def prob_from_recording(
     dt = float(np.median(np.diff(recording.t)))
     state_stream = StateStream(robot, opts, dt)
     stream = ProbStream(robot, params)
-    parts = []
+    parts, valid, tau = [], [], []
     for blk in recording_blocks(recording, robot, opts.torque, steps):
         state = state_stream.process_block(blk)
         terms = compute_terms(robot, state.q, state.v, state.a, t=state.t)
         parts.append(stream.process(terms, state))
-    return _estimate(robot, params, recording.t, parts, notes=stream.notes, name=name)
+        valid.append(state.valid)
+        if state.tau is not None:
+            tau.append(state.tau)
+    return prob_estimate(robot, params, recording.t, parts, stream, np.concatenate(valid),
+                     np.concatenate(tau) if tau else None, name)

@@ -29,6 +29,7 @@ from contactlog.estimators._common import (
     step_durations,
 )
 from contactlog.estimators.params import ConstantTransitionParams, ProbParams
+from contactlog.estimators.probabilistic.diagnostics import BlindSignals
 from contactlog.estimators.probabilistic.estimator import (
     landing_transitions,
     leaving_transitions,
@@ -43,25 +44,31 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["ProbBlock", "ProbStream", "check_online_params"]
+__all__ = ["ProbBlock", "ProbStream", "check_online_params", "stream_unsupported"]
 
 FloatArray = NDArray[np.float64]
 
 
-def check_online_params(params: ProbParams) -> None:
-    """`UsageError` for a parameter choice that has no causal, step-by-step form here."""
+def stream_unsupported(params: ProbParams) -> str | None:
+    """Why `params` have no causal, block-by-block form here (None: they have one)."""
     if params.terrain.model == "footholds" and params.use_kinematics:
-        msg = ("online: the footholds terrain is not supported step by step yet; use terrain: "
-               "flat or heightmap")
-        raise UsageError(msg)
+        return ("the footholds terrain is not supported step by step yet; use terrain: flat "
+                "or heightmap")
     if params.impact.method == "montecarlo":
-        msg = ("online: impact method montecarlo draws its samples for the whole log at once, "
-               "so its numbers depend on the log's length; use impact: {method: deterministic}")
-        raise UsageError(msg)
+        return ("impact method montecarlo draws its samples for the whole log at once, so its "
+                "numbers depend on the log's length; use impact: {method: deterministic}")
     source = getattr(params, "dynamics_source", "acceleration")
     if source != "acceleration":
-        msg = (f"online: dynamics_source {source} is not supported step by step yet (its "
-               "residual filter runs over the whole log); use dynamics_source: acceleration")
+        return (f"dynamics_source {source} is not supported step by step yet (its residual "
+                "filter runs over the whole log); use dynamics_source: acceleration")
+    return None
+
+
+def check_online_params(params: ProbParams) -> None:
+    """`UsageError` for a parameter choice that has no causal, step-by-step form here."""
+    why = stream_unsupported(params)
+    if why is not None:
+        msg = f"online: {why}"
         raise UsageError(msg)
     for name in ("sigma_d", "sigma_qdd", "stance_duration", "terrain.sigma"):
         node: object = params
@@ -83,6 +90,10 @@ class ProbBlock:
     transition_from_contact: FloatArray
     transition_from_air: FloatArray
     force: FloatArray | None
+    signals: BlindSignals
+    """What the blind-term diagnostics compare, for this block's steps."""
+    non_finite: int
+    """Foot-steps of the block whose inputs were not finite (treated as no data)."""
 
 
 @dataclass
@@ -118,6 +129,11 @@ class ProbStream:
         self._match: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = None
         """(b, a, last [tau | h] row, filter state) of the low-pass alignment."""
         self.notes: tuple[str, ...] = ()
+
+    @property
+    def noise(self) -> ProbNoise | None:
+        """The noise levels of the stream (set by the first block; None before it)."""
+        return self._noise
 
     def _delayed(self, state: RobotState, terms: RigidBodyTerms, delay: float) -> tuple[
         FloatArray | None, FloatArray
@@ -218,7 +234,8 @@ class ProbStream:
             prev(prep.sigma_v, "sigma_v"), dt,
         )
         bad = ~np.isfinite(llr_total)
-        if np.any(bad):
+        non_finite = int(np.count_nonzero(bad))
+        if non_finite:
             llr_total = np.where(bad, 0.0, llr_total)
         p0 = carry.p if carry is not None else params.initial_probability
         p = forward_filter(llr_total, t_leave, t_land, p0)
@@ -233,4 +250,9 @@ class ProbStream:
         return ProbBlock(
             probability=p, contact=contact, terms=terms_out, transition_from_contact=t_leave,
             transition_from_air=t_land, force=prep.force,
+            signals=BlindSignals.from_terms(
+                robot, terms, prep.sigma_v, gap=height_e - ground_e,
+                sigma_phi=np.sqrt(prep.sigma_pf**2 + spread**2),
+            ),
+            non_finite=non_finite,
         )

@@ -157,7 +157,7 @@ def write_analysis(
                 estimates=analysis.estimates,
                 labels=labels,
                 foot_forces=prepared.recording.foot_forces,
-                foot_world=prepared.terms.oMf_translation,
+                foot_world=analysis.foot_world,
                 recording_name=prepared.path.name,
             )
     files = tuple(sorted(p.relative_to(out_dir) for p in out_dir.rglob("*") if p.is_file()))

@@ -24,7 +24,7 @@ from contactlog.estimators.params import (
     ProbParams,
     flatten_params,
 )
-from contactlog.estimators.probabilistic.diagnostics import blind_terms
+from contactlog.estimators.probabilistic.diagnostics import BlindSignals, blind_terms
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
 from contactlog.estimators.probabilistic.kinematics import gap_function, kinematics_log_ratio
 from contactlog.estimators.probabilistic.measurements import (
@@ -180,11 +180,11 @@ def estimate_prob(
         terms_out = {"dynamics": momentum_alone(prep.momentum, prior, params), **terms_out}
     contact = schmitt_trigger(p, params.threshold_on, params.threshold_off)
     plane_e, plane_s, _ = static_kinematics(prep, noise.terrain, e)
-    blind = blind_terms(
-        terms_out, robot, terms, state, noise, prep,
-        gap=along_axis(prep.contact_point, e) - plane_e,
+    signals = BlindSignals.from_terms(
+        robot, terms, prep.sigma_v, gap=along_axis(prep.contact_point, e) - plane_e,
         sigma_phi=np.sqrt(prep.sigma_pf**2 + plane_s**2),
     )
+    blind = blind_terms(terms_out, state.valid, state.tau, noise, signals, prep.momentum)
     notes.extend(f"{b.term} term blind on {100 * b.fraction:.0f} % of the log: {b.reason}"
                  for b in blind)
     return ContactEstimate(

@@ -45,6 +45,7 @@ __all__ = [
     "Measurements",
     "aligned",
     "foot_loop",
+    "foot_loop_at",
     "foot_terms_kernel",
     "leg_blocks",
     "prepare_measurements",
@@ -141,22 +142,25 @@ def aligned(x: FloatArray, t: FloatArray, dyn: DynamicsNoise) -> FloatArray:
     return delayed(x, t, dyn.delay)
 
 
-def foot_loop(
-    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, noise: ProbNoise
+def _aligned_inputs(
+    robot: RobotModel, h: FloatArray, state: RobotState, noise: ProbNoise
+) -> tuple[FloatArray | None, FloatArray]:
+    """The generalized torques and `h` (T, nv) aligned with the accelerations (the torques
+    None when the dynamics term is off: `h` then as it is)."""
+    if not (noise.avail.use_dyn and state.tau is not None):
+        return None, h
+    tau_gen = aligned(generalized_torque(robot, state.tau), state.t, noise.dynamics)
+    return tau_gen, aligned(h, state.t, noise.dynamics)
+
+
+def _loop(  # noqa: PLR0917
+    robot: RobotModel, noise: ProbNoise, h: FloatArray, tau_gen: FloatArray | None,
+    a_f: FloatArray | None, Ma: FloatArray | None,
 ) -> FootLoop:
-    """The per-log set-up of the per-foot loop (supports, torques, foot accelerations)."""
-    avail = noise.avail
-    tau_gen = (
-        aligned(generalized_torque(robot, state.tau), state.t, noise.dynamics)
-        if avail.use_dyn and state.tau is not None else None
-    )
-    # The momentum source reads no accelerations (probabilistic/momentum.py).
-    a_f, Ma = (terms.accelerations(state.a) if tau_gen is not None and noise.momentum is None
-               else (None, None))
     base_set = set(robot.base_v_idx.tolist())
     return FootLoop(
         noise=noise,
-        h=aligned(terms.h, state.t, noise.dynamics) if tau_gen is not None else terms.h,
+        h=h,
         # Each foot's Jacobian columns that can be non-zero (its support, plus its leg
         # joints should a user's leg override name joints off the chain).
         supports=tuple(
@@ -169,9 +173,38 @@ def foot_loop(
         tau_gen=tau_gen,
         a_f=a_f,
         Ma=Ma,
-        use_diff=avail.use_diff,
-        no_imu=avail.no_imu,
+        use_diff=noise.avail.use_diff,
+        no_imu=noise.avail.no_imu,
     )
+
+
+def foot_loop(
+    robot: RobotModel, terms: RigidBodyTerms, state: RobotState, noise: ProbNoise
+) -> FootLoop:
+    """The per-log set-up of the per-foot loop (supports, torques, foot accelerations)."""
+    tau_gen, h = _aligned_inputs(robot, terms.h, state, noise)
+    # The momentum source reads no accelerations (probabilistic/momentum.py).
+    a_f, Ma = (terms.accelerations(state.a) if tau_gen is not None and noise.momentum is None
+               else (None, None))
+    return _loop(robot, noise, h, tau_gen, a_f, Ma)
+
+
+def foot_loop_at(  # noqa: PLR0917
+    robot: RobotModel,
+    h: FloatArray,
+    state: RobotState,
+    noise: ProbNoise,
+    rows: NDArray[np.intp],
+    rows_terms: RigidBodyTerms,
+) -> FootLoop:
+    """`foot_loop` of the steps `rows` only, for `leg_blocks` on `rows_terms` (the rigid-body
+    terms of those steps, whose foot accelerations and `M a` are per step): `h` (T, nv) and
+    `state` are the whole log's, because the alignment reads neighbouring steps."""
+    tau_gen, h_aligned = _aligned_inputs(robot, h, state, noise)
+    a_f, Ma = (rows_terms.accelerations(state.a[rows])
+               if tau_gen is not None and noise.momentum is None else (None, None))
+    return _loop(robot, noise, h_aligned[rows], None if tau_gen is None else tau_gen[rows],
+                 a_f, Ma)
 
 
 def foot_terms_kernel() -> ModuleType | None:
