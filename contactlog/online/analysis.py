@@ -19,6 +19,7 @@ when the calibration runs.
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,20 +93,39 @@ def blocks_unsupported(
 
 
 def terms_blocks(
-    robot: RobotModel, state: RobotState, steps: int
+    robot: RobotModel, state: RobotState, steps: int, *, prefetch: bool = True
 ) -> Iterator[tuple[slice, RigidBodyTerms]]:
     """The rigid-body terms of `state` in blocks of `steps` steps, each equal to the rows of
     the whole-log pass: a block is computed from the step before it, because `C^T v`'s
-    backward difference of `M` reads that step."""
+    backward difference of `M` reads that step.
+
+    With `prefetch`, the next block is computed in a second thread while the caller works on
+    this one (the compiled pass releases the GIL), so that the rigid-body pass and the
+    estimators share the two cores (docs/performance.md, "The block-wise analysis").
+    """
     if steps < 2:
         msg = f"block_steps {steps}: the blocks need at least two steps"
         raise UsageError(msg)
-    for lo in range(0, state.steps, steps):
-        hi = min(lo + steps, state.steps)
+    T = state.steps
+    bounds = [(lo, min(lo + steps, T)) for lo in range(0, T, steps)]
+
+    def block(lo: int, hi: int) -> RigidBodyTerms:
         first = max(lo - 1, 0)
         terms = compute_terms(robot, state.q[first:hi], state.v[first:hi], state.a[first:hi],
                               t=state.t[first:hi])
-        yield slice(lo, hi), (terms if first == lo else terms_rows(terms, slice(1, None)))
+        return terms if first == lo else terms_rows(terms, slice(1, None))
+
+    if not prefetch or len(bounds) < 2:
+        for lo, hi in bounds:
+            yield slice(lo, hi), block(lo, hi)
+        return
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="contactlog-terms") as pool:
+        ahead = pool.submit(block, *bounds[0])
+        for i, (lo, hi) in enumerate(bounds):
+            terms = ahead.result()
+            if i + 1 < len(bounds):
+                ahead = pool.submit(block, *bounds[i + 1])
+            yield slice(lo, hi), terms
 
 
 def _fit_data_at(  # noqa: PLR0917

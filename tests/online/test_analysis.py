@@ -20,6 +20,7 @@ from contactlog.online.analysis import (
     BLOCK_STEPS,
     calibrate_in_blocks,
     estimate_in_blocks,
+    terms_blocks,
     terms_bytes_per_step,
 )
 from contactlog.pipeline import Analysis, analyze_log, block_size, prepare_log
@@ -181,3 +182,20 @@ def test_bad_blocks_on_the_command_line_are_one_line_and_exit_non_zero(
     assert message in result.output
     assert len([line for line in result.output.splitlines() if "error" in line.lower()]) == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_prefetched_blocks_are_the_blocks_in_order_and_stop_when_dropped() -> None:
+    prepared = prepare_log(SAMPLES / "rail_leg_hop.csv", end=2.0, calibrate=False)
+    robot, state = prepared.robot, prepared.state
+    plain = list(terms_blocks(robot, state, 97, prefetch=False))
+    ahead = list(terms_blocks(robot, state, 97, prefetch=True))
+    assert [rows for rows, _ in ahead] == [rows for rows, _ in plain] and len(plain) > 3
+    assert plain[-1][0].stop == state.steps
+    for (_, a), (_, b) in zip(ahead, plain, strict=True):
+        np.testing.assert_array_equal(a.M, b.M)
+        np.testing.assert_array_equal(a.CTv, b.CTv)
+    whole = prepared.whole_terms()
+    np.testing.assert_array_equal(np.concatenate([b.CTv for _, b in ahead]), whole.CTv)
+    blocks = terms_blocks(robot, state, 97)
+    next(blocks)
+    blocks.close()  # the worker thread is joined, nothing hangs
