@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -13,6 +14,9 @@ from contactlog.cli._clock import process_elapsed_s
 from contactlog.cli._common import check_input, echo, guarded, log
 from contactlog.cli._options import TORQUE_HELP, torque_overrides
 from contactlog.errors import UsageError
+
+if TYPE_CHECKING:
+    from contactlog.report.figure_worker import FigureWorker
 
 __all__ = ["analyze", "progress_printer"]
 
@@ -148,7 +152,40 @@ def analyze(
         )
         return
     log_path = logs[0]
+    check_input(log_path)
+    from contactlog.report.figure_worker import FigureWorker, spare_core
+
+    with ExitStack() as stack:
+        worker = None
+        if not no_figures and spare_core():  # matplotlib loads on the other core meanwhile
+            worker = stack.enter_context(FigureWorker())
+        _analyze_one(
+            log_path, config, overrides, worker, out=out, rerun=rerun, write_mcap=write_mcap,
+            estimator=estimator, start=start, end=end, calibrate_until=calibrate_until,
+            params=params, no_figures=no_figures, label=label,
+        )
+
+
+def _analyze_one(
+    log_path: Path,
+    config: Path | None,
+    overrides: list[str],
+    worker: FigureWorker | None,
+    *,
+    out: Path | None,
+    rerun: Path | None,
+    write_mcap: Path | None,
+    estimator: list[str] | None,
+    start: float | None,
+    end: float | None,
+    calibrate_until: float | None,
+    params: Path | None,
+    no_figures: bool,
+    label: str | None,
+) -> None:
+    """`analyze` on one log (the figures drawn by `worker` when there is one)."""
     from contactlog.config import load_config
+    from contactlog.estimators.params import DEFAULT_ESTIMATORS
     from contactlog.pipeline import analyze_log
     from contactlog.report.markdown import (
         blind_term_warnings,
@@ -161,7 +198,6 @@ def analyze(
         write_analysis,
     )
 
-    check_input(log_path)
     out_dir = out if out is not None else default_out_dir(log_path)
     check_analysis_outputs(out_dir, rerun)  # before any work: a late failure wastes the run
     if write_mcap is not None:
@@ -174,7 +210,8 @@ def analyze(
     analysis = analyze_log(log_path, cfg, names, overrides, start=start, end=end, progress=show,
                            calibrate_until=calibrate_until, params=params)
     show(f"writing {out_dir}")
-    outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures, label=label)
+    outputs = write_analysis(analysis, out_dir, rerun=rerun, figures=not no_figures, label=label,
+                             figure_worker=worker)
     rec = analysis.prepared.recording
     echo(
         f"{log_path}: {rec.duration:.2f} s at {rec.rate:.0f} Hz, "

@@ -11,6 +11,7 @@ from contactlog.errors import UsageError
 from contactlog.pipeline import Analysis
 from contactlog.report.atomic import check_output_dir, check_output_file, staged_outputs
 from contactlog.report.events import write_events_csv
+from contactlog.report.figure_worker import FigureWorker
 from contactlog.report.json import build_report, write_report
 from contactlog.report.markdown import write_markdown
 from contactlog.report.model import Report
@@ -114,6 +115,7 @@ def write_analysis(
     figures: bool = True,
     label: str | None = None,
     extra: Mapping[str, bytes] | None = None,
+    figure_worker: FigureWorker | None = None,
 ) -> AnalysisOutputs:
     """report.json, report.md, events.csv, estimates.parquet, figures/ (and an .rrd).
 
@@ -121,6 +123,7 @@ def write_analysis(
     (the .rrd with the folder): a failure or an interrupt leaves the earlier outputs as they
     were and no temporary file behind. `extra` files (name -> bytes, e.g. a batch's run.json)
     go into the folder with the rest, so that they appear together with it or not at all.
+    With a `figure_worker` the figures are drawn in its process while the rest is written.
     """
     from contactlog.report.estimates import write_estimates_parquet
 
@@ -129,6 +132,10 @@ def write_analysis(
     check_analysis_outputs(out_dir, rerun)
     with staged_outputs() as staged:
         tmp = staged.folder(out_dir, OUTPUT_PATTERNS)
+        pending = None
+        if figures and analysis.estimates and figure_worker is not None:
+            pending = figure_worker.draw(tmp / "figures", analysis.estimates, labels,
+                                         analysis.evaluations)
         write_report(tmp / "report.json", report)
         write_markdown(tmp / "report.md", report)
         write_events_csv(tmp / "events.csv", analysis.estimates, analysis.evaluations)
@@ -138,7 +145,7 @@ def write_analysis(
             analysis.truth,
             analysis.prepared.state.valid,
         )
-        if figures and analysis.estimates:
+        if figures and analysis.estimates and pending is None:
             from contactlog.report.plots import write_figures  # matplotlib only when drawing
 
             write_figures(
@@ -160,5 +167,7 @@ def write_analysis(
                 foot_world=analysis.foot_world,
                 recording_name=prepared.path.name,
             )
+        if pending is not None:
+            pending.wait()
     files = tuple(sorted(p.relative_to(out_dir) for p in out_dir.rglob("*") if p.is_file()))
     return AnalysisOutputs(report=report, out_dir=out_dir, files=files, rerun=rerun)
