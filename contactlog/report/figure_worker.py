@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import tempfile
 from collections.abc import Mapping, Sequence
 from multiprocessing.connection import Connection
 from multiprocessing.process import BaseProcess
@@ -51,10 +52,30 @@ def _draw(
     write_figures(out_dir, estimates, labels, evaluations=evaluations)
 
 
-def _serve(conn: Connection) -> None:
-    """The worker: import the plotting stack, then draw what one request asks for."""
-    import contactlog.report.plots  # noqa: F401
+def _warm_up() -> None:
+    """Draw a tiny figure and throw it away: the first drawing of a process loads matplotlib,
+    the fonts and the PNG encoder (0.5 s here beyond the import), which then happens before
+    the analysis is done rather than after it."""
+    import numpy as np
 
+    from contactlog.estimators.result import ContactEstimate
+
+    t = np.linspace(0.0, 1.0, 64)
+    flag = (t > 0.3)[:, None]
+    probe = ContactEstimate(
+        name="prob", feet=("warm-up",), t=t, probability=flag.astype(np.float64),
+        contact=flag, force=np.zeros((t.size, 1, 3)),
+    )
+    with tempfile.TemporaryDirectory(prefix="contactlog-warm-") as folder:
+        _draw(Path(folder), (probe,), None, {})
+
+
+def _serve(conn: Connection) -> None:
+    """The worker: warm up the plotting stack, then draw what one request asks for."""
+    try:
+        _warm_up()
+    except Exception:
+        log.debug("figure warm-up failed", exc_info=True)
     try:
         request = conn.recv()
     except EOFError:  # the analysis stopped before its figures
