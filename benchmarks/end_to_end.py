@@ -30,9 +30,10 @@ duration / wall time), and the "analysed in" figure the run printed itself.
 and prints, per stage, the wall time and the resident memory after it, then the largest
 arrays the analysis holds (the starting point of the block-wise pipeline).
 
-A run whose log would need more memory than is free (the whole-log path holds ~0.2 GB per
-minute of 400 Hz log) is skipped with a message rather than pushing the shared machine into
-swap; `--force-memory` runs it anyway.
+A run whose log would need more memory than is free is skipped with a message rather than
+pushing the shared machine into swap; `--force-memory` runs it anyway. The guard assumes the
+whole-log path of the commits before 2026-12-17 (~0.25 GB per minute of 400 Hz log), so that
+`--trees` with an older commit stays safe; the block-wise path peaks at ~0.065 GB a minute.
 """
 
 from __future__ import annotations
@@ -56,7 +57,8 @@ SAMPLE = ROOT / "sample_logs" / "trot_anymal_b.mcap"
 MINUTE_S = 60
 MINUTE_NS = MINUTE_S * 10**9
 GB_PER_MINUTE = 0.25
-"""Rough peak RSS of the whole-log path per minute of 400 Hz quadruped log (for the guard)."""
+"""Rough peak RSS per minute of 400 Hz quadruped log of the whole-log path (for the guard; the
+block-wise analysis: 3.8 GB for 60 minutes)."""
 
 
 @dataclasses.dataclass(frozen=True)

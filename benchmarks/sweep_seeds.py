@@ -6,7 +6,8 @@
 
 For each (robot, gait, seed) it simulates `--duration` s and records whether the robot fell
 (and when), the touch-downs per foot, the median force rise time and the bounces (from the
-exact normal forces), and the wall time. One JSON line per run goes to `--out` as soon as the
+exact normal forces), the base's largest tilt (how near a walk came to falling), and the
+wall time. One JSON line per run goes to `--out` as soon as the
 run ends, so an interrupted sweep resumes where it stopped (runs already in the file are
 skipped). At the end it prints one row per robot and gait; docs/simulation.md records it.
 """
@@ -59,7 +60,21 @@ def _run(robot: str, gait: str, seed: int, duration: float) -> dict[str, object]
         "rise_ms_p90": float(np.percentile(rise.rise, 90) * 1e3) if rise.rise.size else None,
         "bounces": int(rise.bounced.sum()), "touchdowns_measured": int(rise.rise.size),
         "pushes": int(result.drawn.pushes.shape[0]), "wall_s": wall,
+        "max_tilt_deg": _max_tilt(result.q, result.fell_at, result.config.rate, robot),
     }
+
+
+def _max_tilt(q: np.ndarray, fell_at: float | None, rate: float, robot: str) -> float | None:
+    """The base's largest tilt from upright after the first second (floating bases), degrees,
+    up to the fall: how near a walk came to falling."""
+    if robot.startswith("rail_leg"):
+        return None
+    stop = int((fell_at if fell_at is not None else q.shape[0] / rate) * rate)
+    x, y = q[int(rate) : stop, 3], q[int(rate) : stop, 4]
+    if x.size == 0:
+        return None
+    up_z = np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)
+    return float(np.degrees(np.arccos(up_z.min())))
 
 
 def main() -> None:
@@ -117,9 +132,13 @@ def _summary(rows: list[dict[str, object]], duration: float) -> None:
         p90 = [r["rise_ms_p90"] for r in mine if _finite(r["rise_ms_p90"])]
         bounces = sum(int(r["bounces"]) for r in mine)  # type: ignore[call-overload]
         wall = float(np.median([float(r["wall_s"]) for r in mine]))  # type: ignore[arg-type]
+        tilts = [float(r["max_tilt_deg"]) for r in mine  # type: ignore[arg-type]
+                 if r.get("max_tilt_deg") is not None and r["fell_at"] is None]
+        tilt = (f"   tilt deg (median, worst, {len(tilts)} runs without a fall): "
+                f"{np.median(tilts):.1f}, {max(tilts):.1f}" if tilts else "")
         print(f"{robot:15s} {gait:9s} {len(mine):5d}  {len(fell):4d}  {min(td):6d} min        "
               f"{np.median(rises):6.1f}, {max(p90):6.1f}{'':22s} {bounces:5d}  {wall:8.1f}"
-              + (f"   fell: seeds {fell}" if fell else ""))
+              + (f"   fell: seeds {fell}" if fell else "") + tilt)
 
 
 if __name__ == "__main__":
