@@ -79,6 +79,21 @@ def test_every_sample_log_in_blocks_equals_the_whole_log(whole: tuple[str, Analy
     _same_analysis(got, want)
 
 
+@pytest.mark.parametrize("extra", [["calibration=off"], ["reconstruction.torque=none"],
+                                   ["reconstruction.torque=commanded"]])
+def test_blocks_equal_the_whole_log_without_calibration_or_torques(extra: list[str]) -> None:
+    log, names = SAMPLES / "trot_anymal_b.mcap", ("prob", "constant-transition", "gm")
+    want = analyze_log(log, estimators=names, overrides=["block_steps=0", *extra], end=5.0)
+    got = analyze_log(log, estimators=names, overrides=["block_steps=333", *extra], end=5.0)
+    assert [e.name for e in got.estimates] == [e.name for e in want.estimates]
+    assert ("gm" in [e.name for e in got.estimates]) == (extra != ["reconstruction.torque=none"])
+    for a, b in zip(got.estimates, want.estimates, strict=True):
+        np.testing.assert_allclose(a.probability, b.probability, rtol=0.0, atol=1e-9)
+        np.testing.assert_array_equal(a.contact, b.contact)
+        assert (a.notes, a.blind_terms, a.parameters, a.sources) == (
+            b.notes, b.blind_terms, b.parameters, b.sources)
+
+
 def test_short_ragged_blocks_equal_the_whole_log() -> None:
     """Blocks of 37 steps, the last one shorter, with the calibration on the first 6 s."""
     log = SAMPLES / "trot_anymal_b.mcap"
