@@ -214,24 +214,40 @@ def block_size(
     """Steps per block for a log of `steps` steps analysed by `estimators`, None for the
     whole log at once (`block_steps`: auto takes blocks when the terms would exceed
     `AUTO_BLOCK_BYTES` and the estimators allow them; a number asks for them)."""
-    from contactlog.online.analysis import BLOCK_STEPS, blocks_unsupported, terms_bytes_per_step
+    from contactlog.online.analysis import BLOCK_STEPS, terms_bytes_per_step
 
     setting = cfg.block_steps
     if setting == 0:
         return None
-    given = {name: params_from_config(name, cfg.estimators) for name in estimators}
-    why = blocks_unsupported(estimators, given)
-    if setting == "auto":
-        if steps * terms_bytes_per_step(robot) <= AUTO_BLOCK_BYTES:
-            return None
-        if why is not None:
-            log.info("whole-log analysis (block_steps auto): %s", why)
-            return None
-        return BLOCK_STEPS
+    if setting != "auto":
+        _check_blocks(cfg, estimators)
+        return int(setting)
+    if steps * terms_bytes_per_step(robot) <= AUTO_BLOCK_BYTES:
+        return None
+    why = _blocks_unsupported(cfg, estimators)
     if why is not None:
-        msg = f"block_steps {setting}: {why}; set block_steps: 0 for the whole log at once"
+        log.info("whole-log analysis (block_steps auto): %s", why)
+        return None
+    return BLOCK_STEPS
+
+
+def _blocks_unsupported(cfg: Config, estimators: Sequence[str]) -> str | None:
+    """Why `estimators` as `cfg` configures them cannot run in blocks (None: they can)."""
+    from contactlog.online.analysis import blocks_unsupported
+
+    given = {name: params_from_config(name, cfg.estimators) for name in estimators}
+    return blocks_unsupported(estimators, given)
+
+
+def _check_blocks(cfg: Config, estimators: Sequence[str]) -> None:
+    """UsageError when `cfg` asks for blocks (a number) that `estimators` do not have."""
+    if cfg.block_steps in ("auto", 0):
+        return
+    why = _blocks_unsupported(cfg, estimators)
+    if why is not None:
+        msg = (f"block_steps {cfg.block_steps}: {why}; set block_steps: 0 for the whole log "
+               "at once")
         raise UsageError(msg)
-    return int(setting)
 
 
 def given_prob_params(cfg: Config) -> ProbParams:
@@ -401,6 +417,7 @@ def analyze_log(
     for name in estimators:  # parameter errors before the log is read, not after
         params_from_config(name, cfg.estimators)
     GroundTruthParams.from_config(cfg.ground_truth)
+    _check_blocks(cfg, estimators)
     prepared = prepare_log(path, cfg, start=start, end=end, progress=progress,
                            calibrate_until=calibrate_until, params=params,
                            estimators=estimators)

@@ -170,6 +170,20 @@ def test_blocks_asked_for_an_estimator_without_them_is_a_usage_error() -> None:
         block_size(mc, ["prob"], robot, 4000)
 
 
+def test_blocks_for_an_estimator_without_them_fail_before_the_log_is_read(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from contactlog import pipeline
+
+    def read(*_: object, **__: object) -> None:
+        raise AssertionError("the log was read before the configuration was checked")
+
+    monkeypatch.setattr(pipeline, "prepare_log", read)
+    with pytest.raises(UsageError, match="dynamics-only has no block-wise form"):
+        analyze_log(SAMPLES / "rail_leg_hop.csv", estimators=["prob", "dynamics-only"],
+                    overrides=["block_steps=400"])
+
+
 def test_the_whole_terms_of_a_log_prepared_in_blocks_are_a_usage_error() -> None:
     prepared = prepare_log(SAMPLES / "rail_leg_hop.csv", overrides=["block_steps=500"],
                            estimators=["prob"], calibrate=False)
