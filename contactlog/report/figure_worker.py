@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import multiprocessing
 import os
+import signal
 import tempfile
 from collections.abc import Mapping, Sequence
 from multiprocessing.connection import Connection
@@ -72,6 +73,9 @@ def _warm_up() -> None:
 
 def _serve(conn: Connection) -> None:
     """The worker: warm up the plotting stack, then draw what one request asks for."""
+    # Ctrl-C reaches the whole process group; the main process stops the worker itself, so
+    # the worker must not print a traceback of its own.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         _warm_up()
     except Exception:

@@ -65,3 +65,32 @@ def test_a_failed_drawing_is_raised_and_leaves_no_output(
         with pytest.raises(DataError, match="cannot write here"):
             pending.wait()
     assert blocker.read_text() == "not a folder"
+
+
+def _ignores_sigint(pid: int) -> bool:
+    status = Path(f"/proc/{pid}/status").read_text()
+    line = next(line for line in status.splitlines() if line.startswith("SigIgn:"))
+    mask = int(line.split()[1], 16)
+    return bool(mask & (1 << (signal.SIGINT - 1)))
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc")
+def test_the_worker_leaves_ctrl_c_to_the_main_process() -> None:
+    """Ctrl-C reaches the whole process group: the worker ignores it (no traceback of its
+    own) and the main process stops it."""
+    import time
+
+    with FigureWorker() as worker:
+        pid = worker.pid
+        assert pid is not None
+        deadline = time.monotonic() + 60.0
+        while not _ignores_sigint(pid):
+            assert time.monotonic() < deadline, "the worker never ignored SIGINT"
+            time.sleep(0.01)
+        os.kill(pid, signal.SIGINT)
+        time.sleep(0.2)
+        state = next(line for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+                     if line.startswith("State:"))
+        assert "Z" not in state.split()[1]  # still running: it was not interrupted
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
