@@ -74,7 +74,7 @@ STREAMED: tuple[str, ...] = ("prob", "constant-transition", "gm")
 def terms_bytes_per_step(robot: RobotModel) -> int:
     """Bytes of `RigidBodyTerms` per step for `robot` (with the accelerations' terms)."""
     nv, F = robot.nv, len(robot.legs)
-    return 8 * (nv * nv + 5 * nv + 3 * F * (nv + 4))
+    return 8 * (nv * nv + 4 * nv + 3 * F * (nv + 4))  # M; h, g, C^T v, M a; J_f; 4 per foot
 
 
 def blocks_unsupported(

@@ -228,3 +228,17 @@ def test_prefetched_blocks_are_the_blocks_in_order_and_stop_when_dropped() -> No
     blocks = terms_blocks(robot, state, 97)
     next(blocks)
     blocks.close()  # the worker thread is joined, nothing hangs
+
+
+@pytest.mark.parametrize("preset", ["anymal_b", "solo12", "rail_leg"])
+def test_the_terms_size_per_step_is_what_the_pass_allocates(preset: str) -> None:
+    import pinocchio as pin
+
+    robot = load_robot(RobotSpec(preset=preset))
+    n = 5
+    q = np.tile(pin.neutral(robot.model), (n, 1))
+    zeros = np.zeros((n, robot.nv))
+    terms = compute_terms(robot, q, zeros, zeros, t=np.arange(n) * 0.0025)
+    held = sum(getattr(terms, f.name).nbytes for f in dataclasses.fields(terms)
+               if isinstance(getattr(terms, f.name), np.ndarray))
+    assert held == n * terms_bytes_per_step(robot)
