@@ -3,9 +3,10 @@ other core while the analysis and the other writers run (issue 15 item 6).
 
 `contactlog analyze` starts a `FigureWorker` before it reads the log: the worker imports
 matplotlib and draws a throw-away figure (1.2 s in all on the project's machine) while the
-main process imports the analysis stack and analyses. `write_analysis` hands it the estimates as soon as the analysis is done
-and writes the report, the tables and the recording meanwhile. A worker that cannot start
-or dies leaves the drawing to the main process (the figures are the same). A plain
+main process imports the analysis stack and analyses. `write_analysis` hands it the
+estimates as soon as the analysis is done and writes the report, the tables and the
+recording meanwhile. A worker that cannot start or dies leaves the drawing to the main
+process (the figures are the same). A plain
 `multiprocessing` process and pipe, so that an early failure of the command can stop it at
 once rather than wait for its imports.
 """
