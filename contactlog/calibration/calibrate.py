@@ -24,7 +24,6 @@ an online user can reproduce the numbers from the start of a run. Deterministic.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -49,10 +48,10 @@ from contactlog.estimators.probabilistic.estimator import estimate_prob
 from contactlog.estimators.probabilistic.measurements import LegBlocks, foot_loop, leg_blocks
 from contactlog.estimators.probabilistic.momentum import MomentumInputs, momentum_inputs
 from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
-from contactlog.reconstruct.state import RobotState
+from contactlog.reconstruct.state import RobotState, state_rows
 from contactlog.robot.model import RobotModel
 from contactlog.robot.scales import RobotScales, log_scales
-from contactlog.robot.terms import RigidBodyTerms
+from contactlog.robot.terms import RigidBodyTerms, terms_rows
 
 __all__ = [
     "CALIBRATED_KEYS",
@@ -114,22 +113,6 @@ class Calibration:
     def for_estimator(self, name: str) -> Mapping[str, CalibratedValue]:
         """The calibrated values that apply to estimator `name` (none for GM)."""
         return self.values if name in PROB_FAMILY else {}
-
-
-def _head_state(state: RobotState, n: int) -> RobotState:
-    return dataclasses.replace(
-        state, t=state.t[:n], q=state.q[:n], v=state.v[:n], a=state.a[:n],
-        tau=None if state.tau is None else state.tau[:n], valid=state.valid[:n],
-    )
-
-
-def _head_terms(terms: RigidBodyTerms, n: int) -> RigidBodyTerms:
-    return dataclasses.replace(
-        terms, M=terms.M[:n], h=terms.h[:n], g=terms.g[:n], CTv=terms.CTv[:n],
-        oMf_translation=terms.oMf_translation[:n], J_f=terms.J_f[:n], dJv_f=terms.dJv_f[:n],
-        v_f=terms.v_f[:n], a_f=None if terms.a_f is None else terms.a_f[:n],
-        Ma=None if terms.Ma is None else terms.Ma[:n],
-    )
 
 
 def _bounded(key: str, value: float, scales: RobotScales) -> float:
@@ -299,7 +282,7 @@ def calibrate(
     def one_pass(
         used: RobotState, first_params: ProbParams, noise: ProbNoise
     ) -> tuple[ConfidentPhases, FitData]:
-        head = _head_terms(terms, used.steps)
+        head = terms_rows(terms, slice(0, used.steps))
         first = estimate_prob(robot, head, used, first_params)
         phases = confident_phases(first.probability, first.contact, used.t, used.valid)
         return phases, fit_data(robot, head, used, noise, phases)
@@ -325,7 +308,7 @@ def calibrate_with(
             msg = f"--calibrate-until {until_s}: give a positive number of seconds"
             raise DataError(msg)
         n = int(np.searchsorted(state.t, state.t[0] + until_s, side="right"))
-        state = _head_state(state, n)
+        state = state_rows(state, slice(0, n))
     if state.steps < 2:
         msg = "the calibration needs at least two samples; give a longer --calibrate-until"
         raise DataError(msg)

@@ -19,7 +19,13 @@ from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms
 
-__all__ = ["estimate_gm", "gm_foot_forces", "gm_residual", "momentum_lag"]
+__all__ = [
+    "estimate_gm",
+    "gm_foot_forces",
+    "gm_residual",
+    "momentum_lag",
+    "observer_increments",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -48,15 +54,24 @@ def momentum_lag(p: FloatArray, beta: FloatArray, t: FloatArray, gain: float) ->
     if T < 2:
         return u
     a = np.exp(-gain * dt)
-    u[1:] = (1.0 - a[1:, None]) * (
-        (p[1:] - p[:-1]) / dt[1:, None] - 0.5 * (beta[1:] + beta[:-1])
-    )
+    u[1:] = observer_increments(p, beta, dt[1:], a[1:])
     if np.allclose(dt[1:], dt[1], rtol=1e-6, atol=0.0):
         return lfilter([1.0], [1.0, -a[1]], u)[0]
     r: FloatArray = np.zeros_like(p)
     for k in range(1, T):
         r[k] = a[k] * r[k - 1] + u[k]
     return r
+
+
+def observer_increments(
+    p: FloatArray, beta: FloatArray, dt: FloatArray, a: FloatArray
+) -> FloatArray:
+    """`u_k = (1 - a_k) ((p_k - p_{k-1}) / dt_k - (beta_k + beta_{k-1}) / 2)` for the rows
+    k = 1.. of `p`, `beta` (n, m): the input of `gm_residual`'s recursion `r_k = a_k r_{k-1} +
+    u_k`, with `dt`, `a` (n - 1,) the steps' durations and decays."""
+    return np.asarray((1.0 - a[:, None]) * (
+        (p[1:] - p[:-1]) / dt[:, None] - 0.5 * (beta[1:] + beta[:-1])
+    ), dtype=np.float64)
 
 
 def gm_foot_forces(r: FloatArray, terms: RigidBodyTerms, solve: str = "leg") -> FloatArray:

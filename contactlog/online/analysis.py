@@ -44,12 +44,12 @@ from contactlog.estimators.params import (
 from contactlog.estimators.probabilistic.measurements import foot_loop_at, leg_blocks
 from contactlog.estimators.probabilistic.noise import ProbNoise
 from contactlog.estimators.result import ContactEstimate
-from contactlog.online.blocks import prob_estimate, state_rows, terms_rows
+from contactlog.online.blocks import prob_estimate
 from contactlog.online.gm import GmBlock, GmStream, uniform_decay
 from contactlog.online.prob import ProbBlock, ProbStream, stream_unsupported
-from contactlog.reconstruct.state import RobotState
+from contactlog.reconstruct.state import RobotState, state_rows
 from contactlog.robot.model import RobotModel
-from contactlog.robot.terms import RigidBodyTerms, compute_terms
+from contactlog.robot.terms import RigidBodyTerms, compute_terms, terms_rows
 
 __all__ = [
     "BLOCK_STEPS",

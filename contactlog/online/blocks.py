@@ -9,7 +9,6 @@ that only the recording and the outputs grow with the log.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Iterable
 
 import numpy as np
@@ -23,9 +22,9 @@ from contactlog.io.recording import Recording
 from contactlog.online.prob import ProbBlock, ProbStream
 from contactlog.online.state import StateStream, recording_blocks
 from contactlog.reconstruct.pipeline import ReconstructOptions
-from contactlog.reconstruct.state import RobotState
+from contactlog.reconstruct.state import RobotState, state_rows
 from contactlog.robot.model import RobotModel
-from contactlog.robot.terms import RigidBodyTerms, compute_terms
+from contactlog.robot.terms import RigidBodyTerms, compute_terms, terms_rows
 
 __all__ = [
     "prob_estimate",
@@ -36,25 +35,6 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
-
-
-def state_rows(state: RobotState, rows: slice | NDArray[np.intp]) -> RobotState:
-    """The steps `rows` of `state`."""
-    return dataclasses.replace(
-        state, t=state.t[rows], q=state.q[rows], v=state.v[rows], a=state.a[rows],
-        tau=None if state.tau is None else state.tau[rows], valid=state.valid[rows],
-    )
-
-
-def terms_rows(terms: RigidBodyTerms, rows: slice) -> RigidBodyTerms:
-    """The steps `rows` of `terms`."""
-    return dataclasses.replace(
-        terms, M=terms.M[rows], h=terms.h[rows], g=terms.g[rows], CTv=terms.CTv[rows],
-        oMf_translation=terms.oMf_translation[rows], J_f=terms.J_f[rows],
-        dJv_f=terms.dJv_f[rows], v_f=terms.v_f[rows],
-        a_f=None if terms.a_f is None else terms.a_f[rows],
-        Ma=None if terms.Ma is None else terms.Ma[rows],
-    )
 
 
 def _check_steps(steps: int) -> int:

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from contactlog.errors import DataError
 from contactlog.estimators._common import generalized_torque, schmitt_trigger, unit_axis
-from contactlog.estimators.gm import gm_foot_forces
+from contactlog.estimators.gm import gm_foot_forces, observer_increments
 from contactlog.estimators.params import GMParams, required
 from contactlog.reconstruct.filters import lfilter
 from contactlog.reconstruct.state import RobotState
@@ -89,9 +89,7 @@ class GmStream:
             p_all, beta_all = p, beta
         dt = np.diff(t)
         a = np.exp(-self.gain * dt)
-        u = (1.0 - a[:, None]) * (
-            (p_all[1:] - p_all[:-1]) / dt[:, None] - 0.5 * (beta_all[1:] + beta_all[:-1])
-        )
+        u = observer_increments(p_all, beta_all, dt, a)
         r0 = carry.r if carry is not None else np.zeros(p.shape[1])
         if self.decay is not None:
             r_next = lfilter([1.0], [1.0, -self.decay], u, zi=self.decay * r0[None])[0]

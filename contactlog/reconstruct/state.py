@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["ReconstructionInfo", "RobotState"]
+__all__ = ["ReconstructionInfo", "RobotState", "state_rows"]
 
 FloatArray = NDArray[np.float64]
 
@@ -75,3 +76,11 @@ class RobotState:
     def steps(self) -> int:
         """Number of samples T."""
         return int(self.t.shape[0])
+
+
+def state_rows(state: RobotState, rows: slice | NDArray[np.intp]) -> RobotState:
+    """The steps `rows` of `state` (a block of a log, its head, or chosen steps)."""
+    return dataclasses.replace(
+        state, t=state.t[rows], q=state.q[rows], v=state.v[rows], a=state.a[rows],
+        tau=None if state.tau is None else state.tau[rows], valid=state.valid[rows],
+    )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Literal
 
@@ -13,7 +14,7 @@ from contactlog.errors import DataError, RobotModelError
 from contactlog.robot.compiled import allocate, kernel, pack_model, run_kernel
 from contactlog.robot.model import RobotModel
 
-__all__ = ["Backend", "RigidBodyTerms", "compute_terms"]
+__all__ = ["Backend", "RigidBodyTerms", "compute_terms", "terms_rows"]
 
 Backend = Literal["auto", "compiled", "python"]
 
@@ -89,6 +90,17 @@ class RigidBodyTerms:
     def J_fb(self, k: int) -> FloatArray:
         """(T, 3, nv - nl) base (other) columns of the foot Jacobian of foot `k`."""
         return self.J_f[:, k][:, :, self.other_v_idx[k]]
+
+
+def terms_rows(terms: RigidBodyTerms, rows: slice) -> RigidBodyTerms:
+    """The steps `rows` of `terms` (a block of a log, or its head)."""
+    return dataclasses.replace(
+        terms, M=terms.M[rows], h=terms.h[rows], g=terms.g[rows], CTv=terms.CTv[rows],
+        oMf_translation=terms.oMf_translation[rows], J_f=terms.J_f[rows],
+        dJv_f=terms.dJv_f[rows], v_f=terms.v_f[rows],
+        a_f=None if terms.a_f is None else terms.a_f[rows],
+        Ma=None if terms.Ma is None else terms.Ma[rows],
+    )
 
 
 def compute_terms(
