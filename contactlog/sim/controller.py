@@ -54,7 +54,10 @@ class QuadrupedTuning:
 
 QUADRUPED_TUNING: dict[str, QuadrupedTuning] = {
     "anymal_b": QuadrupedTuning(0.47, (0.0, 0.6, -1.1), (0.0, -0.6, 1.1)),
-    "anymal_c": QuadrupedTuning(0.50, (0.0, 0.6, -1.1), (0.0, -0.6, 1.1)),
+    # ANYmal C (52 kg on 80 N m knees): at 0.50 m its knees saturated in three-leg stances
+    # and one walk seed fell (docs/simulation.md "Falls"); 0.52 m was chosen on the tuning
+    # seeds 0-4 as the lowest of 0.50-0.55 m at which no walk sample saturates.
+    "anymal_c": QuadrupedTuning(0.52, (0.0, 0.6, -1.1), (0.0, -0.6, 1.1)),
     "go2": QuadrupedTuning(0.30, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), period_scale=0.8),
     "go1": QuadrupedTuning(0.28, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), period_scale=0.8),
     "a1": QuadrupedTuning(0.27, (0.0, 0.8, -1.5), (0.0, 0.8, -1.5), period_scale=0.8),
