@@ -86,11 +86,12 @@ the simulator. (20-24 were the held-out seeds until the take-off false contacts 
 and 25-29 simulated after. 25-29 were retired in turn when seed 26's false contacts were
 traced to a simulator defect, a joint whipping at 50 rad/s, and the torque-speed curve
 was added; 30-34 were first simulated with it.)"""
-HELD_OUT_SEEDS = (*REPORT_SEEDS, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44)
+HELD_OUT_SEEDS = (*REPORT_SEEDS, *range(35, 50))
 """Every seed never looked at while choosing: REPORT_SEEDS; 35-39, a second held-out set
 first simulated on 2026-12-17 with the same simulator and defaults as 30-34; 40-44, a third,
 declared held-out on 2026-12-17 07:28 UTC before any estimator ran on it (the seed sweep had
-simulated them only to see whether a robot falls)."""
+simulated them only to see whether a robot falls); 45-49, a fourth, declared the same way on
+2026-12-17 09:50 UTC, after ANYmal C's standing height was raised to 0.52 m."""
 
 TRUTH = "simulator"
 FORCES = "forces"
