@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import gammaincinv
+
+from contactlog.estimators.special import chi2_quantile
 
 __all__ = ["VarianceFit", "fit_variances", "trimmed_fit"]
 
@@ -181,8 +182,7 @@ def trimmed_fit(  # noqa: PLR0917
     C = np.moveaxis(_covariance(first.theta, G, base), 0, -1)
     Cinv, _ = _inverse_logdet(C)
     m2 = np.sum(r.T * _apply(Cinv, r.T), axis=0)
-    keep = m2 <= 2.0 * gammaincinv(d / 2.0, quantile)  # chi2.ppf(quantile, d), as scipy.stats
-    # computes it, without importing scipy.stats (seconds at start-up)
+    keep = m2 <= chi2_quantile(quantile, d)
     if keep.all() or keep.sum() < max(10, N // 2):
         return first
     return fit_variances(r[keep], G[:, keep], first.theta, base[keep], floor)

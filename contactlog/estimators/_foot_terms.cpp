@@ -558,12 +558,98 @@ PyObject* momentum_inputs(PyObject*, PyObject* args) {
   Py_RETURN_NONE;
 }
 
+// Phi^-1(exp(y)), y <= 0 (scipy.special.ndtri_exp): Wichura's algorithm AS 241 (PPND16,
+// relative error about 1e-16), its tail variable sqrt(-log p) taken from y itself so that
+// p = exp(y) may underflow; past its range (p < 1e-300) Newton's method on log_ndtr from
+// the asymptotic -sqrt(-2 y - log(-4 pi y)).
+double ndtri_exp(double y) {
+  if (std::isnan(y) || y > 0.0) return std::nan("");
+  if (y == 0.0) return HUGE_VAL;
+  if (y == -HUGE_VAL) return -HUGE_VAL;
+  const double p = std::exp(y), q = p - 0.5;
+  if (std::fabs(q) <= 0.425) {
+    const double r = 0.180625 - q * q;
+    return q *
+           (((((((2.5090809287301226727e+3 * r + 3.3430575583588128105e+4) * r +
+                 6.7265770927008700853e+4) * r + 4.5921953931549871457e+4) * r +
+               1.3731693765509461125e+4) * r + 1.9715909503065514427e+3) * r +
+             1.3314166789178437745e+2) * r + 3.3871328727963666080e0) /
+           (((((((5.2264952788528545610e+3 * r + 2.8729085735721942674e+4) * r +
+                 3.9307895800092710610e+4) * r + 2.1213794301586595867e+4) * r +
+               5.3941960214247511077e+3) * r + 6.8718700749205790830e+2) * r +
+             4.2313330701600911252e+1) * r + 1.0);
+  }
+  // log of the smaller tail: of p itself below 1/2, of 1 - p = -expm1(y) above
+  const double tail = q < 0.0 ? y : std::log(-std::expm1(y));
+  double r = std::sqrt(-tail);
+  double x;
+  if (r <= 5.0) {
+    r -= 1.6;
+    x = (((((((7.74545014278341407640e-4 * r + 2.27238449892691845833e-2) * r +
+              2.41780725177450611770e-1) * r + 1.27045825245236838258e0) * r +
+            3.64784832476320460504e0) * r + 5.76949722146069140550e0) * r +
+          4.63033784615654529590e0) * r + 1.42343711074968357734e0) /
+        (((((((1.05075007164441684324e-9 * r + 5.47593808499534494600e-4) * r +
+              1.51986665636164571966e-2) * r + 1.48103976427480074590e-1) * r +
+            6.89767334985100004550e-1) * r + 1.67638483018380384940e0) * r +
+          2.05319162663775882187e0) * r + 1.0);
+  } else if (r <= 26.0) {
+    r -= 5.0;
+    x = (((((((2.01033439929228813265e-7 * r + 2.71155556874348757815e-5) * r +
+              1.24266094738807843860e-3) * r + 2.65321895265761230930e-2) * r +
+            2.96560571828504891230e-1) * r + 1.78482653991729133580e0) * r +
+          5.46378491116411436990e0) * r + 6.65790464350110377720e0) /
+        (((((((2.04426310338993978564e-15 * r + 1.42151175831644588870e-7) * r +
+              1.84631831751005468180e-5) * r + 7.86869131145613259100e-4) * r +
+            1.48753612908506148525e-2) * r + 1.36929880922735805310e-1) * r +
+          5.99832206555887937690e-1) * r + 1.0);
+  } else {
+    x = std::sqrt(-2.0 * tail - std::log(-4.0 * 3.141592653589793 * tail));
+    for (int i = 0; i < 4; ++i) {  // Newton on log Phi(-x) = tail, x > 0
+      const double g = log_ndtr(-x) - tail;
+      const double slope = std::exp(-0.5 * x * x - 0.5 * kLog2Pi - log_ndtr(-x));
+      x += g / slope;
+    }
+  }
+  return q < 0.0 ? -x : x;
+}
+
+// ndtr(x) (mode 0), log_ndtr(x) (1) or ndtri_exp(x) (2) of every item of `x` into `out`
+// (n float64 items each): the elementwise forms for contactlog.estimators.special.
+PyObject* normal_cdf(PyObject*, PyObject* args) {
+  PyObject *o_x, *o_out;
+  Py_ssize_t n;
+  int mode;
+  if (!PyArg_ParseTuple(args, "OOni", &o_x, &o_out, &n, &mode)) return nullptr;
+  if (mode < 0 || mode > 2) {
+    PyErr_Format(PyExc_ValueError, "mode must be 0, 1 or 2, not %d", mode);
+    return nullptr;
+  }
+  Buffer x, out;
+  if (!x.get(o_x, n, false, "x") || !out.get(o_out, n, true, "out")) return nullptr;
+  const double* px = x.d();
+  double* po = out.d();
+  constexpr double kSqrtHalf = 0.7071067811865476;
+  Py_BEGIN_ALLOW_THREADS;
+  if (mode == 0) {
+    for (Py_ssize_t i = 0; i < n; ++i) po[i] = 0.5 * std::erfc(-px[i] * kSqrtHalf);
+  } else if (mode == 1) {
+    for (Py_ssize_t i = 0; i < n; ++i) po[i] = log_ndtr(px[i]);
+  } else {
+    for (Py_ssize_t i = 0; i < n; ++i) po[i] = ndtri_exp(px[i]);
+  }
+  Py_END_ALLOW_THREADS;
+  Py_RETURN_NONE;
+}
+
 PyMethodDef methods[] = {
     {"run", run, METH_VARARGS, "The per-foot measurement terms over all steps, into outputs."},
     {"momentum_inputs", momentum_inputs, METH_VARARGS,
      "The momentum term's residual, normal force and its variances per foot-step (2.1m)."},
     {"momentum_filter", momentum_filter, METH_VARARGS,
      "The forward filter with the momentum term's augmented state inside (2.1m)."},
+    {"normal_cdf", normal_cdf, METH_VARARGS,
+     "normal_cdf(x, out, n, mode): ndtr (0), log_ndtr (1) or ndtri_exp (2) of x into out."},
     {nullptr, nullptr, 0, nullptr},
 };
 

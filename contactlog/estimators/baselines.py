@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.special import expit
 
 from contactlog.errors import DataError
 from contactlog.estimators._common import schmitt_trigger, step_durations, unit_axis
@@ -20,6 +19,7 @@ from contactlog.estimators.probabilistic.measurements import foot_loop, leg_bloc
 from contactlog.estimators.probabilistic.momentum import momentum_inputs
 from contactlog.estimators.probabilistic.noise import prob_noise
 from contactlog.estimators.result import ContactEstimate
+from contactlog.estimators.special import expit
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms

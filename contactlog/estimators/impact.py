@@ -7,7 +7,8 @@ from functools import lru_cache
 import numpy as np
 from numpy.polynomial.hermite_e import hermeval
 from numpy.typing import ArrayLike, NDArray
-from scipy.special import log_ndtr, ndtr, ndtri, ndtri_exp
+
+from contactlog.estimators.special import log_ndtr, ndtr, ndtri_exp
 
 __all__ = ["impact_probability", "impact_probability_mc"]
 
@@ -324,6 +325,8 @@ def impact_probability_mc(  # noqa: PLR0917
     `p_i < p_f` (by the inverse CDF), and `alpha += Phi(((p_i - p_f) / dt - mu_vf) / sigma_vf)`;
     the result is `alpha / samples`. Seeded, so reproducible.
     """
+    from scipy.special import ndtri  # 0.35 s to import: only for this form
+
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     mu, sf, pi, si, mv, sv, h = _broadcast(mu_pf, sigma_pf, p_i, sigma_pi, mu_vf, sigma_vf, dt)
     shape = mu.shape

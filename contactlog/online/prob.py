@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import expit
 
 from contactlog.errors import UsageError
 from contactlog.estimators._common import (
@@ -38,6 +37,7 @@ from contactlog.estimators.probabilistic.estimator import (
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
 from contactlog.estimators.probabilistic.measurements import prepare_measurements
 from contactlog.estimators.probabilistic.noise import ProbNoise, prob_noise
+from contactlog.estimators.special import expit
 from contactlog.reconstruct.differentiate import Differentiator
 from contactlog.reconstruct.filters import lfilter, lfilter_zi
 from contactlog.reconstruct.state import RobotState

@@ -14,6 +14,8 @@ from typing import Any
 
 import pytest
 
+from contactlog import native
+
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLE = ROOT / "sample_logs" / "trot_anymal_b.mcap"
 
@@ -75,6 +77,8 @@ def test_analyze_without_figures_or_recording_loads_no_matplotlib_rerun_or_panda
     )
     assert {"pinocchio", "numpy"} <= modules  # it did run the analysis
     assert modules & {"matplotlib", "pandas", "rerun", "pybullet"} == set()  # pandas: CSV only
+    if native.load("contactlog.estimators._foot_terms") is not None:
+        assert "scipy" not in modules  # contactlog.estimators.special has its functions
     # the time printed is the whole run's, imports and writing included
     found = re.search(r"analysed in ([0-9.]+) s \(reading to evaluation ([0-9.]+) s\)", stdout)
     assert found is not None, stdout

@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import log_ndtr
 
 from contactlog.estimators._common import (
     sl_gaussian_logpdf,
@@ -20,6 +19,7 @@ from contactlog.estimators._common import (
     sl_spd_inverse,
 )
 from contactlog.estimators.probabilistic.noise import DynamicsNoise
+from contactlog.estimators.special import log_ndtr
 
 __all__ = [
     "DynamicsHypotheses",

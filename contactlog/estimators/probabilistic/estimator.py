@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import expit
 
 from contactlog.estimators._common import (
     along_axis,
@@ -44,6 +43,7 @@ from contactlog.estimators.probabilistic.transitions import (
     transition_from_contact,
 )
 from contactlog.estimators.result import ContactEstimate
+from contactlog.estimators.special import expit
 from contactlog.estimators.terrain import FlatTerrain, Terrain
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import log_ndtr
 
 from contactlog.estimators._common import along_axis, sl_gaussian_logpdf, sl_matmul_nt
+from contactlog.estimators.special import log_ndtr
 
 __all__ = ["differential_log_ratio", "gap_function", "kinematics_log_ratio"]
 

@@ -30,7 +30,6 @@ from types import ModuleType
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import expit, log_ndtr
 
 from contactlog import native
 from contactlog.estimators._common import (
@@ -46,6 +45,7 @@ from contactlog.estimators._common import (
 from contactlog.estimators.gm import momentum_lag
 from contactlog.estimators.probabilistic.filter import LLR_LIMIT, clamp_log_ratio
 from contactlog.estimators.probabilistic.noise import ProbNoise
+from contactlog.estimators.special import expit, log_ndtr
 from contactlog.reconstruct.state import RobotState
 from contactlog.robot.model import RobotModel
 from contactlog.robot.terms import RigidBodyTerms

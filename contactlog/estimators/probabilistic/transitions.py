@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import expit, log_ndtr
 
 from contactlog.estimators._common import LOG_2PI
 from contactlog.estimators.impact import impact_probability, impact_probability_mc
 from contactlog.estimators.params import ImpactParams
+from contactlog.estimators.special import expit, log_ndtr
 
 __all__ = ["transition_from_air", "transition_from_contact"]
 
