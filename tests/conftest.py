@@ -15,7 +15,7 @@ import atexit, json, sys
 _OUT = sys.argv[1]
 def _dump():
     with open(_OUT, "w") as fh:
-        json.dump(sorted({name.split(".")[0] for name in sys.modules}), fh)
+        json.dump(sorted(sys.modules), fh)
 atexit.register(_dump)
 sys.argv = ["contactlog", *sys.argv[2:]]
 from contactlog.cli import main
@@ -28,7 +28,8 @@ CliModules = Callable[..., tuple[set[str], "subprocess.CompletedProcess[str]"]]
 @pytest.fixture
 def cli_modules(tmp_path: Path) -> CliModules:
     """`run(*args)`: `contactlog ARGS` in a fresh interpreter (this test process has imported
-    everything already), returning the top-level packages it imported and the process."""
+    everything already), returning the modules it imported (dotted names; each package's
+    top-level name among them) and the process."""
 
     def run(*args: str) -> tuple[set[str], subprocess.CompletedProcess[str]]:
         out = tmp_path / "modules.json"

@@ -8,7 +8,6 @@ from typing import Any, Literal
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 from numpy.typing import NDArray
 
 __all__ = [
@@ -86,6 +85,8 @@ def _float_matrix(arr: pa.Array, n: int, path: str) -> NDArray[np.float64]:
     if pa.types.is_fixed_size_list(arr.type):
         values = np.asarray(arr.flatten().to_numpy(zero_copy_only=False), dtype=np.float64)
         return values.reshape(n, -1) if n else np.zeros((0, arr.type.list_size))
+    import pyarrow.compute as pc  # 0.1 s to import: only for the Arrow (rerun) reader
+
     lengths = np.asarray(pc.list_value_length(arr).fill_null(0).to_numpy(), dtype=np.int64)
     values = np.asarray(arr.flatten().to_numpy(zero_copy_only=False), dtype=np.float64)
     if n == 0:
@@ -103,6 +104,8 @@ def _float_matrix(arr: pa.Array, n: int, path: str) -> NDArray[np.float64]:
 
 def _strings(arr: pa.Array, n: int) -> Strings:
     """A string or list<string> array, dictionary-encoded."""
+    import pyarrow.compute as pc  # 0.1 s to import: only for the Arrow (rerun) reader
+
     is_list = pa.types.is_list(arr.type) or pa.types.is_fixed_size_list(arr.type)
     flat = arr.flatten() if is_list else arr
     enc = pc.dictionary_encode(flat.fill_null(""))

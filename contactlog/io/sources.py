@@ -14,7 +14,6 @@ from typing import Any
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.compute as pc
 from numpy.typing import NDArray
 
 from contactlog.errors import DataError
@@ -217,6 +216,8 @@ class McapSource(LogSource):
         names = [n for n in batch.schema.names if n.endswith(":message")]
         if not names or "message_log_time" not in batch.schema.names:
             return None
+        import pyarrow.compute as pc  # 0.1 s to import: only on this (rerun) reader
+
         column = batch.column(names[0])
         log_time = np.asarray(
             batch.column("message_log_time").cast(pa.int64()).to_numpy(zero_copy_only=False),

@@ -1,7 +1,7 @@
 """Start-up: `--version` and `--help` load none of the heavy libraries, commands only theirs.
 
 Each case runs the command line in a fresh interpreter (the test process has imported
-everything already) and lists the top-level packages it imported.
+everything already) and lists the modules it imported.
 """
 
 from __future__ import annotations
@@ -79,6 +79,7 @@ def test_analyze_without_figures_or_recording_loads_no_matplotlib_rerun_or_panda
     assert modules & {"matplotlib", "pandas", "rerun", "pybullet"} == set()  # pandas: CSV only
     if native.load("contactlog.estimators._foot_terms") is not None:
         assert "scipy" not in modules  # contactlog.estimators.special has its functions
+    assert "pyarrow.compute" not in modules  # only the Arrow (rerun) MCAP reader needs it
     # the time printed is the whole run's, imports and writing included
     found = re.search(r"analysed in ([0-9.]+) s \(reading to evaluation ([0-9.]+) s\)", stdout)
     assert found is not None, stdout
