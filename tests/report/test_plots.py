@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import itertools
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,28 @@ def test_write_figures_one_png_per_foot(case: Any, tmp_path: Path) -> None:
     # the second foot reuses the first one's axes, drawn once: both images are complete
     sizes = [len(p.read_bytes()) for p in paths]
     assert min(sizes) > 0.5 * max(sizes)
+
+
+def test_a_png_that_cannot_be_saved_fails_the_call_and_leaves_no_partial_file(
+    case: Any, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from PIL import Image
+
+    saves = []
+
+    def fail_second(self: Any, fp: Any, *args: Any, **kwargs: Any) -> None:
+        saves.append(fp)
+        if len(saves) == 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        original(self, fp, *args, **kwargs)
+
+    original = Image.Image.save
+    monkeypatch.setattr(Image.Image, "save", fail_second)
+    # raised in the saving thread, reported here as the one-line error of atomic_path
+    with pytest.raises(DataError, match=r"contact_RH_FOOT\.png: cannot write it \(No space left"):
+        write_figures(tmp_path, case.estimates, case.truth.default, dpi=40,
+                      evaluations=case.evaluations)
+    assert [p.name for p in tmp_path.iterdir()] == ["contact_LF_FOOT.png"]
 
 
 def test_bad_foot_or_range(case: Any) -> None:
