@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
@@ -777,8 +776,8 @@ class _Canvas:
                 ))
         return out
 
-    def render(self, data: _Foot) -> PILImage:
-        """Draw `data` over the layout's background; the figure as an RGB image."""
+    def write_png(self, data: _Foot, path: Path) -> None:
+        """Draw `data` over the layout's background and save the PNG."""
         from PIL import Image
 
         canvas: Any = self.canvas  # matplotlib's Agg canvas is untyped
@@ -793,9 +792,10 @@ class _Canvas:
         # RGB (the figure is opaque): a quarter less to encode than matplotlib's RGBA
         image = Image.fromarray(np.ascontiguousarray(np.asarray(canvas.buffer_rgba())[:, :, :3]))
         self._stamp(image, data)
+        # zlib level 1: half the encoding time of the default 6, files 10 % larger
+        image.save(path, format="png", compress_level=1, dpi=(self.layout.dpi, self.layout.dpi))
         for artist in artists:
             artist.remove()
-        return image
 
 
 def plot_foot(
@@ -843,24 +843,12 @@ def write_figures(
     force_lim = _force_lim([data for data, _ in prepared])
     canvases: dict[_Layout, _Canvas] = {}
     paths = []
-    # Pillow encodes without the GIL: each PNG is saved in a thread while the next foot is
-    # drawn (docs/performance.md, "PNG encoding beside the drawing")
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="contactlog-png") as pool:
-        saved = []
-        for foot, (data, t_lim) in zip(feet, prepared, strict=True):
-            layout = _layout(data, t_lim, force_lim, dpi)
-            if layout not in canvases:
-                canvases[layout] = _Canvas(layout)
-            target = out / figure_name(foot)
-            saved.append(pool.submit(_save_png, canvases[layout].render(data), target, dpi))
-            paths.append(target)
-        for done in saved:
-            done.result()  # the first error, if any
+    for foot, (data, t_lim) in zip(feet, prepared, strict=True):
+        layout = _layout(data, t_lim, force_lim, dpi)
+        if layout not in canvases:
+            canvases[layout] = _Canvas(layout)
+        target = out / figure_name(foot)
+        with atomic_path(target) as tmp:
+            canvases[layout].write_png(data, tmp)
+        paths.append(target)
     return paths
-
-
-def _save_png(image: PILImage, target: Path, dpi: int) -> None:
-    """Encode `image` into `target` (atomically)."""
-    with atomic_path(target) as tmp:
-        # zlib level 1: half the encoding time of the default 6, files 10 % larger
-        image.save(tmp, format="png", compress_level=1, dpi=(dpi, dpi))
