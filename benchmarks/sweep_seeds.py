@@ -2,7 +2,7 @@
 
     nice -n 10 .venv/bin/python benchmarks/sweep_seeds.py [--seeds 0-99] [--duration 20]
         [--robots anymal_b,...] [--gaits trot,walk] [--out sweep.jsonl]
-    .venv/bin/python benchmarks/sweep_seeds.py --summary a.jsonl b.jsonl
+    .venv/bin/python benchmarks/sweep_seeds.py --summary a.jsonl b.jsonl   (the last file wins)
 
 For each (robot, gait, seed) it simulates `--duration` s and records whether the robot fell
 (and when), the touch-downs per foot, the median force rise time and the bounces (from the
@@ -87,12 +87,18 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("contactlog-out/sweep_seeds.jsonl"))
     parser.add_argument("--summary", type=Path, nargs="+", metavar="JSONL",
                         help="Only print the summary of these sweep files (e.g. the --out of "
-                             "several sweeps run side by side, or an interrupted one).")
+                             "several sweeps run side by side, or an interrupted one); a run "
+                             "found in several files counts once, as the last file has it "
+                             "(a re-run after a simulator change replaces the older rows).")
     args = parser.parse_args()
     if args.summary:
-        rows = [json.loads(line) for path in args.summary
-                for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
-        _summary([r for r in rows if r["duration"] == args.duration], args.duration)
+        latest: dict[tuple[str, str, int], dict[str, object]] = {}
+        for path in args.summary:
+            for line in path.read_text(encoding="utf-8").splitlines():
+                row = json.loads(line) if line.strip() else None
+                if row is not None and row["duration"] == args.duration:
+                    latest[(row["robot"], row["gait"], row["seed"])] = row
+        _summary(list(latest.values()), args.duration)
         return
     args.out.parent.mkdir(parents=True, exist_ok=True)
     done: dict[tuple[str, str, int], dict[str, object]] = {}
