@@ -45,3 +45,20 @@ def test_rail_legs_hop(robot: str) -> None:
     assert rail.max() - rail.min() > 0.15 * leg  # it hops, not just stands
     limit = np.asarray(result.robot.model.effortLimit)[result.robot.joint_v_idx]
     assert np.all(np.abs(result.command) <= limit + 1e-9)
+
+
+def test_anymal_c_walk_of_seed_51_keeps_its_knees_off_the_limit() -> None:
+    """The one fall of the seed sweep: at 0.50 m, ANYmal C's knees saturated in three-leg
+    stances and this walk rolled over at 5.24 s, pushes or not (docs/simulation.md, "Falls");
+    at its 0.52 m standing height it walks."""
+    from contactlog.sim.controller import QUADRUPED_TUNING, torque_limits
+
+    result = simulate(SimConfig(scenario="walk", robot="anymal_c", seed=51, duration=6.0,
+                                pushes=PushParams(rate=0.0)))
+    assert result.fell_at is None
+    x, y = result.q[:, 3], result.q[:, 4]
+    tilt = np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1.0, 1.0)))
+    assert tilt[result.t > 1.0].max() < 5.0
+    limit = torque_limits(result.robot, QUADRUPED_TUNING["anymal_c"])
+    saturated = (np.abs(result.command) > 0.95 * limit).any(axis=1)
+    assert saturated[result.t > 3.0].mean() < 0.01
