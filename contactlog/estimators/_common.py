@@ -21,6 +21,7 @@ __all__ = [
     "delayed",
     "gather_steps_last",
     "generalized_torque",
+    "hold_off_after_takeoff",
     "previous_step",
     "schmitt_trigger",
     "sl_cholesky",
@@ -143,6 +144,42 @@ def schmitt_trigger(
     last = np.maximum.accumulate(idx, axis=0)
     state = np.take_along_axis(events, np.maximum(last, 0), axis=0) > 0
     return np.asarray(np.where(last >= 0, state, initial), dtype=np.bool_)
+
+
+def hold_off_after_takeoff(
+    flag: NDArray[np.bool_],
+    t: FloatArray,
+    hold_s: float,
+    previous: bool | NDArray[np.bool_] = False,
+    until: FloatArray | None = None,
+) -> tuple[NDArray[np.bool_], FloatArray]:
+    """`flag (T, F)` with each foot kept off for `hold_s` seconds after each of its falls (a
+    take-off): a foot swings before it lands again (docs/estimators.md, "The flag after a
+    take-off"). `previous` is the output flag before row 0 and `until` (F,) the time before
+    which a hold still running then keeps a foot off (the carry of a block-wise run); returns
+    the flags and `until` after the last row. `hold_s` 0 leaves `flag` as it is.
+    """
+    T, F = flag.shape
+    until0 = np.full(F, -np.inf) if until is None else np.asarray(until, dtype=np.float64)
+    if hold_s <= 0.0 or T == 0:
+        return flag, until0.copy()
+    out = flag.copy()
+    until_out = until0.copy()
+    before = np.empty_like(flag)
+    before[0] = previous
+    before[1:] = flag[:-1]
+    falls = before & ~flag
+    for k in range(F):
+        col = out[:, k]
+        end = int(np.searchsorted(t, until0[k], side="left"))  # rows [0, end) still held
+        col[:end] = False
+        for t0 in np.flatnonzero(falls[:, k]):
+            if t0 < end or (t0 > 0 and t0 - 1 < end):
+                continue  # within a hold, or just after one: the foot was already off
+            until_out[k] = t[t0] + hold_s
+            end = int(np.searchsorted(t, until_out[k], side="left"))
+            col[t0:end] = False
+    return out, until_out
 
 
 # Small matrices per step, stored "steps last": a vector is (n, T), a matrix (n, m, T).

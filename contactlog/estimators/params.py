@@ -53,9 +53,12 @@ class _Params(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-def _scaled(description: str, *, gt: float | None = None, lt: float | None = None) -> Any:
+def _scaled(
+    description: str, *, gt: float | None = None, lt: float | None = None,
+    ge: float | None = None,
+) -> Any:
     """A field with a unit and no absolute default: None means "the scaled default"."""
-    return Field(default=None, gt=gt, lt=lt,
+    return Field(default=None, gt=gt, lt=lt, ge=ge,
                  description=f"{description} Default: scaled to the robot.")
 
 
@@ -193,6 +196,10 @@ class ProbParams(_EstimatorParams):
     )
     threshold_off: float = Field(
         default=0.2, gt=0.0, lt=1.0, description="Air when p falls below (<= threshold_on)."
+    )
+    takeoff_hold: Scaled = _scaled(
+        "After a take-off the contact flag stays off this long, s: a foot swings before it "
+        "lands again (p is not changed); 0: off.", ge=0.0,
     )
     base_acceleration_sigma: Scaled = _scaled(
         "No IMU: spread of the unknown base acceleration, m/s^2 (and rad/s^2 times the leg "

@@ -23,11 +23,12 @@ from contactlog.errors import UsageError
 from contactlog.estimators._common import (
     along_axis,
     delayed,
+    hold_off_after_takeoff,
     previous_step,
     schmitt_trigger,
     step_durations,
 )
-from contactlog.estimators.params import ConstantTransitionParams, ProbParams
+from contactlog.estimators.params import ConstantTransitionParams, ProbParams, required
 from contactlog.estimators.probabilistic.diagnostics import BlindSignals
 from contactlog.estimators.probabilistic.estimator import (
     landing_transitions,
@@ -109,6 +110,11 @@ class _Carry:
     spread: FloatArray
     p: FloatArray
     flag: NDArray[np.bool_]
+    """The hysteresis's state (before the hold after a take-off)."""
+    held: NDArray[np.bool_]
+    """The output flag."""
+    until: FloatArray
+    """(F,) s: a hold after a take-off keeps the foot off before this time."""
 
 
 class ProbStream:
@@ -240,12 +246,17 @@ class ProbStream:
         p0 = carry.p if carry is not None else params.initial_probability
         p = forward_filter(llr_total, t_leave, t_land, p0)
         flag0: bool | NDArray[np.bool_] = carry.flag if carry is not None else False
-        contact = schmitt_trigger(p, params.threshold_on, params.threshold_off, flag0)
+        held0: bool | NDArray[np.bool_] = carry.held if carry is not None else False
+        flag = schmitt_trigger(p, params.threshold_on, params.threshold_off, flag0)
+        contact, until = hold_off_after_takeoff(
+            flag, state.t, required(params.takeoff_hold, "takeoff_hold"), held0,
+            carry.until if carry is not None else None,
+        )
         self._carry = _Carry(
             t=float(state.t[-1]), v_e=prep.v_e[-1].copy(), sigma_v=prep.sigma_v[-1].copy(),
             height_e=height_e[-1].copy(), sigma_pf=prep.sigma_pf[-1].copy(),
             ground_e=np.array(ground_e[-1]), spread=np.array(spread[-1]),
-            p=p[-1].copy(), flag=contact[-1].copy(),
+            p=p[-1].copy(), flag=flag[-1].copy(), held=contact[-1].copy(), until=until,
         )
         return ProbBlock(
             probability=p, contact=contact, terms=terms_out, transition_from_contact=t_leave,

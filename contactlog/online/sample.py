@@ -112,7 +112,8 @@ class StepResult:
     probability: FloatArray
     """(F,) `p_t = P(contact)` per foot (method.md 1)."""
     contact: NDArray[np.bool_]
-    """(F,) the contact flag (Schmitt trigger on `p`, `threshold_on` / `threshold_off`)."""
+    """(F,) the contact flag (Schmitt trigger on `p`, `threshold_on` / `threshold_off`, held off
+    for `takeoff_hold` after a take-off)."""
     terms: Mapping[str, FloatArray] = field(default_factory=dict)
     """Each measurement term's alone-posterior (F,), after its clamp: "dynamics",
     "differential", "kinematics" (the terms in use)."""

@@ -11,6 +11,7 @@ from contactlog.estimators._common import (
     compiled_loops,
     coordinate_sigmas,
     gather_steps_last,
+    hold_off_after_takeoff,
     schmitt_trigger,
     sl_gaussian_logpdf,
     sl_matmul,
@@ -100,3 +101,45 @@ def test_delayed_reads_the_signal_earlier_by_linear_interpolation() -> None:
     np.testing.assert_allclose(out[2:, 0], 3.0 * (t[2:] - 0.00375), rtol=1e-12)
     np.testing.assert_array_equal(out[:1], x[:1])  # before the first sample: the first
     assert delayed(x, t, 0.0) is x
+
+
+def _hold(flag: list[int], hold_s: float, dt: float = 0.01) -> list[int]:
+    f = np.array(flag, dtype=bool)[:, None]
+    t = dt * np.arange(f.shape[0])
+    out, _ = hold_off_after_takeoff(f, t, hold_s)
+    return [int(x) for x in out[:, 0]]
+
+
+def test_a_flicker_after_a_takeoff_is_held_off() -> None:
+    # contact, take-off at row 3, a 2-row flicker at 5-6, then air; hold 0.05 s = 5 rows
+    assert _hold([1, 1, 1, 0, 0, 1, 1, 0, 0, 0, 1, 1], 0.05) == [1, 1, 1, 0, 0, 0, 0, 0, 0,
+                                                                   0, 1, 1]
+    # a landing after the hold stays; rows 3-7 are held (t < 0.03 + 0.05)
+    assert _hold([1, 1, 1, 0, 0, 0, 0, 0, 1, 1], 0.05) == [1, 1, 1, 0, 0, 0, 0, 0, 1, 1]
+    # a contact that is still on when the hold ends comes back then (a dip in a stance)
+    assert _hold([1, 1, 0, 1, 1, 1, 1, 1, 1], 0.05) == [1, 1, 0, 0, 0, 0, 0, 1, 1]
+    # no hold, and a log that starts in the air: unchanged
+    assert _hold([1, 0, 1, 0, 1], 0.0) == [1, 0, 1, 0, 1]
+    assert _hold([0, 0, 1, 1], 0.05) == [0, 0, 1, 1]
+
+
+def test_the_hold_is_in_seconds_on_jittered_time() -> None:
+    f = np.array([1, 1, 0, 1, 1, 1, 1], dtype=bool)[:, None]
+    t = np.array([0.0, 0.01, 0.02, 0.021, 0.05, 0.069, 0.071])
+    out, until = hold_off_after_takeoff(f, t, 0.05)
+    assert out[:, 0].tolist() == [True, True, False, False, False, False, True]
+    assert until[0] == pytest.approx(0.07)
+
+
+def test_the_hold_carries_across_blocks() -> None:
+    rng = np.random.default_rng(3)
+    p = np.clip(np.cumsum(rng.normal(0.0, 0.3, (400, 3)), axis=0) % 1.0, 0.0, 1.0)
+    flag = schmitt_trigger(p, 0.9, 0.2)
+    t = np.cumsum(rng.uniform(0.002, 0.003, 400))
+    whole, until_whole = hold_off_after_takeoff(flag, t, 0.02)
+    assert whole.sum() < flag.sum()  # it held some rises off
+    for cut in (1, 7, 37, 200, 399):
+        head, until = hold_off_after_takeoff(flag[:cut], t[:cut], 0.02)
+        tail, until_tail = hold_off_after_takeoff(flag[cut:], t[cut:], 0.02, head[-1], until)
+        np.testing.assert_array_equal(np.concatenate([head, tail]), whole)
+        np.testing.assert_array_equal(until_tail, until_whole)

@@ -141,6 +141,12 @@ def test_inconsistent_hysteresis_is_rejected() -> None:
         estimator_params("force-threshold", {"force_on": 10, "force_off": 20})
 
 
+def test_a_negative_takeoff_hold_is_rejected_and_zero_is_off() -> None:
+    with pytest.raises(ConfigError, match="takeoff_hold"):
+        estimator_params("prob", {"takeoff_hold": -0.01})
+    assert estimator_params("prob", {"takeoff_hold": 0}).takeoff_hold == 0.0
+
+
 def test_unknown_estimator_and_profile() -> None:
     with pytest.raises(UsageError, match="valid names: prob, gm, force-threshold"):
         estimator_params("kalman")

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from contactlog.estimators._common import (
     along_axis,
+    hold_off_after_takeoff,
     previous_step,
     schmitt_trigger,
     step_durations,
@@ -22,6 +23,7 @@ from contactlog.estimators.params import (
     ImpactParams,
     ProbParams,
     flatten_params,
+    required,
 )
 from contactlog.estimators.probabilistic.diagnostics import BlindSignals, blind_terms
 from contactlog.estimators.probabilistic.filter import clamp_log_ratio, forward_filter
@@ -178,7 +180,10 @@ def estimate_prob(
             p = forward_filter(llr_total, t_leave, t_land, params.initial_probability)
     if prep.momentum is not None:
         terms_out = {"dynamics": momentum_alone(prep.momentum, prior, params), **terms_out}
-    contact = schmitt_trigger(p, params.threshold_on, params.threshold_off)
+    contact, _ = hold_off_after_takeoff(
+        schmitt_trigger(p, params.threshold_on, params.threshold_off), state.t,
+        required(params.takeoff_hold, "takeoff_hold"),
+    )
     plane_e, plane_s, _ = static_kinematics(prep, noise.terrain, e)
     signals = BlindSignals.from_terms(
         robot, terms, prep.sigma_v, gap=along_axis(prep.contact_point, e) - plane_e,
