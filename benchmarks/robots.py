@@ -86,12 +86,13 @@ the simulator. (20-24 were the held-out seeds until the take-off false contacts 
 and 25-29 simulated after. 25-29 were retired in turn when seed 26's false contacts were
 traced to a simulator defect, a joint whipping at 50 rad/s, and the torque-speed curve
 was added; 30-34 were first simulated with it.)"""
-HELD_OUT_SEEDS = (*REPORT_SEEDS, *range(35, 50))
+HELD_OUT_SEEDS = (*REPORT_SEEDS, *range(35, 55))
 """Every seed never looked at while choosing: REPORT_SEEDS; 35-39, a second held-out set
 first simulated on 2026-12-17 with the same simulator and defaults as 30-34; 40-44, a third,
 declared held-out on 2026-12-17 07:28 UTC before any estimator ran on it (the seed sweep had
 simulated them only to see whether a robot falls); 45-49, a fourth, declared the same way on
-2026-12-17 09:50 UTC, after ANYmal C's standing height was raised to 0.52 m."""
+2026-12-17 09:50 UTC, after ANYmal C's standing height was raised to 0.52 m; 50-54, a fifth,
+declared at 11:15 UTC, after `takeoff_hold` was chosen on 0-4, 25-29 and 30-39."""
 
 TRUTH = "simulator"
 FORCES = "forces"
@@ -444,9 +445,10 @@ def main() -> None:
     print(forces)
     print(f"({time.perf_counter() - began:.0f} s)", file=sys.stderr)
     if args.update_docs:
-        cmd = ("nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs "
+        docs = Path(os.path.relpath(args.update_docs.resolve(), Path(__file__).parents[1]))
+        cmd = (f"nice -n 10 .venv/bin/python benchmarks/robots.py --work {args.work} "
                + (f"--seeds {' '.join(map(str, seeds))} " if args.seeds else "")
-               + f"--update-docs {args.update_docs}")
+               + f"--update-docs {docs}")
         update_docs(args.update_docs, "\n".join([
             "## Every robot with the defaults (issue 12)", "",
             f"    {cmd}", "",
@@ -456,9 +458,9 @@ def main() -> None:
             f"{', '.join(map(str, TUNING_SEEDS))} are reserved for choosing defaults "
             "(`--tuning`; round 2 chose its defaults on seed 0 of every robot, and the "
             "dynamics alignment on seeds 0-4, docs/estimators.md), seeds "
-            f"{', '.join(map(str, REPORT_SEEDS))} are held out; the held-out seeds below "
-            f"({', '.join(map(str, seeds))}) were not looked at before this run, and no "
-            "default was changed after it. "
+            f"{', '.join(map(str, REPORT_SEEDS))} are held out: no default was chosen on "
+            f"the seeds below ({', '.join(map(str, seeds))}); which sets were looked at "
+            "before, and what changed since, is in the text after the table. "
             "Delays are mean ± std over all events of the seeds; fails are false contacts "
             "in air phases, summed; F1 is the mean (and the minimum) over the seeds.", "",
             text, "",

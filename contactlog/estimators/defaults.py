@@ -77,7 +77,7 @@ _PROB: dict[str, ScaledDefault] = {
     "sigma_jacobian": ScaledDefault(0.02, "speed", "w_J: Jacobian error and small slips"),
     "joint_speed_limit": ScaledDefault(0.8, "angular_rate", "vmax: a swing foot's joint speeds"),
     "stance_duration": ScaledDefault(2.0, "time", "T_s: mean stance duration"),
-    "takeoff_hold": ScaledDefault(0.05, "time", "flag held off after a take-off"),
+    "takeoff_hold": ScaledDefault(0.075, "time", "flag held off after a take-off"),
     "takeoff_acceleration": ScaledDefault(5.0, "gravity", "a_F: take-off acceleration"),
     "base_acceleration_sigma": ScaledDefault(0.5, "gravity", "no IMU: base acceleration"),
     "base_velocity_sigma": ScaledDefault(0.4, "speed", "no base velocity: its spread"),
