@@ -14,6 +14,7 @@ tests/estimators/test_special.py checks each against scipy.
 
 from __future__ import annotations
 
+import functools
 import math
 from types import ModuleType
 
@@ -108,9 +109,11 @@ def _gamma_pq(a: float, x: float) -> tuple[float, float]:
     return 1.0 - q, q
 
 
+@functools.lru_cache(maxsize=64)
 def chi2_quantile(q: float, dof: int) -> float:
     """The `q` quantile of the chi-square distribution with `dof` degrees of freedom
-    (`scipy.stats.chi2.ppf(q, dof)`, `2 gammaincinv(dof / 2, q)`), for `0 < q < 1`."""
+    (`scipy.stats.chi2.ppf(q, dof)`, `2 gammaincinv(dof / 2, q)`), for `0 < q < 1`; cached,
+    since callers ask for the same few (one bisection is about 2 ms of Python)."""
     if not 0.0 < q < 1.0 or dof < 1:
         msg = f"chi2_quantile needs 0 < q < 1 and dof >= 1, not q={q}, dof={dof}"
         raise ValueError(msg)
