@@ -1,6 +1,6 @@
 """The every-robot acceptance benchmark of issue 12: defaults only, realistic simulated logs.
 
-Run (the held-out seeds 30-34, every robot; logs are simulated once into --work and reused,
+Run (the held-out seeds 50-54, every robot; logs are simulated once into --work and reused,
 so a re-run only re-analyses):
 
     nice -n 10 .venv/bin/python benchmarks/robots.py --work /tmp/robots_logs \
@@ -79,20 +79,21 @@ LOGS: tuple[LogSpec, ...] = (
 
 TUNING_SEEDS = (0, 1, 2, 3, 4)
 """The seeds the defaults and the calibration were checked and chosen on (every robot)."""
-REPORT_SEEDS = (30, 31, 32, 33, 34)
-"""The seeds of the reported table: never looked at while choosing the defaults or changing
-the simulator. (20-24 were the held-out seeds until the take-off false contacts found on
-20-21 were diagnosed there; `align_dynamics: filter` was then chosen on the tuning seeds,
-and 25-29 simulated after. 25-29 were retired in turn when seed 26's false contacts were
-traced to a simulator defect, a joint whipping at 50 rad/s, and the torque-speed curve
-was added; 30-34 were first simulated with it.)"""
-HELD_OUT_SEEDS = (*REPORT_SEEDS, *range(35, 55))
-"""Every seed never looked at while choosing: REPORT_SEEDS; 35-39, a second held-out set
-first simulated on 2026-12-17 with the same simulator and defaults as 30-34; 40-44, a third,
-declared held-out on 2026-12-17 07:28 UTC before any estimator ran on it (the seed sweep had
-simulated them only to see whether a robot falls); 45-49, a fourth, declared the same way on
-2026-12-17 09:50 UTC, after ANYmal C's standing height was raised to 0.52 m; 50-54, a fifth,
-declared at 11:15 UTC, after `takeoff_hold` was chosen on 0-4, 25-29 and 30-39."""
+REPORT_SEEDS = (50, 51, 52, 53, 54)
+"""The seeds of the reported table: declared held out on 2026-12-17 11:15 UTC, after
+`takeoff_hold` was chosen, and first simulated and analysed after that, with today's
+simulator and defaults."""
+HELD_OUT_SEEDS = (*range(40, 50), *REPORT_SEEDS)
+"""Every seed on which no current default was chosen. 40-44 were declared held out at 07:28
+UTC and 45-49 at 09:50 UTC (after ANYmal C's standing height was raised to 0.52 m), each
+before its first estimator run; both were analysed with the defaults of the time (no
+`takeoff_hold`, then 0.05) but played no part in choosing 0.075, which 0-4, 25-29 and 30-39
+decided (docs/estimators.md)."""
+DIAGNOSED_SEEDS = tuple(range(20, 40))
+"""Seeds that were held out once and then looked at to find a cause, so no longer held out:
+20-24 (their take-off false contacts led to `align_dynamics: filter`), 25-29 (seed 26's led to
+the simulator's torque-speed curve), 30-39 (ANYmal C's start-up false contacts led to the
+0.52 m standing height, and the take-off flickers to `takeoff_hold`, chosen on them)."""
 
 TRUTH = "simulator"
 FORCES = "forces"
@@ -360,11 +361,13 @@ def update_docs(path: Path, text: str) -> None:
 
 
 def seed_set(seeds: Sequence[int]) -> str:
-    """Which seed set `seeds` are: "held-out", "tuning", or "mixed" (never reported)."""
+    """Which seed set `seeds` are: "held-out", "tuning", "diagnosed" or "mixed"."""
     if set(seeds) <= set(HELD_OUT_SEEDS):
         return "held-out"
     if set(seeds) <= set(TUNING_SEEDS):
         return "tuning"
+    if set(seeds) <= set(DIAGNOSED_SEEDS):
+        return "diagnosed"
     return "mixed"
 
 
@@ -458,7 +461,9 @@ def main() -> None:
             f"{', '.join(map(str, TUNING_SEEDS))} are reserved for choosing defaults "
             "(`--tuning`; round 2 chose its defaults on seed 0 of every robot, and the "
             "dynamics alignment on seeds 0-4, docs/estimators.md), seeds "
-            f"{', '.join(map(str, REPORT_SEEDS))} are held out: no default was chosen on "
+            f"{DIAGNOSED_SEEDS[0]}-{DIAGNOSED_SEEDS[-1]} were held out once and then "
+            "looked at to find causes (`takeoff_hold` was chosen on 0-4, 25-29 and 30-39), "
+            f"seeds {', '.join(map(str, REPORT_SEEDS))} are held out: no default was chosen on "
             f"the seeds below ({', '.join(map(str, seeds))}); which sets were looked at "
             "before, and what changed since, is in the text after the table. "
             "Delays are mean ± std over all events of the seeds; fails are false contacts "
