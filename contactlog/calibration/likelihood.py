@@ -79,21 +79,34 @@ def _apply(A: FloatArray, x: FloatArray) -> FloatArray:
     return np.asarray(np.sum(A * x[None], axis=1), dtype=np.float64)
 
 
-def _terms(
+_Solved = tuple[FloatArray, FloatArray] | None
+"""`C^-1 (d, d, N)` and `C^-1 r (d, N)` at a point, or None where `C` is not positive."""
+
+
+def _value(
     theta: FloatArray, r: FloatArray, G: FloatArray, C0: FloatArray
-) -> tuple[float, FloatArray, FloatArray]:
-    """Negative log-likelihood (up to a constant), its gradient in `theta` and the Fisher
-    information `I_kl = 1/2 sum_n tr(C^-1 G_k C^-1 G_l)`; inf where C is not positive.
+) -> tuple[float, _Solved]:
+    """Negative log-likelihood (up to a constant), inf where C is not positive, and what
+    `_derivatives` needs at the same point.
 
     Steps last: `r (d, N)`, `G (K, d, d, N)`, `C0 (d, d, N)`.
     """
-    K, d = theta.size, r.shape[0]
     C = _covariance(theta, G, C0)
     Cinv, logdet = _inverse_logdet(C)
     if not np.all(np.isfinite(logdet)):
-        return math.inf, np.zeros(K), np.eye(K)
+        return math.inf, None
     u = _apply(Cinv, r)  # C^-1 r
-    value = 0.5 * float(np.sum(logdet) + np.sum(r * u))
+    return 0.5 * float(np.sum(logdet) + np.sum(r * u)), (Cinv, u)
+
+
+def _derivatives(solved: _Solved, G: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The gradient of `_value` in `theta` and the Fisher information
+    `I_kl = 1/2 sum_n tr(C^-1 G_k C^-1 G_l)` (0 and the identity where C is not positive)."""
+    K = G.shape[0]
+    if solved is None:
+        return np.zeros(K), np.eye(K)
+    Cinv, u = solved
+    d = Cinv.shape[0]
     CG = np.empty_like(G)  # C^-1 G_k, one contiguous pass per entry
     for i in range(d):
         for j in range(d):
@@ -101,7 +114,7 @@ def _terms(
     trace = sum(CG[:, i, i].sum(axis=-1) for i in range(d))
     quad = np.sum(G * (u[:, None] * u[None, :])[None], axis=(1, 2, 3))
     info = 0.5 * CG.reshape(K, -1) @ np.swapaxes(CG, 1, 2).reshape(K, -1).T
-    return value, 0.5 * (np.asarray(trace) - quad), info
+    return 0.5 * (np.asarray(trace) - quad), info
 
 
 PRIOR_SPREAD = math.log(10.0)
@@ -136,32 +149,40 @@ def fit_variances(  # noqa: PLR0917
     u0 = np.log(theta0)
     w = 1.0 / PRIOR_SPREAD**2
 
-    def objective(u: FloatArray) -> tuple[float, FloatArray, FloatArray]:
-        theta = np.exp(u)
-        value, grad, info = _terms(theta, rs, Gs, base)
+    def objective(u: FloatArray) -> tuple[float, _Solved]:
+        """The posterior's negative log in the log-variances `u`."""
+        value, solved = _value(np.exp(u), rs, Gs, base)
         prior = u - u0
-        return (value + 0.5 * w * float(prior @ prior), theta * grad + w * prior,
+        return value + 0.5 * w * float(prior @ prior), solved
+
+    def derivatives(u: FloatArray, solved: _Solved) -> tuple[FloatArray, FloatArray]:
+        """Gradient and Fisher information of `objective` at `u`."""
+        theta = np.exp(u)
+        grad, info = _derivatives(solved, Gs)
+        return (theta * grad + w * (u - u0),
                 theta[:, None] * info * theta[None, :] + w * np.eye(u.size))
 
     u = np.maximum(u0, lo)
-    value, grad, info = objective(u)
+    value, solved = objective(u)
+    grad, info = derivatives(u, solved)
     for _ in range(iterations):
         step = np.linalg.solve(info, -grad)
         scale = 1.0
-        for _ in range(30):
+        for _ in range(30):  # step halving: only an accepted point needs its derivatives
             trial = np.maximum(u + scale * step, lo)
-            new_value, new_grad, new_info = objective(trial)
+            new_value, new_solved = objective(trial)
             if new_value <= value:
                 break
             scale *= 0.5
         else:
             break
         moved = float(np.max(np.abs(trial - u)))
-        u, value, grad, info = trial, new_value, new_grad, new_info
+        u, value = trial, new_value
         if moved < 1e-4:
             break
+        grad, info = derivatives(u, new_solved)
     theta = np.exp(u)
-    data_value, _, _ = _terms(theta, rs, Gs, base)
+    data_value, _ = _value(theta, rs, Gs, base)
     logl = -data_value / max(N, 1) - 0.5 * d * math.log(2.0 * math.pi)
     return VarianceFit(theta=theta, samples=N, mean_log_likelihood=logl)
 
