@@ -107,10 +107,7 @@ def _derivatives(solved: _Solved, G: FloatArray) -> tuple[FloatArray, FloatArray
         return np.zeros(K), np.eye(K)
     Cinv, u = solved
     d = Cinv.shape[0]
-    CG = np.empty_like(G)  # C^-1 G_k, one contiguous pass per entry
-    for i in range(d):
-        for j in range(d):
-            CG[:, i, j] = np.sum(Cinv[i][None] * G[:, :, j], axis=1)
+    CG = np.einsum("ijn,kjln->kiln", Cinv, G)  # C^-1 G_k
     trace = sum(CG[:, i, i].sum(axis=-1) for i in range(d))
     quad = np.sum(G * (u[:, None] * u[None, :])[None], axis=(1, 2, 3))
     info = 0.5 * CG.reshape(K, -1) @ np.swapaxes(CG, 1, 2).reshape(K, -1).T
