@@ -17,6 +17,7 @@ import argparse
 import dataclasses
 
 import numpy as np
+from sweep_seeds import max_tilt  # benchmarks/ is the script's folder: first on sys.path
 
 from contactlog.sim import SimConfig, simulate
 from contactlog.sim import controller as sim_controller
@@ -32,12 +33,11 @@ def _line(robot: str, gait: str, seed: int, duration: float) -> str:
     stop = int((r.fell_at if r.fell_at is not None else duration) * rate) - 1
     early = (r.t > 0.8) & (r.t < 2.3)
     late = (r.t > 3.0) & (np.arange(r.t.size) < stop)
-    x, y = r.q[int(rate):stop, 3], r.q[int(rate):stop, 4]
-    tilt = float(np.degrees(np.arccos(np.clip(1.0 - 2.0 * (x * x + y * y), -1, 1).min())))
+    tilt = max_tilt(r.q, r.fell_at, rate, robot)
     # the last joint of each leg: the knee
     knees = [int(np.searchsorted(r.robot.joint_v_idx, leg.v_idx[-1])) for leg in r.robot.legs]
     knee = np.abs(r.command[late][:, knees])
-    return (f"{gait} seed {seed:3d}  fell {r.fell_at}  tilt {tilt:5.1f} deg  saturated "
+    return (f"{gait} seed {seed:3d}  fell {r.fell_at}  tilt {tilt or 0.0:5.1f} deg  saturated "
             f"{saturated[early].mean() * 100:4.1f} % early, "
             f"{saturated[late].mean() * 100 if late.any() else float('nan'):4.1f} % late  "
             f"knee p99 late {np.percentile(knee, 99) if knee.size else float('nan'):5.1f} N m  "

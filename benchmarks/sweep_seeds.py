@@ -60,11 +60,11 @@ def _run(robot: str, gait: str, seed: int, duration: float) -> dict[str, object]
         "rise_ms_p90": float(np.percentile(rise.rise, 90) * 1e3) if rise.rise.size else None,
         "bounces": int(rise.bounced.sum()), "touchdowns_measured": int(rise.rise.size),
         "pushes": int(result.drawn.pushes.shape[0]), "wall_s": wall,
-        "max_tilt_deg": _max_tilt(result.q, result.fell_at, result.config.rate, robot),
+        "max_tilt_deg": max_tilt(result.q, result.fell_at, result.config.rate, robot),
     }
 
 
-def _max_tilt(q: np.ndarray, fell_at: float | None, rate: float, robot: str) -> float | None:
+def max_tilt(q: np.ndarray, fell_at: float | None, rate: float, robot: str) -> float | None:
     """The base's largest tilt from upright after the first second (floating bases), degrees,
     up to the fall: how near a walk came to falling."""
     if robot.startswith("rail_leg"):

@@ -28,6 +28,7 @@ __all__ = ["chi2_quantile", "expit", "log_ndtr", "ndtr", "ndtri_exp"]
 FloatArray = NDArray[np.float64]
 
 
+@functools.cache
 def _compiled() -> ModuleType | None:
     """The compiled `_foot_terms` when it has `normal_cdf`, else None."""
     module = native.load("contactlog.estimators._foot_terms")
