@@ -24,7 +24,9 @@ Issue 17: `--sources acceleration momentum` adds a column group per dynamics sou
 a row per torque source (`reconstruction.torque`; commanded = `--torque commanded`), with
 issue 17's bars for prob-momentum against GM where GM reaches F1 >= 0.95 with 0 false
 contacts: at least GM's F1, no more false contacts, an earlier touch-down.
-`--gain-factor` sets the momentum gain K as a multiple of sqrt(g / L) (tuning only).
+`--gain-factor` sets the momentum gain K as a multiple of sqrt(g / L), and `--hold-factor`
+prob's `takeoff_hold` as a multiple of sqrt(L / g) (both for choosing defaults: never in the
+reported table).
 """
 
 from __future__ import annotations
@@ -178,10 +180,11 @@ def _name(source: str) -> str:
 def analyse(
     path: Path, overrides: Sequence[str], torque: str = "measured",
     sources: Sequence[str] = ("acceleration",), gain_factor: float | None = None,
+    *, hold_factor: float | None = None,
 ) -> dict[str, Score]:
     """prob (once per dynamics source, each with its own calibration) and gm on one log,
-    defaults unless `overrides` or `gain_factor` (tuning only): scored against the
-    simulator's exact contact (`TRUTH`) and, as `prob@forces` / `gm@forces`, against the
+    defaults unless `overrides`, `gain_factor` or `hold_factor` (tuning only): scored against
+    the simulator's exact contact (`TRUTH`) and, as `prob@forces` / `gm@forces`, against the
     simulated force sensors' labels (thresholds from the data, ground_truth defaults). Keys:
     `prob`, `prob-momentum`, `gm` (and their `@forces`)."""
     prepared = prepare_log(path, _config(path), overrides=[
@@ -194,6 +197,9 @@ def analyse(
         if source == "momentum" and gain_factor is not None:
             gain = gain_factor * prepared.scales.value("angular_rate")
             extra.append(f"estimators.prob.momentum_gain={gain:.6g}")
+        if hold_factor is not None:  # the calibration's first pass uses the hold too
+            hold = hold_factor * prepared.scales.value("time")
+            extra.append(f"estimators.prob.takeoff_hold={hold:.6g}")
         case = prepared
         if i > 0 or len(extra) > 1:  # this source's own calibration (it fits its own noise)
             cfg = apply_overrides(prepared.config, extra)
@@ -394,6 +400,9 @@ def main() -> None:
     parser.add_argument("--gain-factor", type=float,
                         help="The momentum gain K as a multiple of sqrt(g / L) (tuning only; "
                              "default: the scaled default).")
+    parser.add_argument("--hold-factor", type=float,
+                        help="prob's takeoff_hold as a multiple of sqrt(L / g) (tuning only; "
+                             "default: the scaled default).")
     parser.add_argument("--json", type=Path, help="Write the rows and scores here (default: "
                         "SET.json in --work).")
     parser.add_argument("--update-docs", type=Path, help="Write the table into this file.")
@@ -405,7 +414,7 @@ def main() -> None:
     robots = set(args.robots or {s.robot for s in LOGS})
     which = seed_set(seeds)
     if args.update_docs and (which != "held-out" or args.overrides or args.robots
-                             or args.gain_factor is not None):
+                             or args.gain_factor is not None or args.hold_factor is not None):
         raise SystemExit("--update-docs reports the held-out seeds of every robot with the "
                          "defaults only")
     print(f"seeds {', '.join(map(str, seeds))}: {which} "
@@ -423,7 +432,7 @@ def main() -> None:
             for seed in seeds:
                 path = simulate(args.work, spec, seed, args.noise, args.duration, args.sim_path)
                 scores.append(analyse(path, args.overrides, torque, args.sources,
-                                      args.gain_factor))
+                                      args.gain_factor, hold_factor=args.hold_factor))
                 key = path.name if torque == "measured" else f"{path.name} ({torque})"
                 results[key] = {k: asdict(v) for k, v in scores[-1].items()}
             r = row(spec, scores, torque)
